@@ -1,0 +1,71 @@
+//! The command line: one file per subcommand, each a clap `Args` struct and a `run`. Commands
+//! parse flags, read the environment, own progress bars and print; the library does the work.
+
+pub mod exit;
+mod doctor;
+mod run;
+mod scene;
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use crate::sim::SceneSpec;
+
+/// bbsea: a robot arm that proposes, practises and distils its own manipulation skills.
+#[derive(Debug, Parser)]
+#[command(name = "bbsea", version, about, propagate_version = true)]
+pub struct Cli {
+    /// More log output (-v info, -vv debug); `RUST_LOG` overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    pub verbose: u8,
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The main job on the built-in defaults (offline, no key).
+    Run(run::RunArgs),
+    /// Check, print or list scene files.
+    Scene(scene::SceneArgs),
+    /// Check that libtorch loads and trains, and print what the build links.
+    Doctor,
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    init_logging(cli.verbose);
+    match cli.command {
+        Command::Run(a) => run::run(&a),
+        Command::Scene(a) => scene::run(&a),
+        Command::Doctor => doctor::run(),
+    }
+}
+
+fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("bbsea={level}")));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
+}
+
+/// The built-in default scene (scenes/default.json).
+pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.json");
+
+/// Reads the scene at `path`, or the built-in default when `None`.
+pub(crate) fn load_scene(path: Option<&Path>) -> anyhow::Result<SceneSpec> {
+    match path {
+        // SceneSpec's errors already name the file and the field.
+        Some(p) => Ok(SceneSpec::from_file(p)?),
+        None => SceneSpec::from_json(DEFAULT_SCENE).context("the built-in default scene"),
+    }
+}

@@ -1,0 +1,9 @@
+//! bbsea: a simulated arm that proposes, practises and distils its own manipulation skills
+//! (a re-implementation of BBSEA, ICML 2024). See DESIGN.md for the data flow and the rooms.
+#![warn(missing_docs)]
+
+pub mod act;
+pub mod commands;
+pub mod math;
+pub mod policy;
+pub mod sim;

@@ -1,0 +1,16 @@
+//! The `bbsea` binary: parses the command line and hands it to the library's commands.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = bbsea::commands::Cli::parse();
+    match bbsea::commands::run(cli) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("bbsea: {err:#}");
+            ExitCode::from(bbsea::commands::exit::FAILURE)
+        }
+    }
+}

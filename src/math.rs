@@ -1,0 +1,55 @@
+//! The boundary math every room speaks: world frame, metres, f64.
+//!
+//! World frame (DESIGN.md §3): robot base at the origin, +x front (towards the front camera),
+//! +y right as seen from the front camera, +z up. rapier's own glam types stay inside `sim/`.
+
+/// A rigid transform in the world frame (or the frame its name says).
+pub type Pose = nalgebra::Isometry3<f64>;
+/// A 3-vector in metres.
+pub type Vec3 = nalgebra::Vector3<f64>;
+/// A point in metres.
+pub type Point3 = nalgebra::Point3<f64>;
+/// A rotation.
+pub type Rot3 = nalgebra::UnitQuaternion<f64>;
+
+/// An axis-aligned box, `min` and `max` corners in metres.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Aabb {
+    /// The corner with the smallest coordinates.
+    pub min: [f64; 3],
+    /// The corner with the largest coordinates.
+    pub max: [f64; 3],
+}
+
+impl Aabb {
+    /// The empty box (grows with [`Aabb::grow`]).
+    pub const EMPTY: Aabb = Aabb { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] };
+
+    /// Extends the box to hold `p`.
+    pub fn grow(&mut self, p: [f64; 3]) {
+        for i in 0..3 {
+            self.min[i] = self.min[i].min(p[i]);
+            self.max[i] = self.max[i].max(p[i]);
+        }
+    }
+
+    /// The box's centre.
+    pub fn center(&self) -> [f64; 3] {
+        [0, 1, 2].map(|i| 0.5 * (self.min[i] + self.max[i]))
+    }
+
+    /// The box's side lengths.
+    pub fn extents(&self) -> [f64; 3] {
+        [0, 1, 2].map(|i| self.max[i] - self.min[i])
+    }
+
+    /// Whether the box holds no point.
+    pub fn is_empty(&self) -> bool {
+        (0..3).any(|i| self.min[i] > self.max[i])
+    }
+
+    /// Whether the two boxes overlap by more than `margin` on every axis.
+    pub fn overlaps(&self, other: &Aabb, margin: f64) -> bool {
+        (0..3).all(|i| self.min[i] + margin < other.max[i] && other.min[i] + margin < self.max[i])
+    }
+}

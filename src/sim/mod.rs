@@ -1,0 +1,28 @@
+//! The simulated tabletop: scene files, the rapier world, the arm and its motors, articulated
+//! objects (drawer, catapult), stepping, and ground truth.
+//!
+//! Owns every rapier type; other rooms get [`ObjectId`]s, names, poses in [`crate::math`] types,
+//! and ray casts through [`RayScene`]. It knows nothing of LLMs or text.
+//!
+//! Limitations: objects are unions of boxes and cylinders (no meshes); the controller
+//! compensates gravity on the arm's links; the catapult's latch is a rule (button travel past
+//! 60 % releases the arm's spring motor), everything after the release is simulated.
+
+mod convert;
+mod error;
+mod layout;
+pub mod objects;
+mod raycast;
+pub mod robot;
+pub mod spec;
+mod truth;
+mod world;
+
+pub use error::SimError;
+pub use layout::Placement;
+pub use objects::PartKind;
+pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};
+pub use robot::GripperCommand;
+pub use spec::{Color, ObjectKind, ObjectSpec, SceneSpec};
+pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
+pub use world::{ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, TABLE_SEGMENT, World};

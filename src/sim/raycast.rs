@@ -1,0 +1,208 @@
+//! Ray casting into the scene: the only way `sense/` sees the world.
+//!
+//! [`RayScene`] answers rays with a distance, a normal and a segmentation id — never a pose.
+//! [`SceneSnapshot`] is the world's colliders frozen at one instant as world-space primitives;
+//! its pinhole cast culls each primitive to the pixels its box covers, so a frame costs about
+//! one ray-primitive test per pixel and primitive overlapping it.
+
+use parry3d::math::{Pose as PPose, Vector};
+use parry3d::query::Ray as PRay;
+use parry3d::shape::SharedShape;
+
+use super::world::{SegmentId, World};
+use crate::math::Pose;
+
+/// A ray in the world frame; `dir` need not be unit length (distances are in its units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    /// Start point, metres.
+    pub origin: [f32; 3],
+    /// Direction.
+    pub dir: [f32; 3],
+}
+
+/// Where a ray met the scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayHit {
+    /// Distance along the ray, in units of its direction's length.
+    pub dist: f32,
+    /// Unit surface normal at the hit, world frame.
+    pub normal: [f32; 3],
+    /// The segmentation id of what was hit.
+    pub segment: SegmentId,
+}
+
+/// A pinhole camera's rays: OpenCV convention (x right, y down, z forward in the camera frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PinholeRays {
+    /// The camera frame in the world.
+    pub world_from_camera: Pose,
+    /// Focal lengths in pixels.
+    pub fx: f64,
+    /// Focal lengths in pixels.
+    pub fy: f64,
+    /// Principal point in pixels.
+    pub cx: f64,
+    /// Principal point in pixels.
+    pub cy: f64,
+    /// Image width in pixels.
+    pub width: usize,
+    /// Image height in pixels.
+    pub height: usize,
+    /// Nothing farther than this is seen, metres (along the optical axis).
+    pub max_depth: f64,
+}
+
+impl PinholeRays {
+    /// The ray through the centre of pixel (u, v): its direction has unit z in the camera
+    /// frame, so a hit's distance is its depth.
+    pub fn ray(&self, u: usize, v: usize) -> Ray {
+        let d = nalgebra::Vector3::new((u as f64 + 0.5 - self.cx) / self.fx, (v as f64 + 0.5 - self.cy) / self.fy, 1.0);
+        let w = self.world_from_camera.rotation * d;
+        let o = self.world_from_camera.translation.vector;
+        Ray { origin: [o.x as f32, o.y as f32, o.z as f32], dir: [w.x as f32, w.y as f32, w.z as f32] }
+    }
+}
+
+/// Something rays can be cast into.
+pub trait RayScene {
+    /// The nearest hit of `ray` within `max_dist` (in units of the ray's direction).
+    fn cast(&self, ray: &Ray, max_dist: f32) -> Option<RayHit>;
+
+    /// One hit per pixel, row-major, into `out` (length `width * height`). The provided method
+    /// casts pixel by pixel; implementations may cull.
+    fn cast_pinhole(&self, cam: &PinholeRays, out: &mut [Option<RayHit>]) {
+        for v in 0..cam.height {
+            for u in 0..cam.width {
+                out[v * cam.width + u] = self.cast(&cam.ray(u, v), cam.max_depth as f32);
+            }
+        }
+    }
+}
+
+struct Prim {
+    shape: SharedShape,
+    pose: PPose,
+    inv: PPose,
+    aabb: [[f32; 3]; 2],
+    segment: SegmentId,
+}
+
+/// The scene's colliders at one instant, in world space, ready for ray casts.
+pub struct SceneSnapshot {
+    prims: Vec<Prim>,
+}
+
+impl World {
+    /// Freezes the colliders' current poses for rendering.
+    pub fn snapshot(&self) -> SceneSnapshot {
+        let mut prims = Vec::with_capacity(self.physics.colliders.len());
+        for (_, c) in self.physics.colliders.iter() {
+            if c.is_sensor() || c.user_data == 0 {
+                continue;
+            }
+            let pose = *c.position();
+            let b = c.compute_aabb();
+            prims.push(Prim {
+                shape: c.shared_shape().clone(),
+                pose,
+                inv: pose.inverse(),
+                aabb: [[b.mins.x, b.mins.y, b.mins.z], [b.maxs.x, b.maxs.y, b.maxs.z]],
+                segment: SegmentId(c.user_data as u16),
+            });
+        }
+        SceneSnapshot { prims }
+    }
+}
+
+impl SceneSnapshot {
+    fn cast_prim(p: &Prim, origin: Vector, dir: Vector, best: f32) -> Option<(f32, Vector)> {
+        let local = PRay::new(p.inv.transform_point(origin), p.inv.rotation * dir);
+        p.shape.cast_local_ray_and_get_normal(&local, best, true).map(|h| (h.time_of_impact, h.normal))
+    }
+
+    /// The pixel rectangle `[u0, u1) x [v0, v1)` a primitive's box can cover.
+    fn pixel_rect(p: &Prim, cam: &PinholeRays, cam_from_world: &Pose) -> (usize, usize, usize, usize) {
+        let full = (0, cam.width, 0, cam.height);
+        let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..8 {
+            let c = [0, 1, 2].map(|i| p.aabb[(k >> i) & 1][i] as f64);
+            let q = cam_from_world.transform_point(&nalgebra::Point3::new(c[0], c[1], c[2]));
+            if q.z < 1e-3 {
+                return full;
+            }
+            let (u, v) = (cam.fx * q.x / q.z + cam.cx, cam.fy * q.y / q.z + cam.cy);
+            u0 = u0.min(u);
+            u1 = u1.max(u);
+            v0 = v0.min(v);
+            v1 = v1.max(v);
+        }
+        let clamp = |x: f64, hi: usize| x.clamp(0.0, hi as f64) as usize;
+        (clamp(u0.floor(), cam.width), clamp(u1.ceil() + 1.0, cam.width), clamp(v0.floor(), cam.height), clamp(v1.ceil() + 1.0, cam.height))
+    }
+}
+
+impl RayScene for SceneSnapshot {
+    fn cast(&self, ray: &Ray, max_dist: f32) -> Option<RayHit> {
+        let (o, d) = (Vector::from(ray.origin), Vector::from(ray.dir));
+        let mut best: Option<(f32, Vector, usize)> = None;
+        for (i, p) in self.prims.iter().enumerate() {
+            let limit = best.map(|b| b.0).unwrap_or(max_dist);
+            if let Some((t, n)) = Self::cast_prim(p, o, d, limit)
+                && t < limit
+            {
+                best = Some((t, n, i));
+            }
+        }
+        best.map(|(t, n, i)| hit(&self.prims[i], t, n))
+    }
+
+    fn cast_pinhole(&self, cam: &PinholeRays, out: &mut [Option<RayHit>]) {
+        let n = cam.width * cam.height;
+        let mut depth = vec![cam.max_depth as f32; n];
+        let mut who: Vec<(u32, Vector)> = vec![(u32::MAX, Vector::ZERO); n];
+        let cam_from_world = cam.world_from_camera.inverse();
+        let r = cam.world_from_camera.rotation;
+        let o = cam.world_from_camera.translation.vector;
+        let origin = Vector::new(o.x as f32, o.y as f32, o.z as f32);
+        for (pi, p) in self.prims.iter().enumerate() {
+            let (u0, u1, v0, v1) = Self::pixel_rect(p, cam, &cam_from_world);
+            if u0 >= u1 || v0 >= v1 {
+                continue;
+            }
+            let local_origin = p.inv.transform_point(origin);
+            // Pixel directions in the primitive's frame: a base and two steps, so the inner loop
+            // is additions only.
+            let to_local = |v: nalgebra::Vector3<f64>| {
+                let w = r * v;
+                p.inv.rotation * Vector::new(w.x as f32, w.y as f32, w.z as f32)
+            };
+            let du = to_local(nalgebra::Vector3::new(1.0 / cam.fx, 0.0, 0.0));
+            let dv = to_local(nalgebra::Vector3::new(0.0, 1.0 / cam.fy, 0.0));
+            let d00 = to_local(nalgebra::Vector3::new((u0 as f64 + 0.5 - cam.cx) / cam.fx, (v0 as f64 + 0.5 - cam.cy) / cam.fy, 1.0));
+            for v in v0..v1 {
+                let row = d00 + dv * (v - v0) as f32;
+                for u in u0..u1 {
+                    let idx = v * cam.width + u;
+                    let dir = row + du * (u - u0) as f32;
+                    let ray = PRay::new(local_origin, dir);
+                    if let Some(h) = p.shape.cast_local_ray_and_get_normal(&ray, depth[idx], true)
+                        && h.time_of_impact < depth[idx]
+                    {
+                        depth[idx] = h.time_of_impact;
+                        who[idx] = (pi as u32, h.normal);
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            let (pi, nrm) = who[i];
+            out[i] = if pi == u32::MAX { None } else { Some(hit(&self.prims[pi as usize], depth[i], nrm)) };
+        }
+    }
+}
+
+fn hit(p: &Prim, t: f32, local_normal: Vector) -> RayHit {
+    let n = (p.pose.rotation * local_normal).normalize_or_zero();
+    RayHit { dist: t, normal: [n.x, n.y, n.z], segment: p.segment }
+}

@@ -1,0 +1,7 @@
+//! The integration tests: one binary (libtorch links once), one module per room.
+
+mod util;
+
+mod policy;
+mod scenes;
+mod sim;
