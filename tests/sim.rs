@@ -37,7 +37,14 @@ fn gripper_lifts_a_block_by_friction_and_holds_it() {
     let width = w.gripper_width();
     assert!((width - 0.04).abs() < 0.004, "fingers stop on the 4 cm block: width {width}");
     go(&mut w, &arm, [0.5, 0.0, 0.12], 0.0);
+    let rel = |w: &bbsea::sim::World| {
+        let t = w.ground_truth();
+        t.objects[0].pose.translation.vector - t.tcp.translation.vector
+    };
+    let before = rel(&w);
     motion::hold(&mut w, 2.0);
+    let slip = (rel(&w) - before).norm();
+    assert!(slip < 0.002, "the block does not slip in the fingers over 2 s: {slip} m");
     let t = w.ground_truth();
     let block = t.objects[0].pose.translation.vector;
     let tcp = t.tcp.translation.vector;
@@ -61,7 +68,10 @@ fn drawer_opens_when_pulled_by_its_handle() {
     let mut w = world(DRAWER);
     let arm = ArmModel::builtin();
     assert!(w.ground_truth().objects[0].opening_m.unwrap().abs() < 1e-3, "starts closed");
-    let h = node_center(&w, "drawer handle");
+    // Grasp the bar: the handle's part farthest out along the pull direction (-x here).
+    let t = w.ground_truth();
+    let handle = t.nodes.iter().find(|n| n.node == "drawer handle").expect("a handle node").aabb;
+    let h = [handle.min[0] + 0.0075, 0.5 * (handle.min[1] + handle.max[1]), 0.5 * (handle.min[2] + handle.max[2])];
     let yaw = std::f64::consts::FRAC_PI_2;
     go(&mut w, &arm, [h[0], h[1], h[2] + 0.12], yaw);
     go(&mut w, &arm, [h[0], h[1], h[2]], yaw);
@@ -126,3 +136,4 @@ fn same_scene_and_seed_give_bit_identical_states() {
     assert_eq!(a, run(7), "same seed, same bytes");
     assert_ne!(a, run(8), "another seed, another layout");
 }
+

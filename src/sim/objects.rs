@@ -13,6 +13,8 @@ use crate::math::Pose;
 
 /// How far a drawer slides out when fully open, metres.
 pub const DRAWER_TRAVEL_M: f64 = 0.15;
+/// How far the drawer handle's bar stands off the drawer front, metres.
+const HANDLE_STANDOFF_M: f64 = 0.065;
 /// Wall thickness of bowls, bins and the cabinet, metres.
 const WALL_M: f64 = 0.008;
 /// The catapult arm's released angle limit, radians.
@@ -185,22 +187,25 @@ pub fn object_geom(o: &ObjectSpec) -> ObjectGeom {
             for k in 0..n {
                 let a = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
                 let rm = r - 0.5 * WALL_M;
+                // Walls stand on the floor disc, not on the table: one contact manifold for the bowl.
                 let pose = Pose::from_parts(
-                    Translation3::new(rm * a.cos(), rm * a.sin(), 0.0),
+                    Translation3::new(rm * a.cos(), rm * a.sin(), 0.5 * floor),
                     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), a),
                 );
-                c.push(cuboid([WALL_M, seg, sz], pose, b, rgb));
+                c.push(cuboid([WALL_M, seg, sz - floor], pose, b, rgb));
             }
             one(c)
         }
         ObjectKind::Bin => {
             let w = WALL_M;
+            // Walls stand on the bottom plate, so only the plate touches the table.
+            let (wz, wh) = (0.5 * w, sz - w);
             one(vec![
                 cuboid([sx, sy, w], at(0.0, 0.0, -0.5 * sz + 0.5 * w), b, rgb),
-                cuboid([w, sy, sz], at(0.5 * (sx - w), 0.0, 0.0), b, rgb),
-                cuboid([w, sy, sz], at(-0.5 * (sx - w), 0.0, 0.0), b, rgb),
-                cuboid([sx - 2.0 * w, w, sz], at(0.0, 0.5 * (sy - w), 0.0), b, rgb),
-                cuboid([sx - 2.0 * w, w, sz], at(0.0, -0.5 * (sy - w), 0.0), b, rgb),
+                cuboid([w, sy, wh], at(0.5 * (sx - w), 0.0, wz), b, rgb),
+                cuboid([w, sy, wh], at(-0.5 * (sx - w), 0.0, wz), b, rgb),
+                cuboid([sx - 2.0 * w, w, wh], at(0.0, 0.5 * (sy - w), wz), b, rgb),
+                cuboid([sx - 2.0 * w, w, wh], at(0.0, -0.5 * (sy - w), wz), b, rgb),
             ])
         }
         ObjectKind::AirplaneToy => {
@@ -260,11 +265,13 @@ fn drawer_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
         cuboid([w, sy - 0.004, sz - 0.004], at(-0.5 * cx - 0.5 * w, 0.0, 0.0), t, front),
     ];
     let grey = Color::Gray.rgb();
-    let hx = -0.5 * cx - w - 0.045;
+    // The bar stands off the front by more than an open finger's reach, so an open gripper
+    // fits around it.
+    let hx = -0.5 * cx - w - HANDLE_STANDOFF_M;
     let hz = 0.25 * sz;
     tray.push(cuboid([0.015, 0.11, 0.015], at(hx, 0.0, hz), PartKind::Handle, grey));
     for py in [-0.045, 0.045] {
-        tray.push(cuboid([0.045, 0.012, 0.012], at(hx + 0.0225, py, hz), PartKind::Handle, grey));
+        tray.push(cuboid([HANDLE_STANDOFF_M, 0.012, 0.012], at(hx + 0.5 * HANDLE_STANDOFF_M, py, hz), PartKind::Handle, grey));
     }
     let tray = BodyGeom { fixed: false, mass: 0.4, pose: at(0.5 * w - 0.002 - 0.0, 0.0, 0.0), colliders: tray };
     ObjectGeom {
@@ -323,7 +330,7 @@ fn catapult_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3], _mass: f64) -> ObjectGeo
 /// space a drawer needs to open.
 pub fn local_footprint(kind: ObjectKind, [sx, sy, _]: [f64; 3]) -> ([f64; 2], [f64; 2]) {
     match kind {
-        ObjectKind::Drawer => ([-0.5 * sx - DRAWER_TRAVEL_M - 0.07, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
+        ObjectKind::Drawer => ([-0.5 * sx - DRAWER_TRAVEL_M - HANDLE_STANDOFF_M - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
         _ => ([-0.5 * sx, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
     }
 }

@@ -15,7 +15,9 @@ use crate::math::{Pose, Vec3};
 /// Physics step, seconds.
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
 /// Solver iterations per step (enough to hold a grasp at this step).
-const SOLVER_ITERATIONS: usize = 4;
+const SOLVER_ITERATIONS: usize = 2;
+/// Speculative contact distance, metres.
+const PREDICTION_M: f32 = 0.005;
 /// Friction of the table top and of objects.
 const TABLE_FRICTION: f32 = 0.6;
 const OBJECT_FRICTION: f32 = 0.8;
@@ -128,6 +130,9 @@ impl World {
         let scale = (1.0 / 60.0) / PHYSICS_DT as f32;
         physics.integration_parameters.contact_softness.natural_frequency *= scale;
         physics.integration_parameters.static_contact_softness.natural_frequency *= scale;
+        // Speculative contacts need only cover one step's travel: 5 mm is 1.2 m/s at 240 Hz
+        // (rapier's 2 cm default made every nearby part a contact and halved the step rate).
+        physics.integration_parameters.normalized_prediction_distance = PREDICTION_M;
 
         let mut segments = vec![
             SegmentLabel { id: TABLE_SEGMENT, class: SegmentClass::Table, node: String::new(), rgb: TABLE_RGB },
@@ -307,6 +312,41 @@ impl World {
         self.steps as f64 * PHYSICS_DT
     }
 
+    /// Allows or forbids bodies at rest to sleep. Sleeping is on by default (resting objects
+    /// cost nothing); benchmarks turn it off to measure the worst case.
+    pub fn set_sleeping(&mut self, allowed: bool) {
+        for (_, rb) in self.physics.bodies.iter_mut() {
+            if rb.is_fixed() {
+                continue;
+            }
+            *rb.activation_mut() = if allowed { RigidBodyActivation::active() } else { RigidBodyActivation::cannot_sleep() };
+            rb.wake_up(true);
+        }
+    }
+
+    /// One line per collider pair in contact, naming their segments and the contact count:
+    /// for diagnosing slow or jittery scenes.
+    pub fn contact_report(&self) -> Vec<String> {
+        let name = |h: ColliderHandle| {
+            let id = self.physics.colliders.get(h).map(|c| c.user_data as u16).unwrap_or(0);
+            self.segments.iter().find(|s| s.id.0 == id).map(|s| format!("{}#{id}({:?})", s.node, s.class)).unwrap_or_default()
+        };
+        self.physics
+            .narrow_phase
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .map(|p| {
+                let n: Vec<String> = p.manifolds().iter().flat_map(|m| m.points.iter().map(|q| format!("{:.4}", q.dist))).collect();
+                format!("{} <-> {}: {n:?}", name(p.collider1), name(p.collider2))
+            })
+            .collect()
+    }
+
+    /// How many rigid bodies the world holds (arm links included).
+    pub fn body_count(&self) -> usize {
+        self.physics.bodies.len()
+    }
+
     /// The segmentation's label table.
     pub fn segments(&self) -> &[SegmentLabel] {
         &self.segments
@@ -419,7 +459,9 @@ fn insert_joint(
             let mut joint = PrismaticJointBuilder::new(vec(axis).normalize())
                 .local_anchor1(vec([rest.x, rest.y, rest.z]))
                 .local_anchor2(Vector::ZERO)
-                .limits([limits[0] as f32, limits[1] as f32]);
+                .limits([limits[0] as f32, limits[1] as f32])
+                // The joint keeps the parts apart; their contacts would only cost time.
+                .contacts_enabled(false);
             joint = if kind == ObjectKind::Drawer {
                 joint.motor_velocity(0.0, 1.0).motor_max_force(DRAWER_FRICTION_N).motor_model(MotorModel::ForceBased)
             } else {
@@ -434,6 +476,7 @@ fn insert_joint(
                 .local_anchor1(vec([anchor[0] - b1.x, anchor[1] - b1.y, anchor[2] - b1.z]))
                 .local_anchor2(Vector::ZERO)
                 .limits([limits[0] as f32, limits[1] as f32])
+                .contacts_enabled(false)
                 // The latch: held at 0 until the button releases it.
                 .motor_position(0.0, 1.0e4, 100.0)
                 .motor_model(MotorModel::AccelerationBased);
