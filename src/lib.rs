@@ -4,6 +4,8 @@
 
 pub mod act;
 pub mod commands;
+pub mod graph;
 pub mod math;
 pub mod policy;
+pub mod sense;
 pub mod sim;

@@ -4,4 +4,5 @@ mod util;
 
 mod policy;
 mod scenes;
+mod sense;
 mod sim;

@@ -3,8 +3,11 @@
 
 pub mod exit;
 mod doctor;
+mod graph;
+mod render;
 mod run;
 mod scene;
+mod sensing;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -33,6 +36,10 @@ pub enum Command {
     Run(run::RunArgs),
     /// Check, print or list scene files.
     Scene(scene::SceneArgs),
+    /// Render both cameras to PNGs (RGB, depth, segmentation).
+    Render(render::RenderArgs),
+    /// Print the scene graph the brain reads.
+    Graph(graph::GraphArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -43,6 +50,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(a) => run::run(&a),
         Command::Scene(a) => scene::run(&a),
+        Command::Render(a) => render::run(&a),
+        Command::Graph(a) => graph::run(&a),
         Command::Doctor => doctor::run(),
     }
 }

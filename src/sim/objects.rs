@@ -313,8 +313,8 @@ fn catapult_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3], _mass: f64) -> ObjectGeo
     let button = BodyGeom {
         fixed: false,
         mass: 0.02,
-        // Raised by its travel so that pressing it does not meet the base plate first.
-        pose: at(-0.5 * sx + 0.5 * bs + 0.006, 0.0, -0.5 * sz + plate + BUTTON_TRAVEL_M + 0.001 + 0.5 * bs),
+        // Seated on the plate; pressed, it sinks into it (the joint disables their contacts).
+        pose: at(-0.5 * sx + 0.5 * bs + 0.006, 0.0, -0.5 * sz + plate + 0.5 * bs),
         colliders: vec![cuboid([bs, bs, bs], Pose::identity(), PartKind::Button, Color::Red.rgb())],
     };
     ObjectGeom {

@@ -80,8 +80,58 @@ pub trait RayScene {
     }
 }
 
+/// A primitive's shape; cylinders are cast analytically (parry casts them by GJK, which
+/// profiling showed to be half the render time).
+enum PrimShape {
+    /// Along local y, as rapier's cylinders are.
+    Cylinder { half_height: f32, radius: f32 },
+    Other(SharedShape),
+}
+
+impl PrimShape {
+    /// The first hit of a local-frame ray within `max_t`: (t, local normal).
+    fn cast(&self, ray: &PRay, max_t: f32) -> Option<(f32, Vector)> {
+        match self {
+            PrimShape::Other(s) => s.cast_local_ray_and_get_normal(ray, max_t, true).map(|h| (h.time_of_impact, h.normal)),
+            PrimShape::Cylinder { half_height: h, radius: r } => cast_cylinder(ray, *h, *r, max_t),
+        }
+    }
+}
+
+/// Ray against a solid y-axis cylinder: the side, then the two caps; the nearest hit wins.
+fn cast_cylinder(ray: &PRay, h: f32, r: f32, max_t: f32) -> Option<(f32, Vector)> {
+    let (o, d) = (ray.origin, ray.dir);
+    let mut best: Option<(f32, Vector)> = None;
+    let a = d.x * d.x + d.z * d.z;
+    if a > 1e-12 {
+        let b = o.x * d.x + o.z * d.z;
+        let c = o.x * o.x + o.z * o.z - r * r;
+        let disc = b * b - a * c;
+        if disc >= 0.0 {
+            let t = (-b - disc.sqrt()) / a;
+            if t >= 0.0 && t < max_t && (o.y + t * d.y).abs() <= h {
+                let p = o + d * t;
+                best = Some((t, Vector::new(p.x / r, 0.0, p.z / r)));
+            }
+        }
+    }
+    if d.y.abs() > 1e-12 {
+        for (cap, ny) in [(h, 1.0), (-h, -1.0)] {
+            let t = (cap - o.y) / d.y;
+            let limit = best.map(|b| b.0).unwrap_or(max_t);
+            if t >= 0.0 && t < limit {
+                let p = o + d * t;
+                if p.x * p.x + p.z * p.z <= r * r {
+                    best = Some((t, Vector::new(0.0, ny, 0.0)));
+                }
+            }
+        }
+    }
+    best
+}
+
 struct Prim {
-    shape: SharedShape,
+    shape: PrimShape,
     pose: PPose,
     inv: PPose,
     aabb: [[f32; 3]; 2],
@@ -103,8 +153,12 @@ impl World {
             }
             let pose = *c.position();
             let b = c.compute_aabb();
+            let shape = match c.shape().as_cylinder() {
+                Some(cy) => PrimShape::Cylinder { half_height: cy.half_height, radius: cy.radius },
+                None => PrimShape::Other(c.shared_shape().clone()),
+            };
             prims.push(Prim {
-                shape: c.shared_shape().clone(),
+                shape,
                 pose,
                 inv: pose.inverse(),
                 aabb: [[b.mins.x, b.mins.y, b.mins.z], [b.maxs.x, b.maxs.y, b.maxs.z]],
@@ -118,7 +172,7 @@ impl World {
 impl SceneSnapshot {
     fn cast_prim(p: &Prim, origin: Vector, dir: Vector, best: f32) -> Option<(f32, Vector)> {
         let local = PRay::new(p.inv.transform_point(origin), p.inv.rotation * dir);
-        p.shape.cast_local_ray_and_get_normal(&local, best, true).map(|h| (h.time_of_impact, h.normal))
+        p.shape.cast(&local, best)
     }
 
     /// The pixel rectangle `[u0, u1) x [v0, v1)` a primitive's box can cover.
@@ -186,11 +240,11 @@ impl RayScene for SceneSnapshot {
                     let idx = v * cam.width + u;
                     let dir = row + du * (u - u0) as f32;
                     let ray = PRay::new(local_origin, dir);
-                    if let Some(h) = p.shape.cast_local_ray_and_get_normal(&ray, depth[idx], true)
-                        && h.time_of_impact < depth[idx]
+                    if let Some((t, normal)) = p.shape.cast(&ray, depth[idx])
+                        && t < depth[idx]
                     {
-                        depth[idx] = h.time_of_impact;
-                        who[idx] = (pi as u32, h.normal);
+                        depth[idx] = t;
+                        who[idx] = (pi as u32, normal);
                     }
                 }
             }
@@ -205,4 +259,45 @@ impl RayScene for SceneSnapshot {
 fn hit(p: &Prim, t: f32, local_normal: Vector) -> RayHit {
     let n = (p.pose.rotation * local_normal).normalize_or_zero();
     RayHit { dist: t, normal: [n.x, n.y, n.z], segment: p.segment }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Checks the analytic cylinder geometrically: a hit lies on the surface and the ray is
+    /// outside before it; a miss never enters.
+    #[test]
+    fn analytic_cylinder_hits_the_surface_first() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let (h, r) = (0.07f32, 0.04f32);
+        let inside = |p: Vector| p.x * p.x + p.z * p.z < r * r * 0.999 && p.y.abs() < h * 0.999;
+        let mut hits = 0;
+        for _ in 0..5_000 {
+            let o = Vector::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3));
+            if o.x * o.x + o.z * o.z <= r * r && o.y.abs() <= h {
+                continue;
+            }
+            let target = Vector::new(rng.random_range(-0.05..0.05), rng.random_range(-0.09..0.09), rng.random_range(-0.05..0.05));
+            let ray = PRay::new(o, target - o);
+            let end = match cast_cylinder(&ray, h, r, 10.0) {
+                Some((t, n)) => {
+                    hits += 1;
+                    let p = ray.point_at(t);
+                    let on_side = ((p.x * p.x + p.z * p.z).sqrt() - r).abs() < 1e-4 && p.y.abs() <= h + 1e-4;
+                    let on_cap = (p.y.abs() - h).abs() < 1e-4 && p.x * p.x + p.z * p.z <= r * r + 1e-4;
+                    assert!(on_side || on_cap, "hit {p:?} is on the surface");
+                    assert!((n.length() - 1.0).abs() < 1e-3, "unit normal {n:?}");
+                    t
+                }
+                None => 3.0,
+            };
+            for k in 0..400 {
+                let q = ray.point_at(end * k as f32 / 400.0);
+                assert!(!inside(q), "the ray is outside before its first hit: {q:?} at {k}/400 of {end}");
+            }
+        }
+        assert!(hits > 1_000, "many rays aim at the cylinder: {hits}");
+    }
 }

@@ -28,8 +28,9 @@ pub const GRIPPER_LINK: &str = "gripper_link";
 pub const TCP_OFFSET_M: f64 = 0.10;
 /// A finger's travel: each finger's joint value when the gripper is fully open, metres.
 pub const FINGER_OPEN_M: f64 = 0.0425;
-/// The home configuration: gripper pointing down, 0.42 m above the table at x = 0.35.
-pub const HOME: [f64; 6] = [0.0, -1.9, 1.9, -1.570_796_326_794_896_6, -1.570_796_326_794_896_6, 0.0];
+/// The home configuration: gripper pointing down, 0.42 m above the table at x = 0.22, clear of
+/// the top camera's view of the workspace.
+pub const HOME: [f64; 6] = [0.0, -2.2, 1.9, -1.2708, -1.570_796_326_794_896_6, 0.0];
 
 /// Joint-space gains of the arm motors (acceleration-based: 1/s² and 1/s).
 const ARM_STIFFNESS: f32 = 6000.0;
@@ -57,8 +58,6 @@ pub(crate) struct ArmHandles {
     pub joints: [MultibodyJointHandle; 6],
     pub fingers: [MultibodyJointHandle; 2],
     pub gripper: RigidBodyHandle,
-    /// Every link body with its URDF link name, in file order.
-    pub links: Vec<(String, RigidBodyHandle)>,
 }
 
 /// The arm's motor targets.
@@ -138,7 +137,7 @@ pub(crate) fn insert_arm(
     {
         mb.add_dof_coupling(MultibodyDofCoupling { link1: l, dof1: 0, axis1: 0, link2: r, dof2: 0, axis2: 0, coeff: 1.0, offset: 0.0 });
     }
-    let arm = ArmHandles { joints, fingers, gripper, links };
+    let arm = ArmHandles { joints, fingers, gripper };
     set_configuration(world, &arm, home, FINGER_OPEN_M);
     apply_targets(world, &arm, &ArmTargets { q: *home, qd: [0.0; 6], gripper: GripperCommand::Open });
     Ok(arm)

@@ -73,9 +73,7 @@ pub(crate) struct ObjectEntry {
     pub name: String,
     pub kind: ObjectKind,
     pub bodies: Vec<RigidBodyHandle>,
-    pub joints: Vec<ImpulseJointHandle>,
     pub geom: ObjectGeom,
-    pub placement: Placement,
 }
 
 struct CatapultLatch {
@@ -203,7 +201,7 @@ impl World {
                 }
                 catapults.push(latch);
             }
-            objects_out.push(ObjectEntry { id, name, kind: o.kind, bodies, joints, geom, placement: *p });
+            objects_out.push(ObjectEntry { id, name, kind: o.kind, bodies, geom });
         }
         let targets = ArmTargets { q: spec.robot.home, qd: [0.0; 6], gripper: GripperCommand::Open };
         Ok(World {

@@ -1,0 +1,38 @@
+//! What `render` and `graph` share: a scene settled and seen by the two cameras.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::sense::{Camera, Frame, Observation, observe};
+use crate::sim::World;
+
+/// The scene, seed and camera resolution of a sensing command.
+#[derive(Debug, Args)]
+pub struct SenseArgs {
+    /// The scene file (the built-in default if absent).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// The reset seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Image width of both cameras, pixels.
+    #[arg(long, default_value_t = 320)]
+    pub width: usize,
+    /// Image height of both cameras, pixels.
+    #[arg(long, default_value_t = 240)]
+    pub height: usize,
+}
+
+/// Seconds a freshly reset scene is stepped before it is sensed.
+pub const SETTLE_S: f64 = 0.5;
+
+/// Loads, resets, settles and senses the scene.
+pub fn sense(a: &SenseArgs) -> anyhow::Result<(World, Vec<Frame>, Observation)> {
+    anyhow::ensure!(a.width >= 8 && a.height >= 8 && a.width <= 4096 && a.height <= 4096, "--width and --height must be in 8..=4096");
+    let spec = super::load_scene(a.scene.as_deref())?;
+    let mut world = World::load(&spec, a.seed)?;
+    world.run_for(SETTLE_S);
+    let (frames, obs) = observe(&world.snapshot(), &Camera::pair(a.width, a.height), world.segments());
+    Ok((world, frames, obs))
+}

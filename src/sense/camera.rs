@@ -1,0 +1,88 @@
+//! Pinhole cameras: where they are and what they see. The paper's two: `front` (facing the
+//! robot across the table) and `top` (looking straight down on the whole table).
+
+use nalgebra::{Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::math::Pose;
+use crate::sim::PinholeRays;
+
+/// A pinhole camera (OpenCV frame: x right, y down, z forward).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Camera {
+    /// Its name in file names and messages (`front`, `top`, `wrist`).
+    pub name: String,
+    /// Image width, pixels.
+    pub width: usize,
+    /// Image height, pixels.
+    pub height: usize,
+    /// Vertical field of view, degrees.
+    pub fov_y_deg: f64,
+    /// The camera frame in the world.
+    pub world_from_camera: Pose,
+    /// Nothing farther than this is seen, metres.
+    pub max_depth: f64,
+}
+
+/// A camera frame at `eye` looking at `target`, with world +z as up.
+pub fn look_at(eye: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Pose {
+    let e = Vector3::from(eye);
+    let z = (Vector3::from(target) - e).normalize();
+    let x = z.cross(&Vector3::from(up)).normalize();
+    let y = z.cross(&x);
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Pose::from_parts(Translation3::from(e), UnitQuaternion::from_rotation_matrix(&r))
+}
+
+impl Camera {
+    /// The front camera: across the table from the robot, looking back at it and down at the
+    /// table; +y is to the right of its image.
+    pub fn front(width: usize, height: usize) -> Camera {
+        Camera {
+            name: "front".into(),
+            width,
+            height,
+            fov_y_deg: 45.0,
+            world_from_camera: look_at([1.55, 0.0, 0.62], [0.40, 0.0, 0.02], [0.0, 0.0, 1.0]),
+            max_depth: 4.0,
+        }
+    }
+
+    /// The top camera: 1.5 m above the table's middle, looking straight down; +y is to the
+    /// right of its image and the robot at its top.
+    pub fn top(width: usize, height: usize) -> Camera {
+        Camera {
+            name: "top".into(),
+            width,
+            height,
+            fov_y_deg: 34.0,
+            world_from_camera: look_at([0.47, 0.0, 1.5], [0.47, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            max_depth: 4.0,
+        }
+    }
+
+    /// The paper's two cameras at one resolution.
+    pub fn pair(width: usize, height: usize) -> Vec<Camera> {
+        vec![Camera::front(width, height), Camera::top(width, height)]
+    }
+
+    /// Focal length in pixels (square pixels).
+    pub fn focal_px(&self) -> f64 {
+        0.5 * self.height as f64 / (0.5 * self.fov_y_deg.to_radians()).tan()
+    }
+
+    /// The rays the renderer casts for this camera.
+    pub fn rays(&self) -> PinholeRays {
+        let f = self.focal_px();
+        PinholeRays {
+            world_from_camera: self.world_from_camera,
+            fx: f,
+            fy: f,
+            cx: 0.5 * self.width as f64,
+            cy: 0.5 * self.height as f64,
+            width: self.width,
+            height: self.height,
+            max_depth: self.max_depth,
+        }
+    }
+}

@@ -1,0 +1,156 @@
+//! The senses and the scene graph against ground truth.
+
+use bbsea::graph::{Detail, Edge, Node, Relation, SceneGraph, build_graph};
+use bbsea::math::Aabb;
+use bbsea::sense::{Camera, Observation, observe};
+use bbsea::sim::{ObjectId, ObjectKind, World};
+
+use crate::util::{repo, world};
+
+fn sensed(w: &World) -> Observation {
+    observe(&w.snapshot(), &Camera::pair(320, 240), w.segments()).1
+}
+
+fn settled(json: &str) -> World {
+    let mut w = world(json);
+    w.run_for(0.5);
+    w
+}
+
+#[test]
+fn sensed_boxes_match_ground_truth_on_every_shipped_scene() {
+    let mut checked = 0;
+    let (mut worst_c, mut worst_e) = (0.0f64, 0.0f64);
+    for entry in std::fs::read_dir(repo().join("scenes")).expect("scenes/") {
+        let path = entry.expect("entry").path();
+        let spec = bbsea::sim::SceneSpec::from_file(&path).expect("parses");
+        for seed in 0..2 {
+            let mut w = World::load(&spec, seed).expect("loads");
+            w.run_for(0.5);
+            let graph = build_graph(&sensed(&w));
+            let truth = w.ground_truth();
+            for t in &truth.nodes {
+                // Nodes are numbered when names repeat; match by object and base name.
+                let Some(n) = graph.nodes.iter().find(|n| n.object == t.object && n.name.starts_with(&t.node)) else {
+                    panic!("{} seed {seed}: {} was not seen", path.display(), t.node);
+                };
+                let (c, e) = (t.aabb.center(), t.aabb.extents());
+                let (sc, se) = (n.bbox.center(), n.bbox.extents());
+                for k in 0..3 {
+                    worst_c = worst_c.max((c[k] - sc[k]).abs());
+                    worst_e = worst_e.max((e[k] - se[k]).abs());
+                    assert!((c[k] - sc[k]).abs() < 0.01, "{} seed {seed}: {} centre axis {k}: truth {:.4} sensed {:.4}", path.display(), n.name, c[k], sc[k]);
+                    assert!((e[k] - se[k]).abs() < 0.015, "{} seed {seed}: {} extent axis {k}: truth {:.4} sensed {:.4}", path.display(), n.name, e[k], se[k]);
+                }
+                checked += 1;
+            }
+        }
+    }
+    println!("{checked} nodes: worst centre error {:.1} mm, worst extent error {:.1} mm", worst_c * 1e3, worst_e * 1e3);
+    assert!(checked > 100, "checked {checked} nodes");
+}
+
+fn state_of(w: &World, name: &str) -> Option<String> {
+    build_graph(&sensed(w)).node(name).and_then(|n| n.state.clone())
+}
+
+#[test]
+fn drawer_open_and_closed_are_sensed() {
+    let closed = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
+    assert_eq!(state_of(&closed, "drawer").as_deref(), Some("closed"));
+    let open = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.7 } } ] }"#);
+    assert_eq!(state_of(&open, "drawer").as_deref(), Some("open"));
+    let turned = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, -0.1], "yaw_deg": 30, "state": { "opening": 0.7 } } ] }"#);
+    assert_eq!(state_of(&turned, "drawer").as_deref(), Some("open"), "the pull axis is estimated, not assumed");
+}
+
+#[test]
+fn catapult_triggered_and_not_are_sensed() {
+    let latched = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0] } ] }"#);
+    assert_eq!(state_of(&latched, "catapult").as_deref(), Some("not triggered"));
+    let fired = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0], "state": { "triggered": true } } ] }"#);
+    assert_eq!(state_of(&fired, "catapult").as_deref(), Some("triggered"));
+}
+
+fn graph_of(json: &str) -> SceneGraph {
+    build_graph(&sensed(&settled(json)))
+}
+
+#[test]
+fn block_in_the_bowl_is_inside() {
+    let g = graph_of(r#"{ "name": "r", "objects": [
+        { "kind": "bowl", "color": "white", "position": [0.5, 0.0] },
+        { "kind": "block", "color": "red", "position": [0.5, 0.01], "on": "bowl" } ] }"#);
+    assert!(g.has_edge("red block", Relation::Inside, "bowl"), "{}", g.to_text(Detail::Full));
+    assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
+}
+
+#[test]
+fn block_on_a_block_is_on_top_of() {
+    let g = graph_of(r#"{ "name": "r", "objects": [
+        { "kind": "block", "color": "blue", "position": [0.5, 0.0] },
+        { "kind": "block", "color": "red", "position": [0.5, 0.0], "on": "blue block" } ] }"#);
+    assert!(g.has_edge("red block", Relation::OnTopOf, "blue block"), "{}", g.to_text(Detail::Full));
+    assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
+}
+
+#[test]
+fn block_in_the_open_drawer_is_inside() {
+    let g = graph_of(r#"{ "name": "r", "objects": [
+        { "kind": "drawer", "color": "brown", "position": [0.68, 0.0], "state": { "opening": 1.0 } },
+        { "kind": "block", "color": "green", "position": [0.52, 0.0], "on": "drawer" } ] }"#);
+    assert!(g.has_edge("green block", Relation::Inside, "drawer"), "{}", g.to_text(Detail::Full));
+    assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
+}
+
+#[test]
+fn objects_apart_have_no_edge() {
+    let g = graph_of(r#"{ "name": "r", "objects": [
+        { "kind": "bowl", "color": "white", "position": [0.5, -0.2] },
+        { "kind": "block", "color": "red", "position": [0.5, 0.0] },
+        { "kind": "block", "color": "red", "position": [0.45, 0.2] },
+        { "kind": "plate", "color": "yellow", "position": [0.65, 0.2] } ] }"#);
+    assert!(g.edges.is_empty(), "{}", g.to_text(Detail::Full));
+    assert!(g.node("red block 1").is_some() && g.node("red block 2").is_some(), "instances are numbered");
+}
+
+fn node(name: &str, state: Option<&str>, min: [f64; 3], max: [f64; 3]) -> Node {
+    let bbox = Aabb { min, max };
+    Node { name: name.into(), object: ObjectId(0), kind: ObjectKind::Block, is_part: false, state: state.map(String::from), position: bbox.center(), bbox, points: vec![] }
+}
+
+#[test]
+fn text_is_the_papers_format_byte_for_byte() {
+    let g = SceneGraph {
+        nodes: vec![
+            node("red block", None, [0.37, -0.23, 0.05], [0.43, -0.17, 0.11]),
+            node("blue block", None, [0.37, -0.23, 0.0], [0.43, -0.17, 0.05]),
+            node("drawer", Some("closed"), [0.05, -0.55, 0.05], [0.35, -0.25, 0.31]),
+            node("drawer handle", None, [0.22, -0.38, 0.17], [0.28, -0.32, 0.19]),
+        ],
+        edges: vec![Edge { from: 0, relation: Relation::OnTopOf, to: 1 }],
+    };
+    let full = "  [Nodes]:\n\
+\x20   - red block -- position: [0.40, -0.20, 0.08], x_range: [0.37, 0.43], y_range: [-0.23, -0.17], z_range: [0.05, 0.11]\n\
+\x20   - blue block -- position: [0.40, -0.20, 0.03], x_range: [0.37, 0.43], y_range: [-0.23, -0.17], z_range: [0.00, 0.05]\n\
+\x20   - drawer (closed) -- position: [0.20, -0.40, 0.18], x_range: [0.05, 0.35], y_range: [-0.55, -0.25], z_range: [0.05, 0.31]\n\
+\x20   - drawer handle -- position: [0.25, -0.35, 0.18], x_range: [0.22, 0.28], y_range: [-0.38, -0.32], z_range: [0.17, 0.19]\n\
+\x20 [Edges]:\n\
+\x20   - red block -> on top of -> blue block\n";
+    assert_eq!(g.to_text(Detail::Full), full);
+    let no_bbox = "  [Nodes]:\n    - red block -- position: [0.40, -0.20, 0.08]\n    - blue block -- position: [0.40, -0.20, 0.03]\n    - drawer (closed) -- position: [0.20, -0.40, 0.18]\n    - drawer handle -- position: [0.25, -0.35, 0.18]\n  [Edges]:\n    - red block -> on top of -> blue block\n";
+    assert_eq!(g.to_text(Detail::NoBbox), no_bbox);
+    let bare = "  [Nodes]:\n    - red block\n    - blue block\n    - drawer (closed)\n    - drawer handle\n  [Edges]:\n    - red block -> on top of -> blue block\n";
+    assert_eq!(g.to_text(Detail::NoBboxPosition), bare);
+}
+
+#[test]
+fn rendering_is_deterministic_to_the_byte() {
+    let render = || {
+        let mut w = World::load(&bbsea::sim::SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap(), 3).unwrap();
+        w.run_for(0.5);
+        let (frames, _) = observe(&w.snapshot(), &Camera::pair(160, 120), w.segments());
+        frames.into_iter().map(|f| (f.rgb, f.depth.iter().flat_map(|d| d.to_le_bytes()).collect::<Vec<u8>>(), f.segmentation)).collect::<Vec<_>>()
+    };
+    assert!(render() == render(), "same scene and seed, same bytes");
+}
