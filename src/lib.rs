@@ -3,6 +3,7 @@
 #![warn(missing_docs)]
 
 pub mod act;
+pub mod brain;
 pub mod commands;
 pub mod graph;
 pub mod math;

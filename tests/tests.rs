@@ -1,7 +1,9 @@
 //! The integration tests: one binary (libtorch links once), one module per room.
 
+mod fake_llm;
 mod util;
 
+mod brain;
 mod policy;
 mod scenes;
 mod sense;

@@ -2,8 +2,11 @@
 //! parse flags, read the environment, own progress bars and print; the library does the work.
 
 pub mod exit;
+mod decompose;
 mod doctor;
 mod graph;
+mod llm_args;
+mod propose;
 mod render;
 mod run;
 mod scene;
@@ -40,6 +43,10 @@ pub enum Command {
     Render(render::RenderArgs),
     /// Print the scene graph the brain reads.
     Graph(graph::GraphArgs),
+    /// Sense a scene and ask the brain for tasks; write a task file.
+    Propose(propose::ProposeArgs),
+    /// Sense a scene and print the brain's plan for one task.
+    Decompose(decompose::DecomposeArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -52,6 +59,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Scene(a) => scene::run(&a),
         Command::Render(a) => render::run(&a),
         Command::Graph(a) => graph::run(&a),
+        Command::Propose(a) => propose::run(&a),
+        Command::Decompose(a) => decompose::run(&a),
         Command::Doctor => doctor::run(),
     }
 }

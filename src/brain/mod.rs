@@ -1,0 +1,191 @@
+//! The brain: proposes tasks that fit a scene graph, decomposes a task into primitive calls, and
+//! judges success from the scene graphs before and after — each a prompt of the paper and a
+//! parser, over one of four backends (`scripted`, `openai`, `record`, `replay`).
+//!
+//! Knows no rapier type; it reads scene graphs. Async stays here: `commands/` owns the runtime.
+//! Identical requests within one [`Brain`] are answered once.
+
+pub mod llm;
+pub mod parse;
+pub mod primitive;
+pub mod prompts;
+pub mod scripted;
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use serde::{Deserialize, Serialize};
+
+pub use llm::openai::{ApiKey, OpenAiClient, OpenAiConfig};
+pub use llm::replay::Cassette;
+pub use llm::{ChatRequest, LlmError, Stage};
+pub use parse::{Answer, Plan, PlanError, Step, TaskList, Verdict};
+pub use primitive::PrimitiveCall;
+pub use prompts::Prompts;
+
+use crate::graph::{Detail, SceneGraph};
+
+/// The one error type of `brain/`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BrainError {
+    /// The backend gave no answer.
+    #[error(transparent)]
+    Llm(#[from] LlmError),
+    /// A prompts directory is incomplete.
+    #[error("prompt file {}: {message}", path.display())]
+    Prompts {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+}
+
+/// Where answers come from.
+#[derive(Debug)]
+pub enum Backend {
+    /// The rule-based stand-in (offline, no key): the default.
+    Scripted,
+    /// A live OpenAI-compatible server.
+    OpenAi(OpenAiClient),
+    /// A live server, with every exchange written to (and reused from) a cassette.
+    Record(OpenAiClient, Cassette),
+    /// Answers from a cassette only; a miss is an error.
+    Replay(Cassette),
+}
+
+impl Backend {
+    /// The backend's name in reports.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::Scripted => "scripted",
+            Backend::OpenAi(_) => "openai",
+            Backend::Record(..) => "record",
+            Backend::Replay(_) => "replay",
+        }
+    }
+}
+
+/// Settings of a brain.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BrainConfig {
+    /// The model name sent to the server (and part of every recording's key).
+    pub model: String,
+    /// Sampling temperature (the paper: 0.2).
+    pub temperature: f64,
+    /// Longest answer, tokens.
+    pub max_tokens: Option<u32>,
+    /// How much of the graph the prompts carry (paper Table 1's ablations).
+    pub detail: Detail,
+}
+
+impl Default for BrainConfig {
+    fn default() -> Self {
+        BrainConfig { model: "scripted".into(), temperature: 0.2, max_tokens: Some(1024), detail: Detail::Full }
+    }
+}
+
+/// A proposal: the tasks read from the answer, and the answer.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Proposal {
+    /// Accepted and rejected tasks.
+    pub tasks: TaskList,
+    /// The model's answer, as sent.
+    pub raw: String,
+}
+
+/// A decomposition: the plan (or why there is none), and the answer.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Decomposition {
+    /// The plan, or why the answer gave none.
+    pub plan: Result<Plan, PlanError>,
+    /// The model's answer, as sent.
+    pub raw: String,
+}
+
+/// The brain of one run.
+#[derive(Debug)]
+pub struct Brain {
+    backend: Backend,
+    prompts: Prompts,
+    config: BrainConfig,
+    answered: Mutex<HashMap<String, String>>,
+}
+
+impl Brain {
+    /// A brain over a backend with the paper's prompts.
+    pub fn new(backend: Backend, config: BrainConfig) -> Brain {
+        Brain::with_prompts(backend, config, Prompts::default())
+    }
+
+    /// A brain with other base prompts.
+    pub fn with_prompts(backend: Backend, config: BrainConfig, prompts: Prompts) -> Brain {
+        Brain { backend, prompts, config, answered: Mutex::new(HashMap::new()) }
+    }
+
+    /// The backend's name.
+    pub fn backend_name(&self) -> &'static str {
+        self.backend.name()
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &BrainConfig {
+        &self.config
+    }
+
+    /// The base prompts.
+    pub fn prompts(&self) -> &Prompts {
+        &self.prompts
+    }
+
+    async fn ask(&self, stage: Stage, prompt: String) -> Result<String, BrainError> {
+        let c = &self.config;
+        let req = ChatRequest::user(stage, &c.model, prompt, c.temperature, c.max_tokens);
+        let key = format!("{}-{}", stage.name(), req.key());
+        if let Some(a) = self.answered.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok(a);
+        }
+        let answer = match &self.backend {
+            Backend::Scripted => scripted::answer(&req),
+            Backend::OpenAi(client) => client.chat(&req).await?,
+            Backend::Record(client, cassette) => match cassette.get(&req)? {
+                Some(a) => a,
+                None => {
+                    let a = client.chat(&req).await?;
+                    cassette.put(&req, &a)?;
+                    a
+                }
+            },
+            Backend::Replay(cassette) => cassette.get(&req)?.ok_or_else(|| cassette.miss(&req))?,
+        };
+        if let Ok(mut m) = self.answered.lock() {
+            m.insert(key, answer.clone());
+        }
+        Ok(answer)
+    }
+
+    /// Asks for tasks that fit the scene.
+    pub async fn propose(&self, graph: &SceneGraph) -> Result<Proposal, BrainError> {
+        let prompt = self.prompts.proposal_prompt(&graph.to_text(self.config.detail));
+        let raw = self.ask(Stage::Propose, prompt).await?;
+        Ok(Proposal { tasks: parse::parse_tasks(&raw), raw })
+    }
+
+    /// Asks how to do a task with the primitives, and checks the plan against the graph.
+    pub async fn decompose(&self, task: &str, graph: &SceneGraph) -> Result<Decomposition, BrainError> {
+        let prompt = self.prompts.decomposition_prompt(task, &graph.to_text(self.config.detail));
+        let raw = self.ask(Stage::Decompose, prompt).await?;
+        Ok(Decomposition { plan: parse::parse_plan(&raw, graph), raw })
+    }
+
+    /// Asks whether a task succeeded, from the graphs in time order (first: before).
+    pub async fn judge(&self, task: &str, graphs: &[SceneGraph]) -> Result<Verdict, BrainError> {
+        let texts: Vec<String> = graphs.iter().map(|g| g.to_text(self.config.detail)).collect();
+        let prompt = self.prompts.inference_prompt(task, &texts);
+        let raw = self.ask(Stage::Judge, prompt).await?;
+        Ok(parse::parse_verdict(&raw))
+    }
+}

@@ -1,0 +1,63 @@
+//! The paper's three base prompts (appendix E, verbatim in `prompts/`) and the prompt
+//! construction of its listing "Prompt construction", exactly.
+
+use std::path::Path;
+
+use super::BrainError;
+
+/// The three base prompts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prompts {
+    /// Task proposal.
+    pub proposal: String,
+    /// Task decomposition.
+    pub decomposition: String,
+    /// Success inference.
+    pub inference: String,
+}
+
+/// File names of the base prompts inside a prompts directory.
+pub const PROMPT_FILES: [&str; 3] = ["task_proposal.txt", "task_decomposition.txt", "success_inference.txt"];
+
+/// A base prompt as the construction expects it: the file without its final newline.
+fn base(text: &str) -> String {
+    text.trim_end_matches(['\n', '\r']).to_string()
+}
+
+impl Default for Prompts {
+    fn default() -> Self {
+        Prompts {
+            proposal: base(include_str!("../../prompts/task_proposal.txt")),
+            decomposition: base(include_str!("../../prompts/task_decomposition.txt")),
+            inference: base(include_str!("../../prompts/success_inference.txt")),
+        }
+    }
+}
+
+impl Prompts {
+    /// Reads the three files from `dir` (all three must be there).
+    pub fn from_dir(dir: &Path) -> Result<Prompts, BrainError> {
+        let read = |f: &str| {
+            let p = dir.join(f);
+            std::fs::read_to_string(&p).map(|t| base(&t)).map_err(|e| BrainError::Prompts { path: p, message: e.to_string() })
+        };
+        Ok(Prompts { proposal: read(PROMPT_FILES[0])?, decomposition: read(PROMPT_FILES[1])?, inference: read(PROMPT_FILES[2])? })
+    }
+
+    /// `base + '\n' + '```' + '\n' + 'scene graph:' + '\n' + graph + 'tasks:'`
+    pub fn proposal_prompt(&self, graph_text: &str) -> String {
+        format!("{}\n```\nscene graph:\n{}tasks:", self.proposal, graph_text)
+    }
+
+    /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'scene graph:' + '\n' + graph + 'reasoning: '`
+    pub fn decomposition_prompt(&self, task: &str, graph_text: &str) -> String {
+        format!("{}\n```\ntask description: {}\nscene graph:\n{}reasoning: ", self.decomposition, task, graph_text)
+    }
+
+    /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'scene graph list:' + '\n' + list + 'success metric: '`,
+    /// each graph of the list preceded by `  ----------` as in the base prompt's examples.
+    pub fn inference_prompt(&self, task: &str, graph_texts: &[String]) -> String {
+        let list: String = graph_texts.iter().map(|g| format!("  ----------\n{g}")).collect();
+        format!("{}\n```\ntask description: {}\nscene graph list:\n{}success metric: ", self.inference, task, list)
+    }
+}

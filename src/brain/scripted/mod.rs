@@ -1,0 +1,75 @@
+//! The scripted brain: a deterministic, rule-based stand-in for the LLM. It reads the same
+//! prompt text (it parses the scene graph out of it), answers each stage in the output format
+//! the prompts ask for, and needs no network or key. It is a baseline, not a language model,
+//! and says so in its answers.
+//!
+//! Limitations: it understands the phrases it proposes and the task lists of the paper's
+//! tables (see [`intent`]); any other task it declares infeasible, and judges "not sure".
+
+pub mod intent;
+pub mod judge;
+pub mod plan;
+pub mod scene;
+
+use super::llm::{ChatRequest, Stage};
+
+/// The text between the last `start` and the last `end` after it.
+fn between<'a>(text: &'a str, start: &str, end: &str) -> Option<&'a str> {
+    let i = text.rfind(start)? + start.len();
+    let rest = &text[i..];
+    let j = rest.rfind(end).unwrap_or(rest.len());
+    Some(&rest[..j])
+}
+
+fn task_of(prompt: &str) -> String {
+    let Some(i) = prompt.rfind("task description: ") else { return String::new() };
+    let rest = &prompt[i + "task description: ".len()..];
+    rest.lines().next().unwrap_or("").trim().to_string()
+}
+
+/// Answers a request as the scripted baseline.
+pub fn answer(req: &ChatRequest) -> String {
+    let prompt = req.prompt();
+    match req.stage {
+        Stage::Propose => {
+            let graph = scene::parse_graph(between(prompt, "scene graph:\n", "tasks:").unwrap_or(""));
+            let tasks = intent::propose(&graph);
+            let mut s = String::new();
+            for t in tasks {
+                s.push_str(&format!("\n - {t}"));
+            }
+            s.push('\n');
+            s
+        }
+        Stage::Decompose => {
+            let task = task_of(prompt);
+            let graph = scene::parse_graph(between(prompt, "scene graph:\n", "reasoning: ").unwrap_or(""));
+            match intent::parse_intent(&task, &graph).and_then(|i| plan::plan(&i, &graph)) {
+                Some((reasoning, steps)) => {
+                    let mut s = format!("{reasoning} (scripted baseline, not a language model)\nanswer:\n");
+                    for (k, (desc, calls)) in steps.iter().enumerate() {
+                        let calls: Vec<String> = calls.iter().map(|c| c.to_string()).collect();
+                        s.push_str(&format!(" - {}. {} | [{}]\n", k + 1, desc, calls.join("; ")));
+                    }
+                    s
+                }
+                None => format!(
+                    "The scripted baseline does not understand the task \"{task}\" in this scene.\nanswer:\n The task cannot be done by the scripted baseline.\n"
+                ),
+            }
+        }
+        Stage::Judge => {
+            let task = task_of(prompt);
+            let list = between(prompt, "scene graph list:\n", "success metric: ").unwrap_or("");
+            let graphs: Vec<scene::TextGraph> = list.split("  ----------\n").filter(|g| g.contains("[Nodes]")).map(scene::parse_graph).collect();
+            let (Some(first), Some(last)) = (graphs.first(), graphs.last()) else {
+                return "no scene graphs\nreasoning: the list is empty (scripted baseline)\nanswer:\n  not sure\n".into();
+            };
+            let j = match intent::parse_intent(&task, first) {
+                Some(i) => judge::judge(&i, first, last),
+                None => judge::Judgement { metric: "unknown".into(), reasoning: format!("the scripted baseline does not understand \"{task}\""), answer: "not sure" },
+            };
+            format!("{}\nreasoning: {} (scripted baseline, not a language model)\nanswer:\n  {}\n", j.metric, j.reasoning, j.answer)
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Intents into primitive calls (the decomposition answer), with the geometry the graph text
+//! gives.
+
+use super::intent::{Dir, Intent};
+use super::scene::{Kind, TextGraph, TextNode};
+use crate::brain::primitive::PrimitiveCall;
+
+/// Clearance between an object placed beside another and that other, metres.
+const BESIDE_M: f64 = 0.04;
+
+fn half_extent(n: &TextNode) -> [f64; 3] {
+    n.range.map(|r| [0, 1, 2].map(|k| 0.5 * (r[k][1] - r[k][0]))).unwrap_or([0.02, 0.02, 0.02])
+}
+
+fn pos(n: &TextNode) -> [f64; 3] {
+    n.pos.unwrap_or([0.45, 0.0, 0.02])
+}
+
+fn rng(n: &TextNode) -> [[f64; 2]; 3] {
+    n.range.unwrap_or_else(|| {
+        let p = pos(n);
+        [[p[0] - 0.02, p[0] + 0.02], [p[1] - 0.02, p[1] + 0.02], [p[2] - 0.02, p[2] + 0.02]]
+    })
+}
+
+/// Where an object goes when placed on the `d` side of `r`.
+pub fn beside(obj: &TextNode, d: Dir, r: &TextNode) -> [f64; 3] {
+    let (h, rr, rp) = (half_extent(obj), rng(r), pos(r));
+    let z = h[2] + 0.005;
+    match d {
+        Dir::Left => [rp[0], rr[1][0] - h[1] - BESIDE_M, z],
+        Dir::Right => [rp[0], rr[1][1] + h[1] + BESIDE_M, z],
+        Dir::Front => [rr[0][1] + h[0] + BESIDE_M, rp[1], z],
+        Dir::Rear => [rr[0][0] - h[0] - BESIDE_M, rp[1], z],
+    }
+}
+
+/// Where an object goes to line up with a reference along its long axis.
+pub fn aligned_spot(obj: &TextNode, r: &TextNode) -> [f64; 3] {
+    let (h, rr, rp, op) = (half_extent(obj), rng(r), pos(r), pos(obj));
+    let z = h[2] + 0.005;
+    let along_x = rr[0][1] - rr[0][0] >= rr[1][1] - rr[1][0];
+    let cands = if along_x {
+        [[rr[0][1] + h[0] + BESIDE_M, rp[1], z], [rr[0][0] - h[0] - BESIDE_M, rp[1], z]]
+    } else {
+        [[rp[0], rr[1][1] + h[1] + BESIDE_M, z], [rp[0], rr[1][0] - h[1] - BESIDE_M, z]]
+    };
+    let reachable = |p: &[f64; 3]| (0.28..=0.72).contains(&p[0]) && p[1].abs() <= 0.45;
+    let d = |p: &[f64; 3]| (p[0] - op[0]).hypot(p[1] - op[1]);
+    let mut best = cands[0];
+    for c in cands {
+        if (reachable(&c), -d(&c)) > (reachable(&best), -d(&best)) {
+            best = c;
+        }
+    }
+    best
+}
+
+fn handle(g: &TextGraph) -> String {
+    g.nodes.iter().find(|n| n.kind == Kind::Handle).or_else(|| g.nodes.iter().find(|n| n.kind == Kind::Drawer)).map(|n| n.name.clone()).unwrap_or_else(|| "drawer handle".into())
+}
+
+fn button(g: &TextGraph) -> String {
+    g.nodes.iter().find(|n| n.kind == Kind::Button).map(|n| n.name.clone()).unwrap_or_else(|| "catapult button".into())
+}
+
+fn of_kind(g: &TextGraph, k: Kind, fallback: &str) -> String {
+    g.nodes.iter().find(|n| n.kind == k).map(|n| n.name.clone()).unwrap_or_else(|| fallback.into())
+}
+
+/// The steps (description and calls) and a line of reasoning for an intent.
+pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<PrimitiveCall>)>)> {
+    use PrimitiveCall as P;
+    let node = |n: &str| g.node(n);
+    let pick_place = |x: &str, t: &str| vec![P::Pick(x.into()), P::PlaceOn(t.into())];
+    Some(match intent {
+        Intent::PickUp(x) => (format!("Pick grasps the {x} and lifts it."), vec![(format!("pick up the {x}"), vec![P::Pick(x.clone())])]),
+        Intent::Into(x, c) | Intent::Onto(x, c) => (
+            format!("Moving the {x} onto or into the {c} is a Pick of the {x} followed by a PlaceOn the {c}."),
+            vec![(format!("move the {x} to the {c}"), pick_place(x, c))],
+        ),
+        Intent::SideOf(x, d, r) => {
+            let p = beside(node(x)?, *d, node(r)?);
+            (
+                format!("The {d:?} side of the {r} is found from its range; the {x} goes {BESIDE_M} m beyond it, at {p:.2?}."),
+                vec![(format!("move the {x} beside the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
+            )
+        }
+        Intent::TableSide(x, d) => {
+            let (o, h) = (pos(node(x)?), half_extent(node(x)?));
+            let p = match d {
+                Dir::Left => [o[0], -0.30, h[2] + 0.005],
+                Dir::Right => [o[0], 0.30, h[2] + 0.005],
+                Dir::Front => [0.65, o[1], h[2] + 0.005],
+                Dir::Rear => [0.32, o[1], h[2] + 0.005],
+            };
+            (format!("The {d:?} side of the table is where y (or x) is far from the middle; the {x} goes to {p:.2?}."), vec![(format!("move the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+        }
+        Intent::Push(x, d) => (
+            format!("Pushing towards the {d:?} is the direction {:?}; 0.1 m is a clear push.", d.vector()),
+            vec![(format!("push the {x}"), vec![P::Push { object: x.clone(), direction: d.vector(), distance: 0.1 }])],
+        ),
+        Intent::PushToward(x, y) | Intent::MoveToward(x, y) => {
+            let (a, b) = (node(x)?, node(y)?);
+            let (pa, pb) = (pos(a), pos(b));
+            let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+            let dist = dx.hypot(dy).max(1e-6);
+            let (ha, hb) = (half_extent(a), half_extent(b));
+            let room = dist - ha[0].max(ha[1]) - hb[0].max(hb[1]) - 0.03;
+            let step = room.clamp(0.03, 0.12);
+            let dir = [dx / dist, dy / dist];
+            if matches!(intent, Intent::PushToward(..)) {
+                (format!("The direction from the {x} to the {y} is {dir:.2?}."), vec![(format!("push the {x} towards the {y}"), vec![P::Push { object: x.clone(), direction: dir, distance: step }])])
+            } else {
+                let p = [pa[0] + dir[0] * step, pa[1] + dir[1] * step, ha[2] + 0.005];
+                (format!("Moving the {x} {step:.2} m towards the {y} puts it at {p:.2?}."), vec![(format!("move the {x} towards the {y}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+            }
+        }
+        Intent::OpenDrawer => ("A drawer opens by pulling its handle.".into(), vec![("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))])]),
+        Intent::CloseDrawer => ("A drawer closes by pushing its handle.".into(), vec![("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))])]),
+        Intent::OpenThenClose => (
+            "Open the drawer by its handle, then close it.".into(),
+            vec![("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))]), ("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))])],
+        ),
+        Intent::CloseThenOpen => (
+            "Close the drawer by its handle, then open it.".into(),
+            vec![("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))]), ("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))])],
+        ),
+        Intent::OpenAndPlace(x) => (
+            format!("The drawer is closed; open it first, then move the {x} into it."),
+            vec![
+                ("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))]),
+                (format!("move the {x} into the drawer"), pick_place(x, &of_kind(g, Kind::Drawer, "drawer"))),
+            ],
+        ),
+        Intent::PressButton => ("The catapult is triggered by pressing its button.".into(), vec![("press the button".into(), vec![P::Press(button(g))])]),
+        Intent::Launch(x) => (
+            format!("To launch the {x}, put it on the catapult, then press the catapult button."),
+            vec![
+                (format!("put the {x} on the catapult"), pick_place(x, &of_kind(g, Kind::Catapult, "catapult"))),
+                ("press the catapult button".into(), vec![P::Press(button(g))]),
+            ],
+        ),
+        Intent::RaiseArm => ("The catapult arm swings up about its hinge.".into(), vec![("raise the arm".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::Catapult, "catapult"))])]),
+        Intent::LowerArm => ("The catapult arm swings down about its hinge.".into(), vec![("lower the arm".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::Catapult, "catapult"))])]),
+        Intent::Align(x, r) => {
+            let p = aligned_spot(node(x)?, node(r)?);
+            (format!("Aligned means in line with the {r}'s long axis; the {x} goes just past its end, at {p:.2?}."), vec![(format!("align the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+        }
+        Intent::NextTo(x, r) => {
+            let (o, rn) = (node(x)?, node(r)?);
+            let right = beside(o, Dir::Right, rn);
+            let p = if right[1] < 0.45 { right } else { beside(o, Dir::Left, rn) };
+            (format!("Next to the {r} is just beside it, at {p:.2?}."), vec![(format!("move the {x} next to the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+        }
+        Intent::GatherInto(a, b, c) => (
+            format!("Both the {a} and the {b} go into the {c}, one after the other."),
+            vec![(format!("move the {a} into the {c}"), pick_place(a, c)), (format!("move the {b} into the {c}"), pick_place(b, c))],
+        ),
+        Intent::StackAll(base) => {
+            let inst = g.instances(base);
+            let steps = inst.windows(2).map(|w| (format!("stack the {} on the {}", w[1].name, w[0].name), pick_place(&w[1].name, &w[0].name))).collect();
+            (format!("Stack from the bottom up: each {base} goes on the previous one."), steps)
+        }
+    })
+}

@@ -1,0 +1,80 @@
+//! `bbsea propose`: sense a scene, build its graph, ask the brain for tasks; print them and
+//! write a task file (the tasks, the scene, the seed, the graph text, the backend and model).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Args;
+use serde::{Deserialize, Serialize};
+
+use crate::graph::build_graph;
+use crate::sim::SceneSpec;
+
+/// Arguments of `bbsea propose`.
+#[derive(Debug, Args)]
+pub struct ProposeArgs {
+    #[command(flatten)]
+    sense: super::sensing::SenseArgs,
+    #[command(flatten)]
+    llm: super::llm_args::LlmArgs,
+    /// Where the task file goes.
+    #[arg(long, default_value = "out/tasks.json")]
+    out: PathBuf,
+}
+
+/// A task file: what `collect` reads.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskFile {
+    /// The scene file given, if any.
+    pub scene_file: Option<PathBuf>,
+    /// The scene itself.
+    pub scene: SceneSpec,
+    /// The reset seed the graph was sensed at.
+    pub seed: u64,
+    /// The graph text the tasks were proposed from.
+    pub graph_text: String,
+    /// The backend that answered.
+    pub backend: String,
+    /// The model asked.
+    pub model: String,
+    /// The accepted tasks.
+    pub tasks: Vec<String>,
+    /// Tasks dropped, with the reason.
+    pub rejected: Vec<(String, String)>,
+}
+
+/// Runs `bbsea propose`.
+pub fn run(a: &ProposeArgs) -> anyhow::Result<ExitCode> {
+    let (world, _, obs) = super::sensing::sense(&a.sense)?;
+    let graph = build_graph(&obs);
+    let brain = a.llm.brain()?;
+    let proposal = super::llm_args::runtime()?.block_on(brain.propose(&graph)).context("task proposal")?;
+    let file = TaskFile {
+        scene_file: a.sense.scene.clone(),
+        scene: world.spec().clone(),
+        seed: a.sense.seed,
+        graph_text: graph.to_text(brain.config().detail),
+        backend: brain.backend_name().to_string(),
+        model: brain.config().model.clone(),
+        tasks: proposal.tasks.tasks.clone(),
+        rejected: proposal.tasks.rejected.clone(),
+    };
+    println!("{} tasks for scene '{}' ({} backend):", file.tasks.len(), file.scene.name, file.backend);
+    for t in &file.tasks {
+        println!("  - {t}");
+    }
+    for (t, why) in &file.rejected {
+        println!("  rejected: {t} ({why})");
+    }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&a.out, serde_json::to_string_pretty(&file)? + "\n").with_context(|| format!("writing {}", a.out.display()))?;
+    println!("wrote {}", a.out.display());
+    if file.tasks.is_empty() {
+        anyhow::bail!("the {} backend proposed no usable task", file.backend);
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,292 @@
+//! The brain: the OpenAI-compatible client against a real local server, record/replay, and the
+//! scripted baseline on every shipped scene.
+
+use std::time::{Duration, Instant};
+
+use bbsea::brain::{
+    Answer, ApiKey, Backend, Brain, BrainConfig, Cassette, LlmError, OpenAiClient, OpenAiConfig, PlanError, PrimitiveCall, Stage,
+};
+use bbsea::graph::{SceneGraph, build_graph};
+use bbsea::sense::{Camera, observe};
+use bbsea::sim::{SceneSpec, World};
+
+use crate::fake_llm::{FakeLlm, Reply, completion};
+use crate::util::repo;
+
+fn graph_of_spec(spec: &SceneSpec, seed: u64) -> SceneGraph {
+    let mut w = World::load(spec, seed).expect("loads");
+    w.run_for(0.5);
+    build_graph(&observe(&w.snapshot(), &Camera::pair(160, 120), w.segments()).1)
+}
+
+fn graph_of(json: &str) -> SceneGraph {
+    graph_of_spec(&crate::util::scene(json), 0)
+}
+
+fn default_graph() -> SceneGraph {
+    graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/default.json")).unwrap(), 0)
+}
+
+fn client(url: &str, retries: u32, timeout_s: f64, key: Option<&str>) -> OpenAiClient {
+    OpenAiClient::new(OpenAiConfig {
+        base_url: url.to_string(),
+        api_key: key.and_then(|k| ApiKey::new(k.to_string())),
+        timeout_s,
+        max_retries: retries,
+        backoff_s: 0.01,
+        max_wait_s: 5.0,
+        max_concurrent: 2,
+    })
+    .expect("client")
+}
+
+fn brain(backend: Backend) -> Brain {
+    Brain::new(backend, BrainConfig { model: "test-model".into(), ..Default::default() })
+}
+
+const TASKS_ANSWER: &str = "\n - move the red block into the bowl\n - push the plate towards the left\n";
+
+#[tokio::test]
+async fn a_normal_answer_is_parsed() {
+    let server = FakeLlm::start(vec![Reply::Answer(TASKS_ANSWER.into())]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 0, 5.0, None)));
+    let p = b.propose(&default_graph()).await.expect("an answer");
+    assert_eq!(p.tasks.tasks, vec!["move the red block into the bowl", "push the plate towards the left"]);
+    let body = server.bodies.lock().unwrap()[0].clone();
+    let sent: serde_json::Value = serde_json::from_str(&body).expect("the request is JSON");
+    assert_eq!(sent["model"], "test-model");
+    assert_eq!(sent["temperature"], 0.2);
+    let prompt = sent["messages"][0]["content"].as_str().unwrap();
+    assert!(prompt.ends_with("  [Edges]:\ntasks:"), "the paper's prompt construction");
+}
+
+#[tokio::test]
+async fn too_many_requests_with_retry_after_is_retried() {
+    let server = FakeLlm::start(vec![Reply::Status(429, vec![("retry-after", "1".into())], "{\"error\":\"slow down\"}".into()), Reply::Answer(TASKS_ANSWER.into())]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 3, 5.0, None)));
+    let t = Instant::now();
+    let p = b.propose(&default_graph()).await.expect("retried to success");
+    assert_eq!(p.tasks.tasks.len(), 2);
+    assert_eq!(server.hits(), 2);
+    assert!(t.elapsed() >= Duration::from_millis(950), "Retry-After: 1 was honoured ({:?})", t.elapsed());
+}
+
+#[tokio::test]
+async fn server_error_every_time_gives_up_after_the_bounded_retries() {
+    let server = FakeLlm::start(vec![Reply::Status(500, vec![], "internal".into())]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 2, 5.0, None)));
+    let err = b.propose(&default_graph()).await.expect_err("gives up");
+    let msg = err.to_string();
+    assert_eq!(server.hits(), 3, "one attempt and two retries");
+    assert!(msg.contains("propose") && msg.contains("failed 3 times") && msg.contains("HTTP 500"), "{msg}");
+}
+
+#[tokio::test]
+async fn an_answer_that_never_comes_times_out() {
+    let server = FakeLlm::start(vec![Reply::Hang]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 1, 0.5, None)));
+    let t = Instant::now();
+    let err = b.propose(&default_graph()).await.expect_err("times out");
+    assert!(err.to_string().contains("timed out after 0.5 s"), "{err}");
+    assert!(t.elapsed() < Duration::from_secs(5), "bounded: {:?}", t.elapsed());
+}
+
+#[tokio::test]
+async fn a_body_that_is_not_json_is_a_clear_error() {
+    let server = FakeLlm::start(vec![Reply::Status(200, vec![], "<html>gateway says hi</html>".into())]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 2, 5.0, None)));
+    let err = b.propose(&default_graph()).await.expect_err("not JSON");
+    let msg = err.to_string();
+    assert!(msg.contains("not a chat completion") && msg.contains("gateway says hi"), "{msg}");
+    assert_eq!(server.hits(), 1, "a malformed body is not retried");
+}
+
+#[tokio::test]
+async fn a_refused_key_says_so_without_the_key() {
+    let secret = "sk-test-SECRET-0123456789";
+    let server = FakeLlm::start(vec![Reply::Status(401, vec![], format!("{{\"error\":\"bad key\"}}"))]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 3, 5.0, Some(secret))));
+    let err = b.propose(&default_graph()).await.expect_err("refused");
+    let shown = format!("{err} {err:?} {b:?}");
+    assert!(matches!(err, bbsea::brain::BrainError::Llm(LlmError::Unauthorized { status: 401, .. })), "{err}");
+    assert!(err.to_string().contains("refused the API key"), "{err}");
+    assert!(!shown.contains(secret) && !shown.contains("SECRET"), "the key never shows: {shown}");
+    assert_eq!(server.auth.lock().unwrap()[0], format!("Bearer {secret}"), "but it was sent");
+    assert_eq!(server.hits(), 1, "401 is not retried");
+}
+
+#[test]
+fn the_cli_never_prints_the_key() {
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let server = rt.block_on(FakeLlm::start(vec![Reply::Status(401, vec![], "no".into())]));
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(crate::util::bbsea_bin())
+        .args(["propose", "--llm", "openai", "--llm-url", &server.url, "--out", "t.json", "-vv"])
+        .env("BBSEA_LLM_API_KEY", "sk-cli-SECRET-42")
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let all = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success());
+    assert!(all.contains("refused the API key") && !all.contains("sk-cli-SECRET-42"), "{all}");
+}
+
+#[tokio::test]
+async fn record_then_replay_without_the_server_gives_the_same_answers() {
+    let plan = "reasoning: pick it, then place it.\nanswer:\n - 1. move the red block into the bowl | [Pick('red block'); PlaceOn('bowl')]\n";
+    let verdict = "The red block is inside the bowl.\nreasoning: the edge is there.\nanswer:\n  yes\n";
+    let server = FakeLlm::start(vec![Reply::Answer(TASKS_ANSWER.into()), Reply::Answer(plan.into()), Reply::Answer(verdict.into())]).await;
+    let dir = tempfile::tempdir().unwrap();
+    let g = default_graph();
+    let task = "move the red block into the bowl";
+    let rec = brain(Backend::Record(client(&server.url, 0, 5.0, None), Cassette::open(dir.path(), true).unwrap()));
+    let (p1, d1, v1) = (rec.propose(&g).await.unwrap(), rec.decompose(task, &g).await.unwrap(), rec.judge(task, &[g.clone(), g.clone()]).await.unwrap());
+    drop(server);
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3, "one file per exchange");
+    let rep = brain(Backend::Replay(Cassette::open(dir.path(), false).unwrap()));
+    let (p2, d2, v2) = (rep.propose(&g).await.unwrap(), rep.decompose(task, &g).await.unwrap(), rep.judge(task, &[g.clone(), g.clone()]).await.unwrap());
+    assert_eq!(p1.tasks, p2.tasks);
+    assert_eq!(d1.plan, d2.plan);
+    assert_eq!(d2.plan.as_ref().unwrap().calls().cloned().collect::<Vec<_>>(), vec![PrimitiveCall::Pick("red block".into()), PrimitiveCall::PlaceOn("bowl".into())]);
+    assert_eq!(v1, v2);
+    assert_eq!(v2.answer, Answer::Yes);
+    let miss = rep.decompose("push the bowl towards the rear", &g).await.expect_err("not recorded");
+    let msg = miss.to_string();
+    assert!(msg.starts_with("decompose:") && msg.contains("misses"), "names the stage and the file: {msg}");
+    let LlmError::CassetteMiss { prompt, .. } = (match miss { bbsea::brain::BrainError::Llm(e) => e, e => panic!("{e}") }) else { panic!("a miss") };
+    let text = std::fs::read_to_string(&prompt).expect("the unanswered prompt was written");
+    assert!(text.contains("task description: push the bowl towards the rear"));
+}
+
+#[tokio::test]
+async fn identical_requests_are_answered_once() {
+    let server = FakeLlm::start(vec![Reply::Answer(TASKS_ANSWER.into())]).await;
+    let b = brain(Backend::OpenAi(client(&server.url, 0, 5.0, None)));
+    let g = default_graph();
+    for _ in 0..3 {
+        b.propose(&g).await.unwrap();
+    }
+    assert_eq!(server.hits(), 1);
+    let _ = completion("unused");
+}
+
+/// The primitives the scene's objects allow, by what is in the graph.
+fn allowed(g: &SceneGraph) -> Vec<&'static str> {
+    use bbsea::sim::ObjectKind as K;
+    let has = |f: &dyn Fn(K, bool) -> bool| g.nodes.iter().any(|n| f(n.kind, n.is_part));
+    let mut v = vec![];
+    if has(&|k, p| !p && bbsea::brain::primitive::pickable(k)) {
+        v.extend(["Pick", "PlaceOn", "PlaceAt"]);
+    }
+    if has(&|k, p| !p && bbsea::brain::primitive::pushable(k)) {
+        v.push("Push");
+    }
+    if has(&|k, _| k == K::Drawer) {
+        v.extend(["PrismaticJointOpen", "PrismaticJointClose"]);
+    }
+    if has(&|k, p| k == K::Catapult && !p) {
+        v.push("RevoluteJointOpen");
+    }
+    if has(&|k, p| k == K::Catapult && p) {
+        v.push("Press");
+    }
+    v
+}
+
+#[tokio::test]
+async fn scripted_brain_proposes_diverse_tasks_that_all_decompose_on_every_scene() {
+    let b = brain(Backend::Scripted);
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        let g = graph_of_spec(&SceneSpec::from_file(&path).unwrap(), 0);
+        let p = b.propose(&g).await.unwrap();
+        assert!(p.tasks.tasks.len() >= 10, "{}: {} tasks", path.display(), p.tasks.tasks.len());
+        assert!(p.tasks.rejected.is_empty(), "{}: rejected {:?}", path.display(), p.tasks.rejected);
+        let mut used = std::collections::BTreeSet::new();
+        for t in &p.tasks.tasks {
+            assert!(bbsea::brain::parse::task_rejection(t).is_none(), "{t}");
+            let d = b.decompose(t, &g).await.unwrap();
+            let plan = d.plan.unwrap_or_else(|e| panic!("{}: `{t}` does not decompose: {e}\n{}", path.display(), d.raw));
+            used.extend(plan.calls().map(|c| c.name()));
+        }
+        for prim in allowed(&g) {
+            assert!(used.contains(prim), "{}: no proposed task uses {prim} (used {used:?})", path.display());
+        }
+    }
+}
+
+async fn judged(task: &str, before: &SceneGraph, after: &SceneGraph) -> Answer {
+    brain(Backend::Scripted).judge(task, &[before.clone(), after.clone()]).await.unwrap().answer
+}
+
+#[tokio::test]
+async fn scripted_judge_is_right_on_constructed_before_and_after_graphs() {
+    let apart = graph_of(r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, 0.05] } ] }"#);
+    let inside = graph_of(r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, -0.2], "on": "bowl" } ] }"#);
+    assert_eq!(judged("move the red block into the bowl", &apart, &inside).await, Answer::Yes);
+    assert_eq!(judged("move the red block into the bowl", &apart, &apart).await, Answer::No);
+
+    let closed = graph_of(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
+    let open = graph_of(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.8 } } ] }"#);
+    assert_eq!(judged("open the drawer", &closed, &open).await, Answer::Yes);
+    assert_eq!(judged("open the drawer", &closed, &closed).await, Answer::No);
+    assert_eq!(judged("close the drawer", &open, &closed).await, Answer::Yes);
+
+    let at = |y: f64| graph_of(&format!(r#"{{ "name": "p", "objects": [ {{ "kind": "block", "color": "red", "position": [0.5, {y}] }} ] }}"#));
+    let (mid, left, right) = (at(0.0), at(-0.1), at(0.1));
+    assert_eq!(judged("push the red block towards the left", &mid, &left).await, Answer::Yes);
+    assert_eq!(judged("push the red block towards the right", &mid, &left).await, Answer::No);
+    assert_eq!(judged("push the red block towards the right", &mid, &right).await, Answer::Yes);
+    assert_eq!(judged("push the red block towards the right", &mid, &mid).await, Answer::No);
+    assert_eq!(judged("do a little dance", &mid, &mid).await, Answer::NotSure, "the baseline says when it cannot tell");
+}
+
+#[tokio::test]
+async fn scripted_brain_declines_tasks_it_does_not_understand() {
+    let d = brain(Backend::Scripted).decompose("juggle the bowl", &default_graph()).await.unwrap();
+    assert!(matches!(d.plan, Err(PlanError::Infeasible(_))), "{:?}", d.plan);
+    let _ = Stage::Judge;
+}
+
+#[test]
+fn propose_runs_offline_on_the_default_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = Instant::now();
+    let out = crate::util::bbsea(dir.path(), &["propose"]);
+    let elapsed = t.elapsed();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("move the red block into the bowl"), "{stdout}");
+    assert!(elapsed < Duration::from_secs(2), "under 2 s: {elapsed:?}");
+    let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/tasks.json")).unwrap()).unwrap();
+    assert_eq!(file["backend"], "scripted");
+    assert!(file["graph_text"].as_str().unwrap().contains("[Nodes]"));
+    assert!(file["tasks"].as_array().unwrap().len() >= 10);
+}
+
+#[tokio::test]
+async fn the_papers_table_3_and_4_tasks_decompose_with_the_scripted_brain() {
+    let b = brain(Backend::Scripted);
+    let table3 = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap(), 0);
+    for t in [
+        "push the bowl towards the rear",
+        "close the drawer",
+        "align the red block with the stick",
+        "move the green block into the open drawer",
+        "push the red block towards the drawer",
+        "push the red block towards the right",
+        "launch the green block using the catapult",
+        "move the red block to the left of the stick",
+    ] {
+        let d = b.decompose(t, &table3).await.unwrap();
+        assert!(d.plan.is_ok(), "table 3: `{t}`: {:?}\n{}", d.plan, d.raw);
+    }
+    let bus = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/bus.json")).unwrap(), 0);
+    for t in ["move the green block into the green bin", "gather the red block and the green block into the green bin", "push the block towards rear"] {
+        let d = b.decompose(t, &bus).await.unwrap();
+        assert!(d.plan.is_ok(), "table 4: `{t}`: {:?}", d.plan);
+    }
+    let lines = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/airplane.json")).unwrap(), 0);
+    let d = b.decompose("move the turbo airplane toy towards the line", &lines).await.unwrap();
+    assert!(d.plan.is_ok(), "{:?}", d.plan);
+}
