@@ -4,6 +4,8 @@ mod fake_llm;
 mod util;
 
 mod brain;
+mod corpus;
+mod fuzz;
 mod policy;
 mod scenes;
 mod sense;

@@ -156,15 +156,15 @@ pub fn parse_tasks(text: &str) -> TaskList {
         Some((first, rest)) => format!("{first}\n{rest}"),
         None => text.to_string(),
     };
+    // Tasks are list items (` - task`, `1. task`, `* task`); other lines are prose.
     let lines: Vec<(bool, String)> = body.lines().filter(|l| !is_fence(l)).map(strip_item).collect();
-    let any_bullet = lines.iter().any(|(b, _)| *b);
     let mut out = TaskList::default();
     let mut started = false;
     for (bullet, item) in lines {
         if item.is_empty() {
             continue;
         }
-        if any_bullet && !bullet {
+        if !bullet {
             // Prose before the list is skipped; prose after it ends the list.
             if started {
                 break;
@@ -237,6 +237,8 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
     };
     let section = format!("{first}\n{rest}");
     let mut steps = Vec::new();
+    // Once the list uses `description | [calls]`, a line without `|` is prose after it.
+    let mut piped = false;
     for raw in section.lines() {
         if is_fence(raw) {
             continue;
@@ -246,8 +248,13 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
             continue;
         }
         let (description, calls_text) = match line.split_once('|') {
-            Some((d, c)) => (d.trim().to_string(), c.trim().to_string()),
-            None if PRIMITIVE_NAMES.iter().any(|p| line.contains(&format!("{p}("))) => (String::new(), line.clone()),
+            Some((d, c)) => {
+                piped = true;
+                (d.trim().to_string(), c.trim().to_string())
+            }
+            None if !piped && PRIMITIVE_NAMES.iter().any(|p| line.to_ascii_lowercase().contains(&format!("{}(", p.to_ascii_lowercase()))) => {
+                (String::new(), line.clone())
+            }
             None => {
                 if steps.is_empty() {
                     let l = line.to_ascii_lowercase();
@@ -340,8 +347,10 @@ pub fn parse_calls(text: &str) -> Result<Vec<PrimitiveCall>, PlanError> {
         }
         let Some(close) = close else {
             // The model sometimes drops the closing quote or parenthesis: read to the end.
+            // The paper's own example writes `PlaceOn('plate)]`: drop the dangling quote.
             let args: String = chars[j + 1..].iter().collect();
-            calls.push(make_call(&name, args.trim_end_matches([']', ' ']), &bad)?);
+            let args = args.trim_end().trim_end_matches([']', ' ', ')', ';']).replace(['\'', '"'], "");
+            calls.push(make_call(&name, &args, &bad)?);
             break;
         };
         let args: String = chars[j + 1..close].iter().collect();
