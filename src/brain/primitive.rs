@@ -104,6 +104,21 @@ impl PrimitiveCall {
             | PrimitiveCall::Press(o) => Some(o),
         }
     }
+
+    /// The object argument, to rewrite it.
+    pub fn object_mut(&mut self) -> Option<&mut String> {
+        match self {
+            PrimitiveCall::PlaceAt(_) => None,
+            PrimitiveCall::Push { object, .. } => Some(object),
+            PrimitiveCall::Pick(o)
+            | PrimitiveCall::PlaceOn(o)
+            | PrimitiveCall::PrismaticJointOpen(o)
+            | PrimitiveCall::PrismaticJointClose(o)
+            | PrimitiveCall::RevoluteJointOpen(o)
+            | PrimitiveCall::RevoluteJointClose(o)
+            | PrimitiveCall::Press(o) => Some(o),
+        }
+    }
 }
 
 /// Kinds the gripper can pick up.
@@ -144,16 +159,8 @@ pub fn validate(calls: &mut [PrimitiveCall], graph: &SceneGraph) -> Result<(), S
                 let what = if part { format!("the {} part", canonical) } else { format!("a {}", kind.noun()) };
                 return Err(at(format!("{} cannot act on {what}", call.name())));
             }
-            match call {
-                PrimitiveCall::Pick(o)
-                | PrimitiveCall::PlaceOn(o)
-                | PrimitiveCall::PrismaticJointOpen(o)
-                | PrimitiveCall::PrismaticJointClose(o)
-                | PrimitiveCall::RevoluteJointOpen(o)
-                | PrimitiveCall::RevoluteJointClose(o)
-                | PrimitiveCall::Press(o) => *o = canonical.clone(),
-                PrimitiveCall::Push { object, .. } => *object = canonical.clone(),
-                PrimitiveCall::PlaceAt(_) => {}
+            if let Some(o) = call.object_mut() {
+                *o = canonical;
             }
         }
         match call {
