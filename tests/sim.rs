@@ -137,3 +137,15 @@ fn same_scene_and_seed_give_bit_identical_states() {
     assert_ne!(a, run(8), "another seed, another layout");
 }
 
+
+/// Regression: a multibody at rest sleeps, and new motor targets alone did not wake it.
+#[test]
+fn a_resting_arm_follows_new_targets() {
+    let mut w = world(ONE_BLOCK);
+    motion::hold(&mut w, 3.0);
+    let mut q = w.arm_q();
+    q[0] += 0.3;
+    w.set_arm_target(q, [0.0; 6]);
+    motion::hold(&mut w, 1.0);
+    assert!((w.arm_q()[0] - q[0]).abs() < 0.01, "the arm moved: {:?}", w.arm_q());
+}

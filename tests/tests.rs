@@ -3,6 +3,7 @@
 mod fake_llm;
 mod util;
 
+mod act;
 mod brain;
 mod corpus;
 mod fuzz;

@@ -13,6 +13,8 @@ struct ChainJoint {
     /// Index into q for a revolute joint; None for fixed.
     dof: Option<usize>,
     axis: Vector3<f64>,
+    /// The link this joint moves.
+    child: String,
 }
 
 /// The serial chain from the base to the tool centre point.
@@ -22,6 +24,8 @@ pub struct ArmModel {
     tool: Pose,
     /// Joint limits, radians, `[lower, upper]` per joint.
     pub limits: [[f64; 2]; 6],
+    /// The chain's root link (the fixed base).
+    pub root: String,
 }
 
 fn origin_pose(o: &urdf_rs::Pose) -> Pose {
@@ -46,15 +50,16 @@ impl ArmModel {
                 (t, _) => return Err(ActError::Model(format!("joint `{}` ({t:?}) between base and gripper is not one of the six arm joints", j.name))),
             }
             let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize();
-            chain.push(ChainJoint { origin: origin_pose(&j.origin), dof, axis });
+            chain.push(ChainJoint { origin: origin_pose(&j.origin), dof, axis, child: j.child.link.clone() });
             link = j.parent.link.clone();
         }
         chain.reverse();
+        let root = link;
         let found: Vec<usize> = chain.iter().filter_map(|c| c.dof).collect();
         if found != [0, 1, 2, 3, 4, 5] {
             return Err(ActError::Model(format!("expected the joints {ARM_JOINTS:?} in order from the base to `{GRIPPER_LINK}`")));
         }
-        Ok(ArmModel { chain, tool: Pose::translation(0.0, 0.0, TCP_OFFSET_M), limits })
+        Ok(ArmModel { chain, tool: Pose::translation(0.0, 0.0, TCP_OFFSET_M), limits, root })
     }
 
     /// The built-in arm's model.
@@ -73,6 +78,21 @@ impl ArmModel {
             }
         }
         t * self.tool
+    }
+
+    /// Every link of the chain with its pose at `q`, root first, the gripper link last.
+    pub fn link_poses(&self, q: &[f64; 6]) -> Vec<(&str, Pose)> {
+        let mut out = Vec::with_capacity(self.chain.len() + 1);
+        let mut t = Pose::identity();
+        out.push((self.root.as_str(), t));
+        for c in &self.chain {
+            t *= c.origin;
+            if let Some(i) = c.dof {
+                t *= UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_unchecked(c.axis), q[i]);
+            }
+            out.push((c.child.as_str(), t));
+        }
+        out
     }
 
     /// The tool centre point's pose and the 6x6 geometric Jacobian (rows: linear, angular; world frame).

@@ -3,10 +3,13 @@
 //!
 //! Must not talk to the LLM. Limitations: IK is damped least squares with joint-limit clamping.
 
+pub mod collision;
 mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod motion;
+pub mod rrt;
+pub mod trajectory;
 
 pub use error::ActError;
 pub use ik::{IkParams, solve_ik};

@@ -8,7 +8,7 @@
 //! compensates gravity on the arm's links; the catapult's latch is a rule (button travel past
 //! 60 % releases the arm's spring motor), everything after the release is simulated.
 
-mod convert;
+pub mod convert;
 mod error;
 mod layout;
 pub mod objects;

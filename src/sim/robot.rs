@@ -169,8 +169,10 @@ pub(crate) fn set_configuration(world: &mut PhysicsWorld, arm: &ArmHandles, q: &
     mb.update_rigid_bodies(&mut world.bodies, true);
 }
 
-/// Sets every motor's target.
+/// Sets every motor's target, waking the arm (a multibody at rest sleeps, and new motor
+/// targets alone do not wake it).
 pub(crate) fn apply_targets(world: &mut PhysicsWorld, arm: &ArmHandles, t: &ArmTargets) {
+    world.wake_up(arm.gripper, true);
     for (i, h) in arm.joints.iter().enumerate() {
         if let Some((mb, link_id)) = world.multibody_joints.get_mut(*h)
             && let Some(link) = mb.link_mut(link_id)
