@@ -154,3 +154,28 @@ fn rendering_is_deterministic_to_the_byte() {
     };
     assert!(render() == render(), "same scene and seed, same bytes");
 }
+
+#[test]
+fn graph_and_render_run_on_every_shipped_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    for entry in std::fs::read_dir(repo().join("scenes")).unwrap() {
+        let path = entry.unwrap().path();
+        let scene = path.to_str().unwrap();
+        let out = crate::util::bbsea(dir.path(), &["graph", "--scene", scene]);
+        assert!(out.status.success(), "{scene}: {}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.starts_with("  [Nodes]:\n") && text.contains("  [Edges]:\n"), "{scene}: {text}");
+        let spec = bbsea::sim::SceneSpec::from_file(&path).unwrap();
+        assert!(text.lines().filter(|l| l.starts_with("    - ") && l.contains(" -- position")).count() >= spec.objects.len(), "{scene}: every object has a node\n{text}");
+        let out_dir = dir.path().join(path.file_stem().unwrap());
+        let out = crate::util::bbsea(dir.path(), &["render", "--scene", scene, "--width", "96", "--height", "72", "--out", out_dir.to_str().unwrap()]);
+        assert!(out.status.success(), "{scene}: {}", String::from_utf8_lossy(&out.stderr));
+        for cam in ["front", "top"] {
+            for ch in ["rgb", "depth", "seg"] {
+                let png = out_dir.join(format!("{cam}_{ch}.png"));
+                let img = image::open(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
+                assert_eq!((img.width(), img.height()), (96, 72));
+            }
+        }
+    }
+}

@@ -5,6 +5,7 @@ pub mod exit;
 mod decompose;
 mod doctor;
 mod graph;
+mod judge;
 mod llm_args;
 mod propose;
 mod render;
@@ -47,6 +48,8 @@ pub enum Command {
     Propose(propose::ProposeArgs),
     /// Sense a scene and print the brain's plan for one task.
     Decompose(decompose::DecomposeArgs),
+    /// Sense a scene before and one after, and print the brain's verdict on a task.
+    Judge(judge::JudgeArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -61,6 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Graph(a) => graph::run(&a),
         Command::Propose(a) => propose::run(&a),
         Command::Decompose(a) => decompose::run(&a),
+        Command::Judge(a) => judge::run(&a),
         Command::Doctor => doctor::run(),
     }
 }
