@@ -1,12 +1,16 @@
-//! `bbsea run`: the main job on the built-in defaults. Today: the default scene loaded, reset,
-//! stepped with the arm holding its home pose, and its objects listed; it grows into
-//! propose → collect → train → eval as those stages land.
+//! `bbsea run`: the main job on the built-in defaults (offline, scripted brain). Today it runs
+//! the pipeline as far as it exists: reset and settle the scene, sense it with both cameras,
+//! build the scene graph, propose tasks, and decompose them into primitive calls. Collection,
+//! training and evaluation join as they land.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::Context;
 use clap::Args;
 
+use crate::graph::build_graph;
+use crate::sense::{Camera, observe};
 use crate::sim::World;
 
 /// Arguments of `bbsea run`.
@@ -18,19 +22,47 @@ pub struct RunArgs {
     /// The reset seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Simulated seconds to step.
-    #[arg(long, default_value_t = 2.0)]
-    seconds: f64,
+    /// How many of the proposed tasks to decompose and print.
+    #[arg(long, default_value_t = 6)]
+    show: usize,
+    #[command(flatten)]
+    llm: super::llm_args::LlmArgs,
 }
 
 /// Runs the main job.
 pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
+    let t0 = std::time::Instant::now();
     let spec = super::load_scene(a.scene.as_deref())?;
     let mut world = World::load(&spec, a.seed)?;
-    let t0 = std::time::Instant::now();
-    world.run_for(a.seconds);
-    let wall = t0.elapsed().as_secs_f64();
-    super::scene::print_objects(&world);
-    println!("stepped {} physics steps in {:.3} s wall ({:.0} steps/s)", world.steps(), wall, world.steps() as f64 / wall);
+    world.run_for(super::sensing::SETTLE_S);
+    println!("== scene '{}', seed {}: {} objects, settled for {} s", spec.name, a.seed, spec.objects.len(), super::sensing::SETTLE_S);
+    let (_, obs) = observe(&world.snapshot(), &Camera::pair(320, 240), world.segments());
+    let graph = build_graph(&obs);
+    let brain = a.llm.brain()?;
+    println!("== scene graph (sensed by the front and top cameras)\n{}", graph.to_text(brain.config().detail));
+    let rt = super::llm_args::runtime()?;
+    let proposal = rt.block_on(brain.propose(&graph)).context("task proposal")?;
+    println!("== {} tasks proposed by the {} brain", proposal.tasks.tasks.len(), brain.backend_name());
+    for (t, why) in &proposal.tasks.rejected {
+        println!("  rejected: {t} ({why})");
+    }
+    let mut planned = 0;
+    for task in &proposal.tasks.tasks {
+        let d = rt.block_on(brain.decompose(task, &graph)).context("task decomposition")?;
+        match &d.plan {
+            Ok(plan) => {
+                planned += 1;
+                if planned <= a.show {
+                    let calls: Vec<String> = plan.calls().map(|c| c.to_string()).collect();
+                    println!("  - {task}\n      {}", calls.join("; "));
+                }
+            }
+            Err(e) => println!("  - {task}\n      no plan: {e}"),
+        }
+    }
+    if planned > a.show {
+        println!("  ... and {} more with plans", planned - a.show);
+    }
+    println!("== {planned} of {} tasks decomposed into primitive calls in {:.2} s", proposal.tasks.tasks.len(), t0.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

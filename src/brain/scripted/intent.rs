@@ -247,10 +247,16 @@ pub fn propose(g: &TextGraph) -> Vec<String> {
         for s in g.nodes.iter().filter(|s| matches!(s.kind, Kind::Plate | Kind::Flat | Kind::Block) && s.base != p.base) {
             add(format!("move {pp} onto the {}", s.base));
         }
-        for r in pickables.iter().chain(&pushables).filter(|r| r.base != p.base) {
-            add(format!("move {pp} to the left of the {}", r.base));
-            add(format!("move {pp} to the right of the {}", r.base));
-            break;
+        // A side the object is not on already (both when the graph has no positions).
+        if let Some(r) = pickables.iter().chain(&pushables).find(|r| r.base != p.base) {
+            match (p.pos, r.pos) {
+                (Some(a), Some(b)) if a[1] < b[1] => add(format!("move {pp} to the right of the {}", r.base)),
+                (Some(_), Some(_)) => add(format!("move {pp} to the left of the {}", r.base)),
+                _ => {
+                    add(format!("move {pp} to the left of the {}", r.base));
+                    add(format!("move {pp} to the right of the {}", r.base));
+                }
+            }
         }
         add(format!("move {pp} to the left side of the table"));
         if let Some(s) = g.nodes.iter().find(|s| s.kind == Kind::Stick && s.base != p.base) {
