@@ -172,6 +172,7 @@ pub fn parse_tasks(text: &str) -> TaskList {
             continue;
         }
         started = true;
+        let item = strip_task_label(&item);
         let task = item.trim_matches(|c: char| c == '"' || c == '\'' || c.is_whitespace()).trim_end_matches(['.', ';', ',']).trim().to_string();
         if task.is_empty() || task.ends_with(':') {
             continue;
@@ -185,8 +186,31 @@ pub fn parse_tasks(text: &str) -> TaskList {
     out
 }
 
+/// `Task 3: move it` -> `move it`.
+fn strip_task_label(item: &str) -> String {
+    let lower = item.to_ascii_lowercase();
+    if let Some(rest) = lower.strip_prefix("task") {
+        let digits = rest.trim_start().chars().take_while(|c| c.is_ascii_digit()).count();
+        let after = rest.trim_start()[digits..].trim_start();
+        if digits > 0 && after.starts_with([':', '.', ')']) {
+            let cut = item.len() - after.len() + 1;
+            return item.get(cut..).unwrap_or("").trim().to_string();
+        }
+    }
+    item.to_string()
+}
+
 /// Why a proposed task breaks the proposal prompt's rules, if it does.
 pub fn task_rejection(task: &str) -> Option<String> {
+    let lower = task.to_ascii_lowercase();
+    if lower.contains("x_range") || lower.contains("position:") || lower.contains("positioned at [") || lower.contains("state:") {
+        return Some("repeats the scene graph instead of proposing a task".into());
+    }
+    if let Some((label, _)) = task.split_once(':')
+        && label.split_whitespace().count() <= 3
+    {
+        return Some(format!("a `{}:` label, not a task", label.trim()));
+    }
     let words: Vec<&str> = task.split(|c: char| c.is_whitespace() || c == ',').filter(|w| !w.is_empty()).collect();
     for w in words.windows(2) {
         let (a, b) = (w[0], w[1].trim_end_matches(['.', ';', ':', ')', '\'']));
