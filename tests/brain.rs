@@ -290,3 +290,28 @@ async fn the_papers_table_3_and_4_tasks_decompose_with_the_scripted_brain() {
     let d = b.decompose("move the turbo airplane toy towards the line", &lines).await.unwrap();
     assert!(d.plan.is_ok(), "{:?}", d.plan);
 }
+
+/// Real answers of Qwen2.5-Coder-1.5B-Instruct (recorded by scripts/record-real-answers.sh)
+/// replay through the whole CLI path offline: same sensing, same graph text, same key.
+#[test]
+fn recorded_real_answers_replay_through_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let cassette = repo().join("tests/fixtures/cassettes/qwen2.5-coder-1.5b");
+    let common = ["--llm", "replay", "--cassette", cassette.to_str().unwrap(), "--model", "qwen2.5-coder-1.5b-instruct-q4_k_m.gguf", "--width", "160", "--height", "120"];
+    let table3 = repo().join("scenes/table3.json");
+    let mut args = vec!["decompose", "--scene", table3.to_str().unwrap(), "--task", "close the drawer"];
+    args.extend(common);
+    let out = crate::util::bbsea(dir.path(), &args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        " - 1. open the drawer | [PrismaticJointOpen('drawer handle')]\n - 2. close the drawer | [PrismaticJointClose('drawer handle')]\n"
+    );
+    let mut args = vec!["propose", "--scene", table3.to_str().unwrap(), "--out", "t.json"];
+    args.extend(common);
+    let out = crate::util::bbsea(dir.path(), &args);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!out.status.success(), "the model re-listed the scene instead of proposing: {stdout}");
+    assert!(stdout.contains("rejected: Drawer: Open (state: open) (repeats the scene graph"), "{stdout}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("proposed no usable task"));
+}

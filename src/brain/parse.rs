@@ -149,6 +149,26 @@ fn after_marker<'a>(text: &'a str, marker: &str) -> Option<(String, &'a str)> {
     found
 }
 
+/// The answer section: after the last line that opens with `answer:`, or else after the last
+/// short line that ends with `answer:` / `answer is:` ("Therefore, the final answer is:").
+fn after_answer(text: &str) -> Option<(String, &str)> {
+    if let Some(found) = after_marker(text, "answer") {
+        return Some(found);
+    }
+    let mut found = None;
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let (_, clean) = strip_item(line);
+        let lower = clean.to_ascii_lowercase();
+        let lower = lower.trim_end_matches(['*', ' ']);
+        if clean.len() < 80 && (lower.ends_with("answer:") || lower.ends_with("answer is:")) {
+            found = Some((String::new(), &text[offset + line.len()..]));
+        }
+        offset += line.len();
+    }
+    found
+}
+
 /// Reads the task list of a proposal answer.
 pub fn parse_tasks(text: &str) -> TaskList {
     let body = match after_marker(text, "tasks") {
@@ -253,7 +273,7 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
         })
         .unwrap_or_default();
     let lower = text.to_ascii_lowercase();
-    let Some((first, rest)) = after_marker(text, "answer") else {
+    let Some((first, rest)) = after_answer(text) else {
         if let Some(w) = INFEASIBLE.iter().find(|w| lower.contains(*w)) {
             return Err(PlanError::Infeasible(sentence_with(text, w)));
         }
@@ -502,7 +522,7 @@ fn make_call(name: &str, args: &str, bad: &dyn Fn(String) -> PlanError) -> Resul
 pub fn parse_verdict(text: &str) -> Verdict {
     let metric = after_marker(text, "success metric").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
     let reasoning = after_marker(text, "reasoning").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
-    let word = after_marker(text, "answer").map(|(first, rest)| {
+    let word = after_answer(text).map(|(first, rest)| {
         if first.is_empty() {
             rest.lines().map(|l| strip_item(l).1).find(|l| !l.is_empty() && !is_fence(l)).unwrap_or_default()
         } else {
