@@ -8,6 +8,7 @@ mod brain;
 mod corpus;
 mod fuzz;
 mod policy;
+mod primitives;
 mod scenes;
 mod sense;
 mod sim;

@@ -7,6 +7,31 @@ pub enum ActError {
     /// The URDF's chain from the base to the gripper is not what the kinematics expect.
     #[error("arm model: {0}")]
     Model(String),
+    /// The call names an object the scene graph does not have.
+    #[error("no object named '{0}' in the scene graph")]
+    UnknownObject(String),
+    /// The object was seen by no camera, so no waypoint can be sampled from it.
+    #[error("'{0}' has no sensed points")]
+    NoPoints(String),
+    /// The fingers closed on nothing.
+    #[error("the grasp of '{object}' missed: the fingers closed to {width_m:.3} m")]
+    GraspMissed {
+        /// What was to be grasped.
+        object: String,
+        /// The finger gap after closing.
+        width_m: f64,
+    },
+    /// A place was called with nothing in the gripper.
+    #[error("{0} needs an object in the gripper")]
+    NotHolding(&'static str),
+    /// The primitive cannot act on this object.
+    #[error("{primitive} cannot act on '{object}'")]
+    WrongTarget {
+        /// The primitive.
+        primitive: &'static str,
+        /// The object.
+        object: String,
+    },
     /// No joint configuration reaches the target pose.
     #[error("IK did not converge after {iters} iterations from {seeds} seeds: {residual_m:.4} m and {residual_rad:.4} rad short of the target")]
     IkNotConverged {

@@ -8,6 +8,7 @@ mod error;
 pub mod ik;
 pub mod kinematics;
 pub mod motion;
+pub mod primitives;
 pub mod rrt;
 pub mod trajectory;
 

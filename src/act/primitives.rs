@@ -1,0 +1,248 @@
+//! The primitives, executed in the sim: waypoints sampled from the *sensed* points of the scene
+//! graph's nodes and the call's arguments, reached by straight tool-centre-point lines solved by
+//! IK, transits at a safe height above the table.
+//!
+//! Pick: a top-down grasp at the centre of the object's top surface, yawed across the short
+//! side of its footprint (principal axis of the top points), pre-grasp 10 cm above, lift 15 cm.
+//! PlaceOn: above the target's top surface, released 1 cm above it. PlaceAt: the held object's
+//! centre to the given point. Push: fingers closed, from behind the object opposite to the
+//! direction, low, sweeping the distance plus the approach gap. Prismatic joints: grasp the
+//! handle's outermost bar with the fingers closing along the pull axis (estimated from the
+//! drawer's and the handle's points) and pull or push along it. Press: fingers closed, 9 mm down
+//! onto the button's top, then back up.
+//!
+//! Limitations: transits are straight lines at 0.28 m (above every shipped object) rather than
+//! RRT-Connect paths; the revolute primitives are not implemented yet and say so.
+
+use super::motion::{hold, move_tcp_line, top_down};
+use super::{ActError, ArmModel};
+use crate::brain::PrimitiveCall;
+use crate::graph::{Node, SceneGraph};
+use crate::sim::{GripperCommand, World};
+
+/// Transit height of the tool centre point, metres.
+const TRANSIT_Z: f64 = 0.28;
+/// Speed of free moves and of contact moves, m/s.
+const FAST: f64 = 0.35;
+const SLOW: f64 = 0.12;
+/// A finger gap below this after closing means the grasp missed, metres.
+const EMPTY_GRIP_M: f64 = 0.004;
+
+/// What the gripper holds between a Pick and a place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Held {
+    /// The node picked.
+    pub object: String,
+    /// Height of the tool centre point above the object's bottom at the grasp, metres.
+    pub tcp_above_bottom_m: f64,
+    /// The object's height, metres.
+    pub height_m: f64,
+}
+
+fn node<'a>(g: &'a SceneGraph, name: &str) -> Result<&'a Node, ActError> {
+    let n = g.node(name).ok_or_else(|| ActError::UnknownObject(name.to_string()))?;
+    if n.points.is_empty() {
+        return Err(ActError::NoPoints(name.to_string()));
+    }
+    Ok(n)
+}
+
+/// The centre (x, y) and top height of a node's upward surface: its points within 1 cm of the top.
+fn top_surface(n: &Node) -> ([f64; 2], f64) {
+    let top = n.bbox.max[2];
+    let pts: Vec<&[f32; 3]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).collect();
+    let k = pts.len().max(1) as f64;
+    let (x, y) = pts.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] as f64 / k, y + p[1] as f64 / k));
+    ([x, y], top)
+}
+
+/// The yaw that puts the fingers across the short side of the top surface's footprint.
+fn grasp_yaw(n: &Node) -> f64 {
+    let top = n.bbox.max[2];
+    let pts: Vec<[f64; 2]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let k = pts.len() as f64;
+    let (mx, my) = pts.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] / k, y + p[1] / k));
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in &pts {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    // Principal axis angle; the gripper's x runs along it so the fingers close across it.
+    let a = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    // Keep the wrist turn small: fold the yaw into (-pi/2, pi/2].
+    let mut yaw = a;
+    while yaw > std::f64::consts::FRAC_PI_2 {
+        yaw -= std::f64::consts::PI;
+    }
+    while yaw <= -std::f64::consts::FRAC_PI_2 {
+        yaw += std::f64::consts::PI;
+    }
+    yaw
+}
+
+fn go(world: &mut World, arm: &ArmModel, p: [f64; 3], yaw: f64, speed: f64) -> Result<(), ActError> {
+    move_tcp_line(world, arm, &top_down(p, yaw), speed)
+}
+
+/// Up to the transit height, over to (x, y) at `yaw`.
+fn transit(world: &mut World, arm: &ArmModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+    let now = world.tcp_pose().translation.vector;
+    let z = now.z.max(TRANSIT_Z);
+    go(world, arm, [now.x, now.y, z], yaw_now(world), FAST)?;
+    go(world, arm, [xy[0], xy[1], TRANSIT_Z], yaw, FAST)
+}
+
+fn yaw_now(world: &World) -> f64 {
+    let r = world.tcp_pose().rotation;
+    // top_down(yaw) = Rz(yaw) Rx(pi): the tool x axis is (cos yaw, sin yaw, 0).
+    let x = r * nalgebra::Vector3::x();
+    x.y.atan2(x.x)
+}
+
+/// Executes one primitive call on the world, from the sensed graph taken before it.
+pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &PrimitiveCall, held: &mut Option<Held>) -> Result<(), ActError> {
+    match call {
+        PrimitiveCall::Pick(name) => {
+            let n = node(g, name)?;
+            let (c, top) = top_surface(n);
+            let height = n.bbox.max[2] - n.bbox.min[2];
+            let yaw = grasp_yaw(n);
+            // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
+            let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
+            world.set_gripper(GripperCommand::Open);
+            transit(world, arm, c, yaw)?;
+            go(world, arm, [c[0], c[1], top + 0.10], yaw, FAST)?;
+            go(world, arm, [c[0], c[1], grasp_z], yaw, SLOW)?;
+            world.set_gripper(GripperCommand::Close);
+            hold(world, 0.4);
+            let width = world.gripper_width();
+            if width < EMPTY_GRIP_M {
+                world.set_gripper(GripperCommand::Open);
+                return Err(ActError::GraspMissed { object: name.clone(), width_m: width });
+            }
+            go(world, arm, [c[0], c[1], top + 0.15], yaw, SLOW)?;
+            *held = Some(Held { object: name.clone(), tcp_above_bottom_m: grasp_z - n.bbox.min[2], height_m: height });
+            Ok(())
+        }
+        PrimitiveCall::PlaceOn(target) => {
+            let h = held.clone().ok_or(ActError::NotHolding("PlaceOn"))?;
+            let n = node(g, target)?;
+            let (c, top) = top_surface(n);
+            let z = top + 0.01 + h.tcp_above_bottom_m;
+            release_at(world, arm, [c[0], c[1], z])?;
+            *held = None;
+            Ok(())
+        }
+        PrimitiveCall::PlaceAt(p) => {
+            let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
+            let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
+            release_at(world, arm, [p[0], p[1], z])?;
+            *held = None;
+            Ok(())
+        }
+        PrimitiveCall::Push { object, direction, distance } => {
+            let n = node(g, object)?;
+            let norm = direction[0].hypot(direction[1]);
+            let d = [direction[0] / norm, direction[1] / norm];
+            let c = n.bbox.center();
+            // How far the box reaches along the direction from its centre.
+            let reach = 0.5 * ((n.bbox.max[0] - n.bbox.min[0]) * d[0].abs() + (n.bbox.max[1] - n.bbox.min[1]) * d[1].abs());
+            let gap = 0.03;
+            let back = reach + gap + 0.012;
+            let start = [c[0] - d[0] * back, c[1] - d[1] * back];
+            let z = n.bbox.min[2] + 0.02;
+            // Fingers closed, the pad across the push direction.
+            let yaw = d[1].atan2(d[0]);
+            world.set_gripper(GripperCommand::Close);
+            transit(world, arm, start, yaw)?;
+            go(world, arm, [start[0], start[1], z + 0.08], yaw, FAST)?;
+            go(world, arm, [start[0], start[1], z], yaw, SLOW)?;
+            let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
+            go(world, arm, [end[0], end[1], z], yaw, 0.08)?;
+            go(world, arm, [end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
+            go(world, arm, [end[0], end[1], TRANSIT_Z], yaw, FAST)?;
+            world.set_gripper(GripperCommand::Open);
+            Ok(())
+        }
+        PrimitiveCall::PrismaticJointOpen(name) | PrimitiveCall::PrismaticJointClose(name) => {
+            let opening = matches!(call, PrimitiveCall::PrismaticJointOpen(_));
+            drawer(world, arm, g, name, opening)
+        }
+        PrimitiveCall::Press(name) => {
+            let n = node(g, name)?;
+            let (c, top) = top_surface(n);
+            world.set_gripper(GripperCommand::Close);
+            transit(world, arm, c, 0.0)?;
+            go(world, arm, [c[0], c[1], top + 0.06], 0.0, FAST)?;
+            // The fingertips are 1 cm below the TCP: this presses 9 mm down.
+            go(world, arm, [c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
+            hold(world, 0.2);
+            go(world, arm, [c[0], c[1], top + 0.10], 0.0, FAST)?;
+            world.set_gripper(GripperCommand::Open);
+            Ok(())
+        }
+        PrimitiveCall::RevoluteJointOpen(name) | PrimitiveCall::RevoluteJointClose(name) => {
+            Err(ActError::WrongTarget { primitive: call.name(), object: format!("{name} (revolute primitives are not implemented yet)") })
+        }
+    }
+}
+
+fn release_at(world: &mut World, arm: &ArmModel, p: [f64; 3]) -> Result<(), ActError> {
+    let yaw = yaw_now(world);
+    transit(world, arm, [p[0], p[1]], yaw)?;
+    go(world, arm, p, yaw, SLOW)?;
+    world.set_gripper(GripperCommand::Open);
+    hold(world, 0.3);
+    go(world, arm, [p[0], p[1], TRANSIT_Z], yaw, FAST)
+}
+
+/// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
+fn drawer(world: &mut World, arm: &ArmModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
+    let handle = node(g, handle_name)?;
+    let body = g
+        .nodes
+        .iter()
+        .find(|n| n.object == handle.object && !n.is_part && !n.points.is_empty())
+        .ok_or_else(|| ActError::NoPoints(format!("the body of {handle_name}")))?;
+    // The pull axis, on the table plane: from the cabinet's centre towards its handle.
+    let (bc, hc) = (body.bbox.center(), handle.bbox.center());
+    let (ax, ay) = (hc[0] - bc[0], hc[1] - bc[1]);
+    let norm = ax.hypot(ay).max(1e-9);
+    let a = [ax / norm, ay / norm];
+    let along = |p: &[f32; 3]| p[0] as f64 * a[0] + p[1] as f64 * a[1];
+    // The bar: the handle's points farthest out along the axis.
+    let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
+    let bar: Vec<&[f32; 3]> = handle.points.iter().filter(|p| along(p) > far - 0.012).collect();
+    let k = bar.len().max(1) as f64;
+    let (mut bx, mut by, mut bz) = (0.0, 0.0, 0.0);
+    for p in &bar {
+        bx += p[0] as f64 / k;
+        by += p[1] as f64 / k;
+        bz += p[2] as f64 / k;
+    }
+    // Centre of the bar's cross-section: half its thickness in from the outer face.
+    let (gx, gy) = (bx - a[0] * 0.002, by - a[1] * 0.002);
+    let gz = 0.5 * (handle.bbox.min[2] + handle.bbox.max[2]).max(bz - 0.004);
+    // Fingers close along the pull axis: the tool's y axis along it.
+    let yaw = a[1].atan2(a[0]) - std::f64::consts::FRAC_PI_2;
+    // How far to slide: out to near the stop, or in all the way (the joint's stop ends it; the
+    // graph merges cabinet and tray, so the opening is not known here).
+    let travel = if opening { 0.13 } else { 0.15 };
+    world.set_gripper(GripperCommand::Open);
+    transit(world, arm, [gx, gy], yaw)?;
+    go(world, arm, [gx, gy, gz + 0.10], yaw, FAST)?;
+    go(world, arm, [gx, gy, gz], yaw, SLOW)?;
+    world.set_gripper(GripperCommand::Close);
+    hold(world, 0.4);
+    let s = if opening { 1.0 } else { -1.0 };
+    go(world, arm, [gx + s * a[0] * travel, gy + s * a[1] * travel, gz], yaw, 0.08)?;
+    world.set_gripper(GripperCommand::Open);
+    hold(world, 0.3);
+    let now = world.tcp_pose().translation.vector;
+    go(world, arm, [now.x, now.y, TRANSIT_Z], yaw, FAST)
+}

@@ -1,0 +1,99 @@
+//! Each primitive on a scene made for it, from the sensed graph, judged by ground truth.
+
+use bbsea::act::ArmModel;
+use bbsea::act::primitives::{Held, execute};
+use bbsea::brain::PrimitiveCall as P;
+use bbsea::graph::{SceneGraph, build_graph};
+use bbsea::sense::{Camera, observe};
+use bbsea::sim::World;
+
+use crate::util::world;
+
+fn sensed(w: &World) -> SceneGraph {
+    build_graph(&observe(&w.snapshot(), &Camera::pair(320, 240), w.segments()).1)
+}
+
+fn settled(json: &str) -> World {
+    let mut w = world(json);
+    w.run_for(0.5);
+    w
+}
+
+/// Runs calls in order, sensing before each; returns what is held at the end.
+fn run(w: &mut World, calls: &[P]) -> Option<Held> {
+    let arm = ArmModel::builtin();
+    let mut held = None;
+    for c in calls {
+        let g = sensed(w);
+        execute(w, &arm, &g, c, &mut held).unwrap_or_else(|e| panic!("{c}: {e}"));
+    }
+    w.run_for(0.5);
+    held
+}
+
+const BLOCK_AND_PLATE: &str = r#"{ "name": "p", "objects": [
+    { "kind": "block", "color": "red", "position": [0.45, -0.12], "yaw_deg": 25 },
+    { "kind": "plate", "color": "yellow", "position": [0.55, 0.18] } ] }"#;
+
+#[test]
+fn pick_lifts_the_block() {
+    let mut w = settled(BLOCK_AND_PLATE);
+    let z0 = w.ground_truth().objects[0].pose.translation.z;
+    let held = run(&mut w, &[P::Pick("red block".into())]);
+    let z = w.ground_truth().objects[0].pose.translation.z;
+    assert!(z - z0 > 0.10, "lifted: {z0} -> {z}");
+    assert_eq!(held.map(|h| h.object), Some("red block".to_string()));
+}
+
+#[test]
+fn place_on_puts_the_block_on_the_plate() {
+    let mut w = settled(BLOCK_AND_PLATE);
+    run(&mut w, &[P::Pick("red block".into()), P::PlaceOn("plate".into())]);
+    let t = w.ground_truth();
+    let (b, p) = (t.objects[0].pose.translation.vector, t.objects[1].pose.translation.vector);
+    assert!((b.xy() - p.xy()).norm() < 0.06, "over the plate: {b:?} vs {p:?}");
+    assert!((b.z - (0.015 + 0.02)).abs() < 0.006, "resting on it: z {}", b.z);
+}
+
+#[test]
+fn place_at_puts_the_block_within_two_centimetres() {
+    let mut w = settled(BLOCK_AND_PLATE);
+    let target = [0.40, 0.12, 0.02];
+    run(&mut w, &[P::Pick("red block".into()), P::PlaceAt(target)]);
+    let b = w.ground_truth().objects[0].pose.translation.vector;
+    let err = ((b.x - target[0]).powi(2) + (b.y - target[1]).powi(2)).sqrt();
+    assert!(err < 0.02 && (b.z - 0.02).abs() < 0.005, "at {b:?}, {err:.3} m off");
+}
+
+#[test]
+fn push_moves_the_block_ten_centimetres_in_the_direction() {
+    for (dir, name) in [([0.0, 1.0], "right"), ([-1.0, 0.0], "rear"), ([0.7, -0.7], "front-left")] {
+        let mut w = settled(BLOCK_AND_PLATE);
+        let b0 = w.ground_truth().objects[0].pose.translation.vector;
+        run(&mut w, &[P::Push { object: "red block".into(), direction: dir, distance: 0.1 }]);
+        let b = w.ground_truth().objects[0].pose.translation.vector;
+        let n = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt();
+        let along = ((b.x - b0.x) * dir[0] + (b.y - b0.y) * dir[1]) / n;
+        let across = ((b.x - b0.x) * dir[1] - (b.y - b0.y) * dir[0]).abs() / n;
+        assert!((along - 0.1).abs() < 0.03 && across < 0.03, "{name}: moved {along:.3} along, {across:.3} across");
+    }
+}
+
+#[test]
+fn the_drawer_opens_and_closes_by_its_handle() {
+    let mut w = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.66, 0.05] } ] }"#);
+    run(&mut w, &[P::PrismaticJointOpen("drawer handle".into())]);
+    let open = w.ground_truth().objects[0].opening_m.unwrap();
+    assert!(open > 0.10, "opened: {open}");
+    run(&mut w, &[P::PrismaticJointClose("drawer handle".into())]);
+    let closed = w.ground_truth().objects[0].opening_m.unwrap();
+    assert!(closed < 0.02, "closed: {closed}");
+}
+
+#[test]
+fn press_triggers_the_catapult() {
+    let mut w = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
+    run(&mut w, &[P::Press("catapult button".into())]);
+    let angle = w.ground_truth().objects[0].arm_angle_rad.unwrap();
+    assert!(angle > 1.5, "released: {angle}");
+}
