@@ -86,3 +86,20 @@ fn unknown_field_and_bad_json_are_named() {
     let err = check_fails(r#"{ "name": "x", "objects": [ "#);
     assert!(err.contains("bad.json"), "{err}");
 }
+
+#[test]
+fn a_closed_pipe_ends_the_output_quietly() {
+    use std::io::{BufRead, BufReader};
+    let mut child = std::process::Command::new(crate::util::bbsea_bin())
+        .args(["propose", "--out", "/dev/null"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(first.contains("tasks"), "{first}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "no panic on a broken pipe: {err}");
+}
