@@ -5,6 +5,9 @@
 pub mod act;
 pub mod brain;
 pub mod commands;
+pub mod data;
+pub mod eval;
+pub mod collect;
 pub mod graph;
 pub mod math;
 pub mod policy;

@@ -21,6 +21,22 @@ pub enum ActError {
         /// The finger gap after closing.
         width_m: f64,
     },
+    /// The held object left the gripper before it was placed.
+    #[error("'{object}' slipped out of the gripper: the fingers closed to {width_m:.3} m")]
+    GraspSlipped {
+        /// What was held.
+        object: String,
+        /// The finger gap.
+        width_m: f64,
+    },
+    /// No collision-free path reaches the waypoint.
+    #[error("no collision-free path to {what}: {reason}")]
+    NoPath {
+        /// The waypoint.
+        what: String,
+        /// The planner's answer.
+        reason: String,
+    },
     /// A place was called with nothing in the gripper.
     #[error("{0} needs an object in the gripper")]
     NotHolding(&'static str),

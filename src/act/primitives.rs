@@ -132,16 +132,19 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
         PrimitiveCall::PlaceOn(target) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceOn"))?;
             let n = node(g, target)?;
-            let (c, top) = top_surface(n);
+            let (c, top) = match drawer_opening(g, n) {
+                Some(inside) => inside.ok_or_else(|| ActError::WrongTarget { primitive: call.name(), object: format!("{target} (it is closed)") })?,
+                None => top_surface(n),
+            };
             let z = top + 0.01 + h.tcp_above_bottom_m;
-            release_at(world, arm, [c[0], c[1], z])?;
+            release_at(world, arm, &h, [c[0], c[1], z])?;
             *held = None;
             Ok(())
         }
         PrimitiveCall::PlaceAt(p) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
-            release_at(world, arm, [p[0], p[1], z])?;
+            release_at(world, arm, &h, [p[0], p[1], z])?;
             *held = None;
             Ok(())
         }
@@ -192,13 +195,52 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
     }
 }
 
-fn release_at(world: &mut World, arm: &ArmModel, p: [f64; 3]) -> Result<(), ActError> {
+fn release_at(world: &mut World, arm: &ArmModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
     let yaw = yaw_now(world);
     transit(world, arm, [p[0], p[1]], yaw)?;
+    let width = world.gripper_width();
+    if width < EMPTY_GRIP_M {
+        world.set_gripper(GripperCommand::Open);
+        return Err(ActError::GraspSlipped { object: held.object.clone(), width_m: width });
+    }
     go(world, arm, p, yaw, SLOW)?;
     world.set_gripper(GripperCommand::Open);
     hold(world, 0.3);
     go(world, arm, [p[0], p[1], TRANSIT_Z], yaw, FAST)
+}
+
+/// The pull axis of a drawer on the table plane: from its body's centre towards its handle.
+fn pull_axis(body: &Node, handle: &Node) -> [f64; 2] {
+    let (bc, hc) = (body.bbox.center(), handle.bbox.center());
+    let (ax, ay) = (hc[0] - bc[0], hc[1] - bc[1]);
+    let norm = ax.hypot(ay).max(1e-9);
+    [ax / norm, ay / norm]
+}
+
+/// For a drawer node (one with a handle): `Some(None)` if it is closed, else `Some(Some(c, rim))`
+/// with the centre of the open tray's visible inside and the height of its walls, from the
+/// points between the cabinet's front (the end of its top surface along the pull axis) and
+/// the handle. `None` for any other node.
+fn drawer_opening(g: &SceneGraph, n: &Node) -> Option<Option<([f64; 2], f64)>> {
+    let handle = g.nodes.iter().find(|h| h.object == n.object && h.is_part && h.name.ends_with("handle") && !h.points.is_empty())?;
+    let a = pull_axis(n, handle);
+    let along = |p: &[f32; 3]| p[0] as f64 * a[0] + p[1] as f64 * a[1];
+    let top = n.bbox.max[2];
+    // The top surface is the cabinet's top and, past a gap when it is open, the tray front's
+    // upper edge: the cabinet's front is where the first gap starts.
+    let mut tops: Vec<f64> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(along).collect();
+    tops.sort_by(f64::total_cmp);
+    let front = tops.windows(2).find(|w| w[1] - w[0] > 0.03).map(|w| w[0]).or(tops.last().copied())?;
+    let tray_front = handle.points.iter().map(along).fold(f64::INFINITY, f64::min);
+    let inside: Vec<&[f32; 3]> = n.points.iter().filter(|p| along(p) > front + 0.015 && along(p) < tray_front - 0.015).collect();
+    tracing::debug!(front, tray_front, inside = inside.len(), "drawer opening");
+    if inside.len() < 10 || tray_front - front < 0.05 {
+        return Some(None);
+    }
+    let k = inside.len() as f64;
+    let (x, y) = inside.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] as f64 / k, y + p[1] as f64 / k));
+    let rim = inside.iter().map(|p| p[2] as f64).fold(f64::NEG_INFINITY, f64::max);
+    Some(Some(([x, y], rim)))
 }
 
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
@@ -209,11 +251,7 @@ fn drawer(world: &mut World, arm: &ArmModel, g: &SceneGraph, handle_name: &str, 
         .iter()
         .find(|n| n.object == handle.object && !n.is_part && !n.points.is_empty())
         .ok_or_else(|| ActError::NoPoints(format!("the body of {handle_name}")))?;
-    // The pull axis, on the table plane: from the cabinet's centre towards its handle.
-    let (bc, hc) = (body.bbox.center(), handle.bbox.center());
-    let (ax, ay) = (hc[0] - bc[0], hc[1] - bc[1]);
-    let norm = ax.hypot(ay).max(1e-9);
-    let a = [ax / norm, ay / norm];
+    let a = pull_axis(body, handle);
     let along = |p: &[f32; 3]| p[0] as f64 * a[0] + p[1] as f64 * a[1];
     // The bar: the handle's points farthest out along the axis.
     let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);

@@ -78,6 +78,17 @@ pub enum Answer {
     NotSure,
 }
 
+impl Answer {
+    /// The answer as the prompts spell it: `yes`, `no`, `not sure`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Answer::Yes => "yes",
+            Answer::No => "no",
+            Answer::NotSure => "not sure",
+        }
+    }
+}
+
 /// The judge's answer with its reasons.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Verdict {

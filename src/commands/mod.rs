@@ -2,9 +2,11 @@
 //! parse flags, read the environment, own progress bars and print; the library does the work.
 
 pub mod exit;
+mod collect;
 mod decompose;
 mod doctor;
 mod graph;
+mod inspect;
 mod judge;
 mod llm_args;
 mod propose;
@@ -50,6 +52,10 @@ pub enum Command {
     Decompose(decompose::DecomposeArgs),
     /// Sense a scene before and one after, and print the brain's verdict on a task.
     Judge(judge::JudgeArgs),
+    /// Attempt each task of a suite and keep the successes as MCAP demonstrations.
+    Collect(collect::CollectArgs),
+    /// Summarise demonstration files (episodes, tasks, frames, size).
+    Inspect(inspect::InspectArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -65,6 +71,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Propose(a) => propose::run(&a),
         Command::Decompose(a) => decompose::run(&a),
         Command::Judge(a) => judge::run(&a),
+        Command::Collect(a) => collect::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
         Command::Doctor => doctor::run(),
     }
 }

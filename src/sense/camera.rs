@@ -86,3 +86,16 @@ impl Camera {
         }
     }
 }
+
+impl Camera {
+    /// The paper's two cameras at a square policy resolution, each seeing as wide a field as at
+    /// 4:3 (the vertical field of view is widened to the 4:3 horizontal one).
+    pub fn policy_pair(size: usize) -> Vec<Camera> {
+        let widen = |mut c: Camera| {
+            let half = (0.5 * c.fov_y_deg.to_radians()).tan() * 4.0 / 3.0;
+            c.fov_y_deg = (2.0 * half.atan()).to_degrees();
+            c
+        };
+        vec![widen(Camera::front(size, size)), widen(Camera::top(size, size))]
+    }
+}

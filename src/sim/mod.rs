@@ -25,4 +25,4 @@ pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};
 pub use robot::GripperCommand;
 pub use spec::{Color, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
-pub use world::{ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, TABLE_SEGMENT, World};
+pub use world::{ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepHook, TABLE_SEGMENT, World};

@@ -96,6 +96,16 @@ pub struct World {
     catapults: Vec<CatapultLatch>,
     steps: u64,
     seed: u64,
+    hook: Option<Box<dyn StepHook>>,
+}
+
+/// Something that watches the world after every physics step (a recorder of demonstrations).
+/// It sees the world read-only; the world knows nothing of what it does.
+pub trait StepHook: Send {
+    /// Called after each step.
+    fn after_step(&mut self, world: &World);
+    /// The hook as `Any`, so its owner can take its concrete type back.
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any>;
 }
 
 /// The table's segmentation id.
@@ -215,6 +225,7 @@ impl World {
             catapults,
             steps: 0,
             seed,
+            hook: None,
         })
     }
 
@@ -228,6 +239,10 @@ impl World {
     pub fn step(&mut self) {
         self.physics.step();
         self.steps += 1;
+        if let Some(mut hook) = self.hook.take() {
+            hook.after_step(self);
+            self.hook = Some(hook);
+        }
         for latch in &mut self.catapults {
             if !latch.latched {
                 continue;
@@ -257,6 +272,21 @@ impl World {
         self.targets.q = q;
         self.targets.qd = qd;
         robot::apply_targets(&mut self.physics, &self.arm, &self.targets);
+    }
+
+    /// The arm's joint position targets in force, radians (the controller's set-point).
+    pub fn arm_target_q(&self) -> [f64; 6] {
+        self.targets.q
+    }
+
+    /// Installs a hook called after every step (replacing any other).
+    pub fn set_hook(&mut self, hook: Box<dyn StepHook>) {
+        self.hook = Some(hook);
+    }
+
+    /// Removes the hook and hands it back.
+    pub fn take_hook(&mut self) -> Option<Box<dyn StepHook>> {
+        self.hook.take()
     }
 
     /// Opens or closes the gripper.

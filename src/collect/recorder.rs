@@ -1,0 +1,76 @@
+//! The demonstration recorder: a step hook that, at the control rate, renders the policy
+//! cameras and keeps the joint state, the tool pose and the controller's set-point.
+
+use crate::act::ArmModel;
+use crate::data::{CameraImage, Step, action_from_pose};
+use crate::sense::{Camera, render};
+use crate::sim::{GripperCommand, PHYSICS_DT, StepHook, World};
+
+/// Records every `1 / control_hz` seconds of sim time.
+pub struct Recorder {
+    arm: ArmModel,
+    cameras: Vec<Camera>,
+    every: u64,
+    start_step: u64,
+    ticks: Vec<(Step, [f64; 10])>,
+}
+
+impl Recorder {
+    /// A recorder starting now (the world's current step is t = 0), at `control_hz`.
+    pub fn new(world: &World, arm: ArmModel, cameras: Vec<Camera>, control_hz: f64) -> Recorder {
+        let every = (1.0 / (control_hz * PHYSICS_DT)).round().max(1.0) as u64;
+        let mut r = Recorder { arm, cameras, every, start_step: world.steps(), ticks: Vec::new() };
+        r.record(world);
+        r
+    }
+
+    fn record(&mut self, world: &World) {
+        let snapshot = world.snapshot();
+        let images = self
+            .cameras
+            .iter()
+            .map(|c| {
+                let f = render(&snapshot, c, world.segments());
+                CameraImage { camera: c.name.clone(), width: c.width as u32, height: c.height as u32, rgb: f.rgb, depth: f.depth }
+            })
+            .collect();
+        let width = world.gripper_width();
+        let grip = if world.gripper_command() == GripperCommand::Close { 1.0 } else { 0.0 };
+        let setpoint = action_from_pose(&self.arm.fk(&world.arm_target_q()), grip);
+        let step = Step {
+            t: (world.steps() - self.start_step) as f64 * PHYSICS_DT,
+            q: world.arm_q(),
+            tcp: action_from_pose(&world.tcp_pose(), width),
+            gripper_width_m: width,
+            action: setpoint,
+            images,
+        };
+        self.ticks.push((step, setpoint));
+    }
+
+    /// The recorded steps, each with the set-point of the next tick as its action (the last
+    /// keeps its own).
+    pub fn into_steps(self) -> Vec<Step> {
+        let setpoints: Vec<[f64; 10]> = self.ticks.iter().map(|(_, s)| *s).collect();
+        self.ticks
+            .into_iter()
+            .enumerate()
+            .map(|(k, (mut step, own))| {
+                step.action = setpoints.get(k + 1).copied().unwrap_or(own);
+                step
+            })
+            .collect()
+    }
+}
+
+impl StepHook for Recorder {
+    fn after_step(&mut self, world: &World) {
+        if (world.steps() - self.start_step) % self.every == 0 {
+            self.record(world);
+        }
+    }
+
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
+}

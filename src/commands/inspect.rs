@@ -1,0 +1,78 @@
+//! `bbsea inspect`: summarise demonstration files.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Args;
+
+use crate::data::summarize;
+
+/// Arguments of `bbsea inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// An episode file, or a directory searched for `*.mcap`.
+    pub path: PathBuf,
+    /// Print one JSON object per episode instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn find(path: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
+    if path.is_dir() {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(path)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+        entries.sort();
+        for p in entries {
+            find(&p, out)?;
+        }
+    } else if path.extension().is_some_and(|e| e == "mcap") || path.to_string_lossy().ends_with(".mcap.partial") {
+        out.push(path.to_path_buf());
+    }
+    Ok(())
+}
+
+/// Runs `bbsea inspect`.
+pub fn run(a: &InspectArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(a.path.exists(), "{}: no such file or directory", a.path.display());
+    let mut files = Vec::new();
+    if a.path.is_file() {
+        files.push(a.path.clone());
+    } else {
+        find(&a.path, &mut files).map_err(|e| anyhow::anyhow!("{}: {e}", a.path.display()))?;
+    }
+    anyhow::ensure!(!files.is_empty(), "{}: no .mcap files", a.path.display());
+    let mut bad = 0;
+    let (mut frames, mut bytes, mut yes) = (0u64, 0u64, 0usize);
+    let mut tasks = std::collections::BTreeMap::<String, usize>::new();
+    let mut good = 0usize;
+    for f in &files {
+        match summarize(f) {
+            Ok(s) => {
+                good += 1;
+                frames += s.steps;
+                bytes += s.bytes;
+                yes += usize::from(s.meta.verdict == "yes");
+                *tasks.entry(s.meta.task.clone()).or_insert(0) += 1;
+                if a.json {
+                    println!("{}", serde_json::to_string(&s)?);
+                }
+            }
+            Err(e) => {
+                bad += 1;
+                eprintln!("{e}");
+            }
+        }
+    }
+    if !a.json {
+        println!("| task | episodes |\n|---|---:|");
+        for (t, n) in &tasks {
+            println!("| {t} | {n} |");
+        }
+        println!(
+            "{good} episodes, {} tasks, {frames} frames, {yes} judged yes, {:.1} MB{}",
+            tasks.len(),
+            bytes as f64 / 1e6,
+            if bad > 0 { format!("; {bad} unreadable") } else { String::new() }
+        );
+    }
+    Ok(if bad > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}

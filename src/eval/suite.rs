@@ -1,0 +1,98 @@
+//! Task suites: JSON files listing tasks, each with its scene and, optionally, a ground-truth
+//! success predicate.
+//!
+//! ```json
+//! { "name": "table3",
+//!   "tasks": [ { "task": "close the drawer", "scene": "../scenes/table3.json",
+//!                "success": { "state": { "object": "drawer", "is": "closed" } } } ] }
+//! ```
+//! `scene` is a path relative to the suite file, or a scene object inline. A task file written
+//! by `bbsea propose` is read as a suite too (its tasks share its scene, without predicates).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{EvalError, Predicate};
+use crate::sim::SceneSpec;
+
+/// Where a task's scene comes from.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum SceneRef {
+    /// A scene file, relative to the suite file.
+    Path(PathBuf),
+    /// The scene itself.
+    Inline(Box<SceneSpec>),
+}
+
+/// One task of a suite, with its scene loaded.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuiteTask {
+    /// The task in words, as the brain gets it.
+    pub task: String,
+    /// Its scene.
+    pub scene: SceneRef,
+    /// Its ground-truth success condition, if known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub success: Option<Predicate>,
+}
+
+/// A list of tasks.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Suite {
+    /// The suite's name.
+    pub name: String,
+    /// Its tasks, in order.
+    pub tasks: Vec<SuiteTask>,
+}
+
+#[derive(Deserialize)]
+struct ProposedTasks {
+    scene: SceneSpec,
+    tasks: Vec<String>,
+}
+
+impl Suite {
+    /// Reads a suite file (or a `bbsea propose` task file), loading every scene it names.
+    pub fn from_file(path: &Path) -> Result<Suite, EvalError> {
+        let err = |message: String| EvalError::Suite { path: path.to_path_buf(), message };
+        let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(format!("not JSON: {e}")))?;
+        if value.get("graph_text").is_some() {
+            let p: ProposedTasks = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
+            let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "tasks".into());
+            let tasks = p.tasks.into_iter().map(|task| SuiteTask { task, scene: SceneRef::Inline(Box::new(p.scene.clone())), success: None }).collect();
+            return Ok(Suite { name, tasks });
+        }
+        let mut suite: Suite = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
+        if suite.tasks.is_empty() {
+            return Err(err("field `tasks`: the suite has no task".into()));
+        }
+        let base = path.parent().unwrap_or(Path::new("."));
+        for (i, t) in suite.tasks.iter_mut().enumerate() {
+            if let SceneRef::Path(p) = &t.scene {
+                let full = base.join(p);
+                let spec = SceneSpec::from_file(&full).map_err(|e| err(format!("field `tasks[{i}].scene`: {e}")))?;
+                t.scene = SceneRef::Inline(Box::new(spec));
+            }
+            if let (Some(pred), SceneRef::Inline(spec)) = (&t.success, &t.scene) {
+                let truth = crate::sim::World::load(spec, 0).map_err(|e| err(format!("field `tasks[{i}].scene`: {e}")))?.ground_truth();
+                pred.check_names(&truth).map_err(|e| err(format!("field `tasks[{i}].success`: {e}")))?;
+            }
+        }
+        Ok(suite)
+    }
+}
+
+impl SuiteTask {
+    /// The task's scene (suites read from files have every scene inline).
+    pub fn spec(&self) -> Option<&SceneSpec> {
+        match &self.scene {
+            SceneRef::Inline(s) => Some(s),
+            SceneRef::Path(_) => None,
+        }
+    }
+}
