@@ -5,6 +5,7 @@ mod util;
 
 mod act;
 mod brain;
+mod collect;
 mod corpus;
 mod fuzz;
 mod policy;

@@ -2,7 +2,7 @@
 //!
 //! One episode, one file. Images are Foxglove `RawImage`s (rgb8 colour, 32FC1 depth in metres),
 //! each camera's intrinsics a `CameraCalibration`, the tool centre point and the cameras
-//! `FrameTransform`s, all protobuf-encoded with the official schemas, so Foxglove shows the
+//! `FrameTransform`s, the arm's joints `JointStates` (`/joint_states`), all protobuf-encoded with the official schemas, so Foxglove shows the
 //! episode as it is. Joint states and the 10-D actions are JSON messages on `/bbsea/step`
 //! (schema `bbsea.Step`, jsonschema), and the episode's metadata (task, scene, seed, plan,
 //! verdict, the judge's reasoning, the graphs) is the MCAP metadata record `bbsea.episode`.

@@ -7,7 +7,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
-use foxglove::schemas::{CameraCalibration, FrameTransform, Quaternion, RawImage, Timestamp, Vector3};
+use foxglove::schemas::{CameraCalibration, FrameTransform, JointState, JointStates, Quaternion, RawImage, Timestamp, Vector3};
 
 use super::episode::{EpisodeMeta, Step};
 use super::error::DataError;
@@ -37,6 +37,7 @@ pub struct EpisodeWriter {
     mcap: Option<mcap::Writer<BufWriter<File>>>,
     cameras: Vec<CameraChannels>,
     tf: u16,
+    joints: u16,
     step: u16,
     sequence: u32,
 }
@@ -81,11 +82,13 @@ impl EpisodeWriter {
         let image_schema = schema(&mut w, RawImage::get_schema()).map_err(mcap_err)?;
         let calib_schema = schema(&mut w, CameraCalibration::get_schema()).map_err(mcap_err)?;
         let tf_schema = schema(&mut w, FrameTransform::get_schema()).map_err(mcap_err)?;
+        let joints_schema = schema(&mut w, JointStates::get_schema()).map_err(mcap_err)?;
         let step_schema = w.add_schema("bbsea.Step", "jsonschema", STEP_SCHEMA.as_bytes()).map_err(mcap_err)?;
         let none = BTreeMap::new();
         let tf = w.add_channel(tf_schema, "/tf", "protobuf", &none).map_err(mcap_err)?;
+        let joints = w.add_channel(joints_schema, "/joint_states", "protobuf", &none).map_err(mcap_err)?;
         let step = w.add_channel(step_schema, "/bbsea/step", "json", &none).map_err(mcap_err)?;
-        let mut out = EpisodeWriter { path: path.to_path_buf(), partial: partial.clone(), mcap: None, cameras: Vec::new(), tf, step, sequence: 0 };
+        let mut out = EpisodeWriter { path: path.to_path_buf(), partial: partial.clone(), mcap: None, cameras: Vec::new(), tf, joints, step, sequence: 0 };
         let mut calibrations = Vec::new();
         for c in cameras {
             let rgb = w.add_channel(image_schema, &format!("/camera/{}/rgb", c.name), "protobuf", &none).map_err(mcap_err)?;
@@ -158,6 +161,13 @@ impl EpisodeWriter {
         }
         let (pose, _) = super::episode::pose_from_action(&step.tcp);
         self.put(self.tf, t, &transform(t, "world", "tcp", &pose))?;
+        let mut joints: Vec<JointState> = crate::sim::robot::ARM_JOINTS
+            .iter()
+            .zip(step.q)
+            .map(|(name, q)| JointState { name: name.to_string(), position: Some(q), velocity: None, acceleration: None, effort: None })
+            .collect();
+        joints.push(JointState { name: "finger_gap".into(), position: Some(step.gripper_width_m), velocity: None, acceleration: None, effort: None });
+        self.put(self.joints, t, &JointStates { timestamp: Some(ts(t).1), joints })?;
         let json = serde_json::to_vec(step).map_err(|e| DataError::Mcap { path: self.partial.clone(), message: e.to_string() })?;
         self.put_bytes(self.step, t, &json)
     }
