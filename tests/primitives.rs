@@ -97,3 +97,49 @@ fn press_triggers_the_catapult() {
     let angle = w.ground_truth().objects[0].arm_angle_rad.unwrap();
     assert!(angle > 1.5, "released: {angle}");
 }
+
+/// Records the arm's measured joints after every physics step.
+struct JointLog(std::sync::Arc<std::sync::Mutex<Vec<[f64; 6]>>>);
+
+impl bbsea::sim::StepHook for JointLog {
+    fn after_step(&mut self, world: &World) {
+        if let Ok(mut v) = self.0.lock() {
+            v.push(world.arm_q());
+        }
+    }
+    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
+        self
+    }
+}
+
+#[test]
+fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
+    let mut w = settled(
+        r#"{ "name": "wall", "objects": [
+        { "kind": "block", "color": "blue", "name": "wall", "size": [0.06, 0.36, 0.40], "mass": 5.0, "position": [0.50, 0.0] },
+        { "kind": "block", "color": "red", "position": [0.48, -0.28] },
+        { "kind": "plate", "color": "yellow", "position": [0.50, 0.30] } ] }"#,
+    );
+    let t0 = w.ground_truth();
+    let wall0 = t0.objects[0].pose;
+    let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    w.set_hook(Box::new(JointLog(log.clone())));
+    run(&mut w, &[P::Pick("red block".into()), P::PlaceOn("plate".into())]);
+    let t = w.ground_truth();
+    let (b, p) = (t.objects[1].pose.translation.vector, t.objects[2].pose.translation.vector);
+    assert!((b.xy() - p.xy()).norm() < 0.06, "the block is on the plate: {b:?} vs {p:?}");
+    let wall = t.objects[0].pose;
+    assert!((wall.translation.vector - wall0.translation.vector).norm() < 0.002 && wall.rotation.angle_to(&wall0.rotation) < 0.01, "the wall was not touched");
+    // Densely, every executed configuration against the wall's true box (no margin).
+    let arm = ArmModel::builtin();
+    let urdf = urdf_rs::read_from_string(bbsea::sim::robot::BUILTIN_URDF).unwrap();
+    let mut model = bbsea::act::collision::CollisionModel::new(&arm, &urdf, bbsea::sim::robot::FINGER_OPEN_M);
+    model.margin = 0.0;
+    model.add_obstacle(bbsea::act::collision::Obstacle { name: "wall".into(), aabb: t0.objects[0].aabb });
+    let qs = log.lock().unwrap();
+    assert!(qs.len() > 1000);
+    let touching = qs.iter().filter(|q| model.first_contact(q).is_some()).count();
+    assert_eq!(touching, 0, "{touching} of {} executed configurations touch the wall", qs.len());
+    // The arm went over it: some configuration holds the tool above the wall's top.
+    assert!(qs.iter().any(|q| arm.fk(q).translation.z > 0.40), "the tool rose above the wall");
+}

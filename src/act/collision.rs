@@ -99,6 +99,17 @@ impl CollisionModel {
         self.obstacles.push((o, shape, pose));
     }
 
+    /// Attaches a held object to the gripper: a box of these half-extents, centred `below_tcp_m`
+    /// under the tool centre point. It is checked against the obstacles and the table.
+    pub fn attach_box(&mut self, half_extents: [f64; 3], below_tcp_m: f64) {
+        let gripper = self.arm.link_poses(&[0.0; 6]).len() - 1;
+        let tcp_in_gripper = self.arm.tool();
+        // The tool's z points down, out of the gripper: "below" is along its +z.
+        let local = tcp_in_gripper * Pose::translation(0.0, 0.0, below_tcp_m);
+        let shape = SharedShape::new(Cuboid::new(vec(half_extents)));
+        self.links.push(LinkShape { link: gripper, local, shape, vs_table: true });
+    }
+
     /// Adds the table top (a slab under z = 0) as an obstacle for the links that can reach it.
     pub fn add_table(&mut self, x: [f64; 2], y: [f64; 2]) {
         self.add_obstacle(Obstacle { name: "table".into(), aabb: Aabb { min: [x[0], y[0], -0.05], max: [x[1], y[1], -self.margin] } });

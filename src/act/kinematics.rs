@@ -68,7 +68,12 @@ impl ArmModel {
         ArmModel::from_urdf(&robot).expect("the built-in URDF is a 6-DOF chain")
     }
 
-    /// The tool centre point's pose at `q`.
+    /// The tool centre point in the last link's (the gripper's) frame.
+    pub fn tool(&self) -> Pose {
+        self.tool
+    }
+
+    /// Forward kinematics: the tool centre point's pose at `q`.
     pub fn fk(&self, q: &[f64; 6]) -> Pose {
         let mut t = Pose::identity();
         for c in &self.chain {

@@ -44,6 +44,18 @@ pub fn move_tcp_line(world: &mut World, arm: &ArmModel, target: &Pose, speed_mps
     Ok(())
 }
 
+/// Follows a joint-space path, time-parameterised under the default joint velocity and
+/// acceleration limits, with targets at the physics rate; ends holding its last configuration.
+pub fn follow_joint_path(world: &mut World, path: &[[f64; 6]]) {
+    for (q, qd) in super::trajectory::time_parameterize(path, &super::trajectory::Limits::default(), PHYSICS_DT) {
+        world.set_arm_target(q, qd);
+        world.step();
+    }
+    if let Some(last) = path.last() {
+        world.set_arm_target(*last, [0.0; 6]);
+    }
+}
+
 /// Holds the current targets for `seconds`.
 pub fn hold(world: &mut World, seconds: f64) {
     world.run_for(seconds);

@@ -11,11 +11,19 @@
 //! drawer's and the handle's points) and pull or push along it. Press: fingers closed, 9 mm down
 //! onto the button's top, then back up.
 //!
-//! Limitations: transits are straight lines at 0.28 m (above every shipped object) rather than
-//! RRT-Connect paths; the revolute primitives are not implemented yet and say so.
+//! Transits (from wherever the tool is to above the next waypoint, 0.28 m up) are planned in
+//! joint space with RRT-Connect against the sensed boxes of every node but the held one (which
+//! rides on the gripper), inflated by 1.5 cm, and the table; the approach, grasp, push, press
+//! and release moves are straight tool lines where contact is intended.
+//!
+//! Limitations: the revolute primitives are not implemented yet and say so.
 
-use super::motion::{hold, move_tcp_line, top_down};
-use super::{ActError, ArmModel};
+use rand::SeedableRng;
+
+use super::collision::{CollisionModel, Obstacle};
+use super::motion::{follow_joint_path, hold, move_tcp_line, top_down};
+use super::rrt::{RrtParams, rrt_connect};
+use super::{ActError, ArmModel, IkParams, solve_ik};
 use crate::brain::PrimitiveCall;
 use crate::graph::{Node, SceneGraph};
 use crate::sim::{GripperCommand, World};
@@ -27,6 +35,10 @@ const FAST: f64 = 0.35;
 const SLOW: f64 = 0.12;
 /// A finger gap below this after closing means the grasp missed, metres.
 const EMPTY_GRIP_M: f64 = 0.004;
+/// Obstacle boxes are inflated by this for transit planning, metres.
+const PLAN_MARGIN_M: f64 = 0.015;
+/// Transits first rise this far straight up, out of the contact they may end in, metres.
+const LIFT_M: f64 = 0.06;
 
 /// What the gripper holds between a Pick and a place.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,6 +49,27 @@ pub struct Held {
     pub tcp_above_bottom_m: f64,
     /// The object's height, metres.
     pub height_m: f64,
+    /// Half the sensed box of the object, metres (it rides on the gripper in transit planning).
+    pub half_extents: [f64; 3],
+}
+
+/// The planning scene of a primitive: the table and the sensed box of every node but the held
+/// one, which is attached to the gripper.
+fn planning_scene(world: &World, arm: &ArmModel, g: &SceneGraph, held: Option<&Held>) -> CollisionModel {
+    let mut m = CollisionModel::new(arm, world.urdf(), crate::sim::robot::FINGER_OPEN_M);
+    m.margin = PLAN_MARGIN_M;
+    let t = &world.spec().table;
+    m.add_table(t.x_range, t.y_range);
+    for n in &g.nodes {
+        if n.points.is_empty() || held.is_some_and(|h| h.object == n.name) {
+            continue;
+        }
+        m.add_obstacle(Obstacle { name: n.name.clone(), aabb: n.bbox });
+    }
+    if let Some(h) = held {
+        m.attach_box(h.half_extents, h.tcp_above_bottom_m - 0.5 * h.height_m);
+    }
+    m
 }
 
 fn node<'a>(g: &'a SceneGraph, name: &str) -> Result<&'a Node, ActError> {
@@ -89,12 +122,30 @@ fn go(world: &mut World, arm: &ArmModel, p: [f64; 3], yaw: f64, speed: f64) -> R
     move_tcp_line(world, arm, &top_down(p, yaw), speed)
 }
 
-/// Up to the transit height, over to (x, y) at `yaw`.
-fn transit(world: &mut World, arm: &ArmModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+/// Rises out of contact, then moves to above (x, y) at the transit height and `yaw` along a
+/// collision-free joint path (RRT-Connect, shortcut; a straight joint segment when it is free).
+fn transit(world: &mut World, arm: &ArmModel, scene: &CollisionModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
     let now = world.tcp_pose().translation.vector;
-    let z = now.z.max(TRANSIT_Z);
-    go(world, arm, [now.x, now.y, z], yaw_now(world), FAST)?;
-    go(world, arm, [xy[0], xy[1], TRANSIT_Z], yaw, FAST)
+    let lifted = (now.z + LIFT_M).min(now.z.max(TRANSIT_Z));
+    go(world, arm, [now.x, now.y, lifted], yaw_now(world), FAST)?;
+    let goal_pose = top_down([xy[0], xy[1], TRANSIT_Z], yaw);
+    let goal = solve_ik(arm, &goal_pose, &[world.arm_q()], &IkParams::default())?;
+    let what = format!("above ({:.2}, {:.2})", xy[0], xy[1]);
+    let mut start = world.arm_q();
+    if !scene.is_free(&start) {
+        // Still among the sensed boxes (they are inflated): straight up to the transit height.
+        let now = world.tcp_pose().translation.vector;
+        go(world, arm, [now.x, now.y, TRANSIT_Z], yaw_now(world), FAST)?;
+        start = world.arm_q();
+    }
+    let lower: [f64; 6] = std::array::from_fn(|i| (start[i].min(goal[i]) - 1.2).max(arm.limits[i][0]));
+    let upper: [f64; 6] = std::array::from_fn(|i| (start[i].max(goal[i]) + 1.2).min(arm.limits[i][1]));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(world.seed() ^ world.steps());
+    let path = rrt_connect(start, goal, lower, upper, &RrtParams::default(), &mut rng, |q| scene.is_free(q))
+        .map_err(|e| ActError::NoPath { what, reason: e.to_string() })?;
+    follow_joint_path(world, &path);
+    hold(world, 0.1);
+    Ok(())
 }
 
 fn yaw_now(world: &World) -> f64 {
@@ -106,6 +157,7 @@ fn yaw_now(world: &World) -> f64 {
 
 /// Executes one primitive call on the world, from the sensed graph taken before it.
 pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &PrimitiveCall, held: &mut Option<Held>) -> Result<(), ActError> {
+    let scene = planning_scene(world, arm, g, held.as_ref());
     match call {
         PrimitiveCall::Pick(name) => {
             let n = node(g, name)?;
@@ -115,7 +167,7 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
             // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
             let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
             world.set_gripper(GripperCommand::Open);
-            transit(world, arm, c, yaw)?;
+            transit(world, arm, &scene, c, yaw)?;
             go(world, arm, [c[0], c[1], top + 0.10], yaw, FAST)?;
             go(world, arm, [c[0], c[1], grasp_z], yaw, SLOW)?;
             world.set_gripper(GripperCommand::Close);
@@ -126,7 +178,8 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
                 return Err(ActError::GraspMissed { object: name.clone(), width_m: width });
             }
             go(world, arm, [c[0], c[1], top + 0.15], yaw, SLOW)?;
-            *held = Some(Held { object: name.clone(), tcp_above_bottom_m: grasp_z - n.bbox.min[2], height_m: height });
+            let e = n.bbox.extents();
+            *held = Some(Held { object: name.clone(), tcp_above_bottom_m: grasp_z - n.bbox.min[2], height_m: height, half_extents: e.map(|v| 0.5 * v) });
             Ok(())
         }
         PrimitiveCall::PlaceOn(target) => {
@@ -137,14 +190,14 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
                 None => top_surface(n),
             };
             let z = top + 0.01 + h.tcp_above_bottom_m;
-            release_at(world, arm, &h, [c[0], c[1], z])?;
+            release_at(world, arm, &scene, &h, [c[0], c[1], z])?;
             *held = None;
             Ok(())
         }
         PrimitiveCall::PlaceAt(p) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
-            release_at(world, arm, &h, [p[0], p[1], z])?;
+            release_at(world, arm, &scene, &h, [p[0], p[1], z])?;
             *held = None;
             Ok(())
         }
@@ -162,7 +215,7 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
             // Fingers closed, the pad across the push direction.
             let yaw = d[1].atan2(d[0]);
             world.set_gripper(GripperCommand::Close);
-            transit(world, arm, start, yaw)?;
+            transit(world, arm, &scene, start, yaw)?;
             go(world, arm, [start[0], start[1], z + 0.08], yaw, FAST)?;
             go(world, arm, [start[0], start[1], z], yaw, SLOW)?;
             let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
@@ -174,13 +227,13 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
         }
         PrimitiveCall::PrismaticJointOpen(name) | PrimitiveCall::PrismaticJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::PrismaticJointOpen(_));
-            drawer(world, arm, g, name, opening)
+            drawer(world, arm, &scene, g, name, opening)
         }
         PrimitiveCall::Press(name) => {
             let n = node(g, name)?;
             let (c, top) = top_surface(n);
             world.set_gripper(GripperCommand::Close);
-            transit(world, arm, c, 0.0)?;
+            transit(world, arm, &scene, c, 0.0)?;
             go(world, arm, [c[0], c[1], top + 0.06], 0.0, FAST)?;
             // The fingertips are 1 cm below the TCP: this presses 9 mm down.
             go(world, arm, [c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
@@ -195,9 +248,9 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
     }
 }
 
-fn release_at(world: &mut World, arm: &ArmModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
+fn release_at(world: &mut World, arm: &ArmModel, scene: &CollisionModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
     let yaw = yaw_now(world);
-    transit(world, arm, [p[0], p[1]], yaw)?;
+    transit(world, arm, scene, [p[0], p[1]], yaw)?;
     let width = world.gripper_width();
     if width < EMPTY_GRIP_M {
         world.set_gripper(GripperCommand::Open);
@@ -244,7 +297,7 @@ fn drawer_opening(g: &SceneGraph, n: &Node) -> Option<Option<([f64; 2], f64)>> {
 }
 
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
-fn drawer(world: &mut World, arm: &ArmModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
+fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
     let handle = node(g, handle_name)?;
     let body = g
         .nodes
@@ -272,7 +325,7 @@ fn drawer(world: &mut World, arm: &ArmModel, g: &SceneGraph, handle_name: &str, 
     // graph merges cabinet and tray, so the opening is not known here).
     let travel = if opening { 0.13 } else { 0.15 };
     world.set_gripper(GripperCommand::Open);
-    transit(world, arm, [gx, gy], yaw)?;
+    transit(world, arm, scene, [gx, gy], yaw)?;
     go(world, arm, [gx, gy, gz + 0.10], yaw, FAST)?;
     go(world, arm, [gx, gy, gz], yaw, SLOW)?;
     world.set_gripper(GripperCommand::Close);
