@@ -184,7 +184,7 @@ fn allowed(g: &SceneGraph) -> Vec<&'static str> {
     if has(&|k, _| k == K::Drawer) {
         v.extend(["PrismaticJointOpen", "PrismaticJointClose"]);
     }
-    if has(&|k, p| k == K::Catapult && !p) {
+    if has(&|k, p| k == K::Cupboard && !p) {
         v.push("RevoluteJointOpen");
     }
     if has(&|k, p| k == K::Catapult && p) {

@@ -143,3 +143,29 @@ fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
     // The arm went over it: some configuration holds the tool above the wall's top.
     assert!(qs.iter().any(|q| arm.fk(q).translation.z > 0.40), "the tool rose above the wall");
 }
+
+#[test]
+fn the_cupboard_door_swings_open_and_shut_about_its_sensed_hinge() {
+    for (position, yaw) in [([0.66, 0.02], 0.0), ([0.62, -0.10], 20.0)] {
+        let json = format!(r#"{{ "name": "c", "objects": [ {{ "kind": "cupboard", "color": "brown", "position": [{}, {}], "yaw_deg": {yaw} }} ] }}"#, position[0], position[1]);
+        let mut w = settled(&json);
+        run(&mut w, &[P::RevoluteJointOpen("cupboard handle".into())]);
+        let open = w.ground_truth().objects[0].door_angle_rad.unwrap();
+        assert!(open > 1.0, "yaw {yaw}: opened to {open:.2} rad");
+        let g = sensed(&w);
+        assert_eq!(g.node("cupboard").and_then(|n| n.state.clone()).as_deref(), Some("open"), "sensed open");
+        run(&mut w, &[P::RevoluteJointClose("cupboard".into())]);
+        let shut = w.ground_truth().objects[0].door_angle_rad.unwrap();
+        assert!(shut < 0.1, "yaw {yaw}: shut to {shut:.2} rad");
+        assert_eq!(sensed(&w).node("cupboard").and_then(|n| n.state.clone()).as_deref(), Some("closed"), "sensed closed");
+    }
+}
+
+#[test]
+fn revolute_primitives_refuse_the_latched_catapult_arm() {
+    let mut w = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
+    let arm = ArmModel::builtin();
+    let g = sensed(&w);
+    let err = execute(&mut w, &arm, &g, &P::RevoluteJointOpen("catapult".into()), &mut None).unwrap_err();
+    assert!(err.to_string().contains("latch"), "{err}");
+}

@@ -16,7 +16,13 @@
 //! rides on the gripper), inflated by 1.5 cm, and the table; the approach, grasp, push, press
 //! and release moves are straight tool lines where contact is intended.
 //!
-//! Limitations: the revolute primitives are not implemented yet and say so.
+//! Revolute joints (a cupboard's door): the hinge is estimated from the sensed points — the
+//! cabinet's rectangle from its top surface, the front from the handle's side, the hinge at the
+//! front corner the door's points leave from (or, shut, the corner away from the handle) — and
+//! the handle's bar is grasped and carried along the arc about it, the wrist turning with it.
+//!
+//! Limitations: a catapult's arm is held by its latch, so the revolute primitives refuse it
+//! (its button releases it).
 
 use rand::SeedableRng;
 
@@ -243,7 +249,11 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
             Ok(())
         }
         PrimitiveCall::RevoluteJointOpen(name) | PrimitiveCall::RevoluteJointClose(name) => {
-            Err(ActError::WrongTarget { primitive: call.name(), object: format!("{name} (revolute primitives are not implemented yet)") })
+            let opening = matches!(call, PrimitiveCall::RevoluteJointOpen(_));
+            door(world, arm, &scene, g, name, opening).map_err(|e| match e {
+                ActError::WrongTarget { object, .. } => ActError::WrongTarget { primitive: call.name(), object },
+                e => e,
+            })
         }
     }
 }
@@ -336,4 +346,144 @@ fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGr
     hold(world, 0.3);
     let now = world.tcp_pose().translation.vector;
     go(world, arm, [now.x, now.y, TRANSIT_Z], yaw, FAST)
+}
+
+/// How far a door is swung open by `RevoluteJointOpen`, radians.
+const DOOR_OPEN_RAD: f64 = 1.4;
+
+/// The hinge of a door: its vertical axis on the table plane, the unit vector from the hinge
+/// along the shut door (towards its free edge), and the sense (+1 or −1 about z) that opens it.
+struct Hinge {
+    at: [f64; 2],
+    shut: [f64; 2],
+    sense: f64,
+}
+
+fn rot(v: [f64; 2], a: f64) -> [f64; 2] {
+    let (s, c) = a.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// Estimates a cupboard's hinge from the sensed points of its node and its handle.
+fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
+    let top = body.bbox.max[2];
+    let tops: Vec<[f64; 2]> = body.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    if tops.len() < 10 {
+        return None;
+    }
+    // The cabinet's rectangle: principal axes of its top surface.
+    let k = tops.len() as f64;
+    let c = tops.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in &tops {
+        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    let a = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let axes = [[a.cos(), a.sin()], [-a.sin(), a.cos()]];
+    let extent = |u: [f64; 2]| tops.iter().map(|p| (p[0] - c[0]) * u[0] + (p[1] - c[1]) * u[1]).fold(0.0, |m: f64, v| m.max(v.abs()));
+    // The front: the rectangle's side facing the handle.
+    let h = handle.bbox.center();
+    let to_handle = [h[0] - c[0], h[1] - c[1]];
+    let (front, lateral) = {
+        let dots = axes.map(|u| u[0] * to_handle[0] + u[1] * to_handle[1]);
+        let i = if dots[0].abs() >= dots[1].abs() { 0 } else { 1 };
+        let s = dots[i].signum();
+        ([axes[i][0] * s, axes[i][1] * s], axes[1 - i])
+    };
+    let (depth, width) = (extent(front), extent(lateral));
+    let corner = |s: f64| [c[0] + front[0] * depth + lateral[0] * s * width, c[1] + front[1] * depth + lateral[1] * s * width];
+    let corners = [corner(1.0), corner(-1.0)];
+    let along_front = |p: &[f32; 3]| (p[0] as f64 - c[0]) * front[0] + (p[1] as f64 - c[1]) * front[1];
+    let outside: Vec<[f64; 2]> = body.points.iter().filter(|p| along_front(p) > depth + 0.02).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let hinge = if outside.len() >= 10 {
+        // Open: the door's points lie on a line through the hinge.
+        let k = outside.len() as f64;
+        let m = outside.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
+        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+        for p in &outside {
+            let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
+            sxx += dx * dx;
+            syy += dy * dy;
+            sxy += dx * dy;
+        }
+        let b = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        let off = |q: [f64; 2]| ((q[0] - m[0]) * b.sin() - (q[1] - m[1]) * b.cos()).abs();
+        if off(corners[0]) <= off(corners[1]) { 0 } else { 1 }
+    } else {
+        // Shut: the handle is near the free edge, away from the hinge.
+        let d = |q: [f64; 2]| (q[0] - h[0]).hypot(q[1] - h[1]);
+        if d(corners[0]) >= d(corners[1]) { 0 } else { 1 }
+    };
+    let (at, free) = (corners[hinge], corners[1 - hinge]);
+    let n = (free[0] - at[0]).hypot(free[1] - at[1]).max(1e-9);
+    let shut = [(free[0] - at[0]) / n, (free[1] - at[1]) / n];
+    let sense = (shut[0] * front[1] - shut[1] * front[0]).signum();
+    Some(Hinge { at, shut, sense })
+}
+
+/// Grasps a cupboard door's handle and swings it about the estimated hinge, open or shut.
+fn door(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, name: &str, opening: bool) -> Result<(), ActError> {
+    let target = node(g, name)?;
+    if g.nodes.iter().any(|n| n.object == target.object && n.is_part && n.name.ends_with("button")) {
+        return Err(ActError::WrongTarget { primitive: "RevoluteJointOpen", object: format!("{name} (its arm is held by a latch: press its button)") });
+    }
+    let handle = g
+        .nodes
+        .iter()
+        .find(|n| n.object == target.object && n.is_part && n.name.ends_with("handle") && !n.points.is_empty())
+        .ok_or_else(|| ActError::WrongTarget { primitive: "RevoluteJointOpen", object: format!("{name} (no handle was seen: nothing with a hinge to swing)") })?;
+    let body = g
+        .nodes
+        .iter()
+        .find(|n| n.object == handle.object && !n.is_part && !n.points.is_empty())
+        .ok_or_else(|| ActError::NoPoints(format!("the body of {name}")))?;
+    let hinge = estimate_hinge(body, handle).ok_or_else(|| ActError::NoPoints(format!("the top of {}", body.name)))?;
+    let hc = handle.bbox.center();
+    let rel = [hc[0] - hinge.at[0], hc[1] - hinge.at[1]];
+    // The door's angle now: the handle's bearing from the hinge against the shut door's.
+    let cross = hinge.shut[0] * rel[1] - hinge.shut[1] * rel[0];
+    let dot = hinge.shut[0] * rel[0] + hinge.shut[1] * rel[1];
+    let angle_now = (hinge.sense * cross).atan2(dot).max(0.0);
+    // The door's outward normal now, and the bar: the handle's points farthest out along it.
+    let front_shut = rot(hinge.shut, hinge.sense * std::f64::consts::FRAC_PI_2);
+    let normal = rot(front_shut, hinge.sense * angle_now);
+    let along = |p: &[f32; 3]| p[0] as f64 * normal[0] + p[1] as f64 * normal[1];
+    let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
+    let bar: Vec<&[f32; 3]> = handle.points.iter().filter(|p| along(p) > far - 0.012).collect();
+    let k = bar.len().max(1) as f64;
+    let (mut bx, mut by, mut bz) = (0.0, 0.0, 0.0);
+    for p in &bar {
+        bx += p[0] as f64 / k;
+        by += p[1] as f64 / k;
+        bz += p[2] as f64 / k;
+    }
+    let grasp = [bx - normal[0] * 0.002, by - normal[1] * 0.002];
+    let gz = 0.5 * (handle.bbox.min[2] + handle.bbox.max[2]).max(bz - 0.004);
+    let yaw0 = normal[1].atan2(normal[0]) - std::f64::consts::FRAC_PI_2;
+    let goal = if opening { DOOR_OPEN_RAD.max(angle_now) } else { 0.0 };
+    world.set_gripper(GripperCommand::Open);
+    transit(world, arm, scene, grasp, yaw0)?;
+    go(world, arm, [grasp[0], grasp[1], gz + 0.10], yaw0, FAST)?;
+    go(world, arm, [grasp[0], grasp[1], gz], yaw0, SLOW)?;
+    world.set_gripper(GripperCommand::Close);
+    hold(world, 0.4);
+    // Along the arc, 5° at a time, the wrist turning with the door.
+    let r = [grasp[0] - hinge.at[0], grasp[1] - hinge.at[1]];
+    let steps = ((goal - angle_now).abs() / 5f64.to_radians()).ceil().max(1.0) as usize;
+    for i in 1..=steps {
+        let d = (goal - angle_now) * i as f64 / steps as f64;
+        let p = rot(r, hinge.sense * d);
+        go(world, arm, [hinge.at[0] + p[0], hinge.at[1] + p[1], gz], yaw0 + hinge.sense * d, 0.06)?;
+    }
+    world.set_gripper(GripperCommand::Open);
+    hold(world, 0.3);
+    // Back off along the door's normal at the end, then up.
+    let end_normal = rot(normal, hinge.sense * (goal - angle_now));
+    let now = world.tcp_pose().translation.vector;
+    let yaw = yaw_now(world);
+    go(world, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, now.z], yaw, SLOW)?;
+    go(world, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, TRANSIT_Z], yaw, FAST)
 }

@@ -151,7 +151,7 @@ pub fn validate(calls: &mut [PrimitiveCall], graph: &SceneGraph) -> Result<(), S
                 PrimitiveCall::PlaceOn(_) => !part,
                 PrimitiveCall::Push { .. } => !part && pushable(kind),
                 PrimitiveCall::PrismaticJointOpen(_) | PrimitiveCall::PrismaticJointClose(_) => kind == ObjectKind::Drawer,
-                PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => kind == ObjectKind::Catapult && !part,
+                PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => kind == ObjectKind::Cupboard,
                 PrimitiveCall::Press(_) => part && kind == ObjectKind::Catapult,
                 PrimitiveCall::PlaceAt(_) => true,
             };

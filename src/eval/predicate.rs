@@ -87,7 +87,8 @@ pub enum Predicate {
         /// Metres.
         within_m: f64,
     },
-    /// An articulated object's state: a drawer `open` / `closed`, a catapult `triggered`.
+    /// An articulated object's state: a drawer or a cupboard `open` / `closed`, a catapult
+    /// `triggered` / `not triggered`.
     State {
         /// The drawer or catapult.
         object: String,
@@ -126,6 +127,9 @@ fn centre(o: &ObjectTruth) -> [f64; 3] {
 /// A drawer counts as open past 3 cm, closed under 1.5 cm.
 const DRAWER_OPEN_M: f64 = 0.03;
 const DRAWER_CLOSED_M: f64 = 0.015;
+/// A cupboard's door counts as open past 20°, shut under 6°.
+const DOOR_OPEN_RAD: f64 = 0.35;
+const DOOR_CLOSED_RAD: f64 = 0.1;
 
 impl Predicate {
     /// Checks the names against a scene's ground truth without evaluating.
@@ -155,7 +159,10 @@ impl Predicate {
         }
         if let Predicate::State { object, is } = self {
             let o = get(t, object)?;
-            let ok = matches!((o.kind, is.as_str()), (ObjectKind::Drawer, "open" | "closed") | (ObjectKind::Catapult, "triggered" | "not triggered"));
+            let ok = matches!(
+                (o.kind, is.as_str()),
+                (ObjectKind::Drawer | ObjectKind::Cupboard, "open" | "closed") | (ObjectKind::Catapult, "triggered" | "not triggered")
+            );
             if !ok {
                 return Err(EvalError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() });
             }
@@ -217,6 +224,8 @@ impl Predicate {
                 match (is.as_str(), o.opening_m, o.arm_angle_rad) {
                     ("open", Some(x), _) => x > DRAWER_OPEN_M,
                     ("closed", Some(x), _) => x < DRAWER_CLOSED_M,
+                    ("open", _, _) if o.door_angle_rad.is_some() => o.door_angle_rad.unwrap_or(0.0) > DOOR_OPEN_RAD,
+                    ("closed", _, _) if o.door_angle_rad.is_some() => o.door_angle_rad.unwrap_or(1.0) < DOOR_CLOSED_RAD,
                     ("triggered", _, Some(a)) => a > 1.0,
                     ("not triggered", _, Some(a)) => a < 0.2,
                     _ => return Err(EvalError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() }),

@@ -121,11 +121,12 @@ const LID_M: f64 = 0.01;
 /// Objects rest on something: a node seen only from above (its sides hidden, e.g. a block
 /// inside a bowl, a button behind its catapult) has its box extended down to the highest
 /// sensed surface just around its footprint (another object's points, or the table plane).
-/// Nodes whose sides were seen keep their sensed box.
+/// Nodes whose sides were seen keep their sensed box, and so do handles.
 fn complete_to_support(nodes: &mut [Node], table_z: Option<f64>) {
     let boxes: Vec<Aabb> = nodes.iter().map(|n| n.bbox).collect();
     for (i, b) in boxes.iter().enumerate() {
-        if b.is_empty() || b.max[2] - b.min[2] >= LID_M {
+        // A handle hangs on its object's face; it rests on nothing.
+        if b.is_empty() || b.max[2] - b.min[2] >= LID_M || (nodes[i].is_part && nodes[i].name.ends_with("handle")) {
             continue;
         }
         let bottom = b.min[2];

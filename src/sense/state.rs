@@ -1,6 +1,7 @@
 //! Object states from sensed geometry (the paper's STATE_DICT): a drawer is open when its tray's
 //! points reach past its cabinet's front; a catapult is triggered when its arm's points rise
-//! above its base. Joint values are never read.
+//! above its base; a cupboard is open when its door's points stand out of its cabinet's box.
+//! Joint values are never read.
 
 use serde::Serialize;
 
@@ -9,15 +10,17 @@ use crate::sim::{ObjectId, PartKind};
 
 /// A tray reaching this far past the cabinet front makes the drawer open, metres.
 const DRAWER_OPEN_M: f64 = 0.03;
+/// A door reaching this far out of the cabinet's box makes the cupboard open, metres.
+const DOOR_OPEN_M: f64 = 0.03;
 /// An arm rising this far above the base top makes the catapult triggered, metres.
 const CATAPULT_RAISED_M: f64 = 0.05;
 
 /// The state of an articulated object, in the paper's words.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum ObjectState {
-    /// A drawer pulled out.
+    /// A drawer pulled out, a cupboard's door swung open.
     Open,
-    /// A drawer pushed in.
+    /// A drawer pushed in, a cupboard's door shut.
     Closed,
     /// A catapult whose arm has been released.
     Triggered,
@@ -55,7 +58,21 @@ pub fn detect_states(clouds: &[PartCloud]) -> Vec<(ObjectId, ObjectState)> {
     let mut out = Vec::new();
     for id in objects {
         let part = |k: PartKind| clouds.iter().find(|c| c.object == id && c.part == k && !c.points.is_empty());
-        if let (Some(housing), Some(handle)) = (part(PartKind::Housing), part(PartKind::Handle)) {
+        if let (Some(housing), Some(door)) = (part(PartKind::Housing), part(PartKind::Door)) {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for p in &housing.points {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k] as f64);
+                    hi[k] = hi[k].max(p[k] as f64);
+                }
+            }
+            let out_by = door
+                .points
+                .iter()
+                .map(|p| (0..2).map(|k| (lo[k] - p[k] as f64).max(p[k] as f64 - hi[k])).fold(0.0, f64::max))
+                .fold(0.0, f64::max);
+            out.push((id, if out_by > DOOR_OPEN_M { ObjectState::Open } else { ObjectState::Closed }));
+        } else if let (Some(housing), Some(handle)) = (part(PartKind::Housing), part(PartKind::Handle)) {
             // The pull direction: from the cabinet's centre towards its handle, on the table plane.
             let (hc, gc) = (centroid(&housing.points), centroid(&handle.points));
             let (ax, ay) = (gc[0] - hc[0], gc[1] - hc[1]);

@@ -19,6 +19,8 @@ const HANDLE_STANDOFF_M: f64 = 0.065;
 const WALL_M: f64 = 0.008;
 /// The catapult arm's released angle limit, radians.
 pub const CATAPULT_ARM_MAX_RAD: f64 = 1.9;
+/// How far a cupboard's door swings open, radians.
+pub const DOOR_MAX_RAD: f64 = 1.75;
 /// How far the catapult button travels down, metres.
 pub const BUTTON_TRAVEL_M: f64 = 0.012;
 
@@ -32,8 +34,10 @@ pub enum PartKind {
     Housing,
     /// A drawer's sliding tray.
     Tray,
-    /// A drawer's handle (node `<name> handle`).
+    /// A drawer's or a cupboard's handle (node `<name> handle`).
     Handle,
+    /// A cupboard's hinged door.
+    Door,
     /// A catapult's fixed base.
     Base,
     /// A catapult's swinging arm.
@@ -233,6 +237,52 @@ pub fn object_geom(o: &ObjectSpec) -> ObjectGeom {
         }
         ObjectKind::Drawer => drawer_geom(size, rgb),
         ObjectKind::Catapult => catapult_geom(size, rgb, o.mass()),
+        ObjectKind::Cupboard => cupboard_geom(size, rgb),
+    }
+}
+
+/// The hinge of a cupboard's door in the object's frame: on the front (−x) face, at the +y edge.
+pub fn door_hinge([sx, sy, _]: [f64; 3]) -> [f64; 3] {
+    [-0.5 * sx - 0.006, 0.5 * sy - 0.004, 0.0]
+}
+
+fn cupboard_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
+    let w = WALL_M;
+    let h = PartKind::Housing;
+    let housing = BodyGeom {
+        fixed: true,
+        mass: 1.0,
+        pose: Pose::identity(),
+        colliders: vec![
+            cuboid([sx, sy, w], at(0.0, 0.0, 0.5 * sz - 0.5 * w), h, rgb),
+            cuboid([sx, sy, w], at(0.0, 0.0, -0.5 * sz + 0.5 * w), h, rgb),
+            cuboid([sx, w, sz - 2.0 * w], at(0.0, 0.5 * (sy - w), 0.0), h, rgb),
+            cuboid([sx, w, sz - 2.0 * w], at(0.0, -0.5 * (sy - w), 0.0), h, rgb),
+            cuboid([w, sy - 2.0 * w, sz - 2.0 * w], at(0.5 * (sx - w), 0.0, 0.0), h, rgb),
+        ],
+    };
+    // The door's frame sits on the hinge axis; the panel reaches from it towards −y, clear of
+    // the table and 2 cm below the cabinet's top (so the top surface is the cabinet's alone).
+    let hinge = door_hinge([sx, sy, sz]);
+    let width = sy - 0.008;
+    let height = sz - 0.03;
+    let panel_z = -0.5 * sz + 0.01 + 0.5 * height;
+    let front = shade(rgb, 1.15);
+    let grey = Color::Gray.rgb();
+    let handle_y = -(width - 0.05);
+    let hz = panel_z + 0.2 * height;
+    let d = PartKind::Door;
+    let mut colliders = vec![cuboid([0.01, width, height], at(0.0, -0.5 * width, panel_z), d, front)];
+    // A bar parallel to the door, standing off it like the drawer's.
+    let hx = -0.005 - HANDLE_STANDOFF_M;
+    colliders.push(cuboid([0.015, 0.07, 0.015], at(hx, handle_y, hz), PartKind::Handle, grey));
+    for py in [-0.028, 0.028] {
+        colliders.push(cuboid([HANDLE_STANDOFF_M, 0.012, 0.012], at(hx + 0.5 * HANDLE_STANDOFF_M, handle_y + py, hz), PartKind::Handle, grey));
+    }
+    let door = BodyGeom { fixed: false, mass: 0.3, pose: at(hinge[0], hinge[1], 0.0), colliders };
+    ObjectGeom {
+        bodies: vec![housing, door],
+        joints: vec![JointGeom::Revolute { body1: 0, body2: 1, axis: [0.0, 0.0, -1.0], anchor: [hinge[0], hinge[1], 0.0], limits: [0.0, DOOR_MAX_RAD] }],
     }
 }
 
@@ -331,6 +381,8 @@ fn catapult_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3], _mass: f64) -> ObjectGeo
 pub fn local_footprint(kind: ObjectKind, [sx, sy, _]: [f64; 3]) -> ([f64; 2], [f64; 2]) {
     match kind {
         ObjectKind::Drawer => ([-0.5 * sx - DRAWER_TRAVEL_M - HANDLE_STANDOFF_M - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
+        // The door sweeps a quarter circle in front of the cabinet.
+        ObjectKind::Cupboard => ([-0.5 * sx - sy - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
         _ => ([-0.5 * sx, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
     }
 }

@@ -88,6 +88,8 @@ pub enum ObjectKind {
     Drawer,
     /// A catapult: a revolute arm held by a latch that the `catapult button` releases.
     Catapult,
+    /// A cabinet fixed to the table with a door on a vertical hinge and a `cupboard handle`.
+    Cupboard,
 }
 
 impl ObjectKind {
@@ -105,6 +107,7 @@ impl ObjectKind {
             ObjectKind::BusToy => "bus toy",
             ObjectKind::Drawer => "drawer",
             ObjectKind::Catapult => "catapult",
+            ObjectKind::Cupboard => "cupboard",
         }
     }
 
@@ -115,7 +118,7 @@ impl ObjectKind {
 
     /// Whether the object is fixed to the table (it never moves).
     pub fn is_fixed(self) -> bool {
-        matches!(self, ObjectKind::Sticker | ObjectKind::Line | ObjectKind::Drawer | ObjectKind::Catapult)
+        matches!(self, ObjectKind::Sticker | ObjectKind::Line | ObjectKind::Drawer | ObjectKind::Catapult | ObjectKind::Cupboard)
     }
 
     /// Whether other objects rest *inside* it rather than on its top.
@@ -137,6 +140,7 @@ impl ObjectKind {
             ObjectKind::BusToy => [0.14, 0.06, 0.06],
             ObjectKind::Drawer => [0.22, 0.26, 0.16],
             ObjectKind::Catapult => [0.24, 0.10, 0.06],
+            ObjectKind::Cupboard => [0.20, 0.24, 0.20],
         }
     }
 
@@ -274,7 +278,8 @@ pub struct RandomizeSpec {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ArticulationState {
-    /// Drawer: how far it is pulled out, 0 (closed) to 1 (fully open).
+    /// Drawer: how far it is pulled out; cupboard: how far its door is swung; 0 (closed) to 1
+    /// (fully open).
     pub opening: f64,
     /// Catapult: whether the arm has been released.
     pub triggered: bool,
@@ -335,8 +340,8 @@ impl SceneSpec {
                 if !(0.0..=1.0).contains(&s.opening) {
                     return Err(err(f("state.opening"), format!("must be in [0, 1], got {}", s.opening)));
                 }
-                if s.opening > 0.0 && o.kind != ObjectKind::Drawer {
-                    return Err(err(f("state.opening"), format!("only a drawer opens, this is a {}", o.kind.noun())));
+                if s.opening > 0.0 && !matches!(o.kind, ObjectKind::Drawer | ObjectKind::Cupboard) {
+                    return Err(err(f("state.opening"), format!("only a drawer or a cupboard opens, this is a {}", o.kind.noun())));
                 }
                 if s.triggered && o.kind != ObjectKind::Catapult {
                     return Err(err(f("state.triggered"), format!("only a catapult triggers, this is a {}", o.kind.noun())));

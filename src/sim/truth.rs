@@ -23,6 +23,8 @@ pub struct ObjectTruth {
     pub aabb: Aabb,
     /// Drawer: how far the tray is out, metres.
     pub opening_m: Option<f64>,
+    /// Cupboard: how far its door is swung open, radians.
+    pub door_angle_rad: Option<f64>,
     /// Catapult: the arm's angle from its latched rest, radians.
     pub arm_angle_rad: Option<f64>,
 }
@@ -87,6 +89,13 @@ impl World {
                 }
             }
             let pose = self.body_pose(e.bodies[0]);
+            let door_angle_rad = (e.kind == ObjectKind::Cupboard).then(|| {
+                let rel = pose.inverse() * self.body_pose(e.bodies[1]);
+                // The door's local −y runs from the hinge to its free edge; closed it is −y.
+                let edge = rel.rotation * nalgebra::Vector3::new(0.0, -1.0, 0.0);
+                // Opening swings the free edge towards −x (out of the front).
+                (-edge.x).atan2(-edge.y)
+            });
             let (opening_m, arm_angle_rad) = match e.kind {
                 ObjectKind::Drawer => {
                     let rest = pose * e.geom.bodies[1].pose;
@@ -104,7 +113,7 @@ impl World {
                 }
                 _ => (None, None),
             };
-            out.push(ObjectTruth { id: e.id, name: e.name.clone(), kind: e.kind, pose, aabb, opening_m, arm_angle_rad });
+            out.push(ObjectTruth { id: e.id, name: e.name.clone(), kind: e.kind, pose, aabb, opening_m, door_angle_rad, arm_angle_rad });
         }
         GroundTruth { objects: out, nodes, tcp: self.tcp_pose(), gripper_width_m: self.gripper_width() }
     }

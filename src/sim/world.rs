@@ -23,6 +23,8 @@ const TABLE_FRICTION: f32 = 0.6;
 const OBJECT_FRICTION: f32 = 0.8;
 /// The drawer slide resists with this force, newtons (it stays where it is left).
 const DRAWER_FRICTION_N: f32 = 3.0;
+/// Friction torque of a cupboard door's hinge, N·m.
+const DOOR_FRICTION_NM: f32 = 0.4;
 /// The catapult releases when its button is pushed down this far, metres.
 const BUTTON_TRIGGER_M: f64 = 0.6 * objects::BUTTON_TRAVEL_M;
 /// The released catapult arm swings up at this speed (rad/s) with at most this torque (N·m).
@@ -176,6 +178,11 @@ impl World {
                 if bi == 1 && o.kind == ObjectKind::Drawer {
                     let opening = o.state.as_ref().map(|s| s.opening).unwrap_or(0.0) * objects::DRAWER_TRAVEL_M;
                     pose = object_pose * Pose::translation(-opening, 0.0, 0.0) * b.pose;
+                }
+                if bi == 1 && o.kind == ObjectKind::Cupboard {
+                    // The door turns about its hinge (−z) from the closed pose.
+                    let angle = o.state.as_ref().map(|s| s.opening).unwrap_or(0.0) * objects::DOOR_MAX_RAD;
+                    pose = object_pose * b.pose * nalgebra::UnitQuaternion::from_axis_angle(&Vec3::z_axis(), -angle);
                 }
                 let h = insert_body(&mut physics, b, &pose, |part, rgb| {
                     *part_segments.entry(part).or_insert_with(|| {
@@ -500,14 +507,19 @@ fn insert_joint(
         }
         JointGeom::Revolute { body1, body2, axis, anchor, limits } => {
             let b1 = geom.bodies[body1].pose.translation.vector;
+            let b2 = geom.bodies[body2].pose.translation.vector;
             let joint = RevoluteJointBuilder::new(vec(axis).normalize())
                 .local_anchor1(vec([anchor[0] - b1.x, anchor[1] - b1.y, anchor[2] - b1.z]))
-                .local_anchor2(Vector::ZERO)
+                .local_anchor2(vec([anchor[0] - b2.x, anchor[1] - b2.y, anchor[2] - b2.z]))
                 .limits([limits[0] as f32, limits[1] as f32])
-                .contacts_enabled(false)
+                .contacts_enabled(false);
+            let joint = if kind == ObjectKind::Cupboard {
+                // Hinge friction: the door stays where it is left.
+                joint.motor_velocity(0.0, 1.0).motor_max_force(DOOR_FRICTION_NM).motor_model(MotorModel::ForceBased)
+            } else {
                 // The latch: held at 0 until the button releases it.
-                .motor_position(0.0, 1.0e4, 100.0)
-                .motor_model(MotorModel::AccelerationBased);
+                joint.motor_position(0.0, 1.0e4, 100.0).motor_model(MotorModel::AccelerationBased)
+            };
             physics.insert_impulse_joint(bodies[body1], bodies[body2], joint)
         }
     }

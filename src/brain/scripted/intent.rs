@@ -81,10 +81,14 @@ pub enum Intent {
     PressButton,
     /// Put the object on the catapult and fire it.
     Launch(String),
-    /// Raise the catapult arm by hand.
-    RaiseArm,
-    /// Lower the catapult arm by hand.
-    LowerArm,
+    /// Swing the cupboard's door open.
+    OpenDoor,
+    /// Swing the cupboard's door shut.
+    CloseDoor,
+    /// Open the cupboard, then close it.
+    OpenThenCloseDoor,
+    /// Close the cupboard, then open it.
+    CloseThenOpenDoor,
     /// Line the object up with a reference along the reference's long axis.
     Align(String, String),
     /// Put the object right next to another.
@@ -135,8 +139,10 @@ pub fn parse_intent(task: &str, g: &TextGraph) -> Option<Intent> {
         "close the drawer" => return Some(Intent::CloseDrawer),
         "open the drawer and then close it" => return Some(Intent::OpenThenClose),
         "close the drawer and then open it again" => return Some(Intent::CloseThenOpen),
-        "raise the catapult arm" => return Some(Intent::RaiseArm),
-        "lower the catapult arm" => return Some(Intent::LowerArm),
+        "open the cupboard" | "open the cupboard door" => return Some(Intent::OpenDoor),
+        "close the cupboard" | "close the cupboard door" => return Some(Intent::CloseDoor),
+        "open the cupboard and then close it" => return Some(Intent::OpenThenCloseDoor),
+        "close the cupboard and then open it again" => return Some(Intent::CloseThenOpenDoor),
         _ => {}
     }
     if t.starts_with("press the catapult button") {
@@ -231,6 +237,7 @@ pub fn propose(g: &TextGraph) -> Vec<String> {
     let pushables = first_of_each(&|n| n.kind.pushable());
     let drawer = g.nodes.iter().find(|n| n.kind == Kind::Drawer);
     let open = drawer.is_some_and(|d| d.state.as_deref() == Some("open"));
+    let cupboard = g.nodes.iter().find(|n| n.kind == Kind::Cupboard);
     let catapult = g.nodes.iter().find(|n| n.kind == Kind::Catapult);
     let triggered = catapult.is_some_and(|c| c.state.as_deref() == Some("triggered"));
     for p in &pickables {
@@ -289,12 +296,16 @@ pub fn propose(g: &TextGraph) -> Vec<String> {
             add("open the drawer and then close it".into());
         }
     }
-    if catapult.is_some() {
-        if triggered {
-            add("lower the catapult arm".into());
+    if catapult.is_some() && !triggered {
+        add("press the catapult button to trigger the catapult".into());
+    }
+    if let Some(c) = cupboard {
+        if c.state.as_deref() == Some("open") {
+            add("close the cupboard".into());
+            add("close the cupboard and then open it again".into());
         } else {
-            add("press the catapult button to trigger the catapult".into());
-            add("raise the catapult arm".into());
+            add("open the cupboard".into());
+            add("open the cupboard and then close it".into());
         }
     }
     out

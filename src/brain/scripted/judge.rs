@@ -108,13 +108,17 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
             let closed = state(last, Kind::Drawer).as_deref() == Some("closed");
             j("The drawer is closed.".into(), format!("The last graph says the drawer is {:?}.", state(last, Kind::Drawer)), closed)
         }
-        Intent::PressButton | Intent::RaiseArm => {
+        Intent::OpenDoor | Intent::CloseThenOpenDoor => {
+            let open = state(last, Kind::Cupboard).as_deref() == Some("open");
+            j("The cupboard is open.".into(), format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)), open)
+        }
+        Intent::CloseDoor | Intent::OpenThenCloseDoor => {
+            let closed = state(last, Kind::Cupboard).as_deref() == Some("closed");
+            j("The cupboard is closed.".into(), format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)), closed)
+        }
+        Intent::PressButton => {
             let t = state(last, Kind::Catapult).as_deref() == Some("triggered");
             j("The catapult is triggered.".into(), format!("The last graph says the catapult is {:?}.", state(last, Kind::Catapult)), t)
-        }
-        Intent::LowerArm => {
-            let t = state(last, Kind::Catapult).as_deref() == Some("not triggered");
-            j("The catapult arm is down.".into(), format!("The last graph says the catapult is {:?}.", state(last, Kind::Catapult)), t)
         }
         Intent::Launch(x) => {
             let t = state(last, Kind::Catapult).as_deref() == Some("triggered");

@@ -141,8 +141,22 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
                 ("press the catapult button".into(), vec![P::Press(button(g))]),
             ],
         ),
-        Intent::RaiseArm => ("The catapult arm swings up about its hinge.".into(), vec![("raise the arm".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::Catapult, "catapult"))])]),
-        Intent::LowerArm => ("The catapult arm swings down about its hinge.".into(), vec![("lower the arm".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::Catapult, "catapult"))])]),
+        Intent::OpenDoor => ("A cupboard's door swings open about its hinge, pulled by its handle.".into(), vec![("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))])]),
+        Intent::CloseDoor => ("A cupboard's door swings shut about its hinge, pushed by its handle.".into(), vec![("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))])]),
+        Intent::CloseThenOpenDoor => (
+            "Swing the cupboard's door shut by its handle, then open again.".into(),
+            vec![
+                ("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+                ("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+            ],
+        ),
+        Intent::OpenThenCloseDoor => (
+            "Swing the cupboard's door open by its handle, then shut.".into(),
+            vec![
+                ("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+                ("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+            ],
+        ),
         Intent::Align(x, r) => {
             let p = aligned_spot(node(x)?, node(r)?);
             (format!("Aligned means in line with the {r}'s long axis; the {x} goes just past its end, at {p:.2?}."), vec![(format!("align the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])

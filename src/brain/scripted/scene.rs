@@ -2,11 +2,13 @@
 //! sees, nothing more.
 
 /// Object kinds the scripted brain recognises by name (longest nouns first).
-const NOUNS: [(&str, Kind); 13] = [
+const NOUNS: [(&str, Kind); 15] = [
     ("turbo airplane toy", Kind::Toy),
     ("airplane toy", Kind::Toy),
     ("bus toy", Kind::Toy),
     ("drawer handle", Kind::Handle),
+    ("cupboard handle", Kind::DoorHandle),
+    ("cupboard", Kind::Cupboard),
     ("catapult button", Kind::Button),
     ("catapult", Kind::Catapult),
     ("drawer", Kind::Drawer),
@@ -39,6 +41,10 @@ pub enum Kind {
     Drawer,
     /// A drawer handle.
     Handle,
+    /// A cupboard (its door swings on a hinge).
+    Cupboard,
+    /// A cupboard's handle.
+    DoorHandle,
     /// A catapult.
     Catapult,
     /// A catapult button.
