@@ -95,26 +95,22 @@ fn top_surface(n: &Node) -> ([f64; 2], f64) {
     ([x, y], top)
 }
 
-/// The yaw that puts the fingers across the short side of the top surface's footprint.
+/// The yaw that puts the fingers across the narrowest width of the top surface's footprint
+/// (for a square block, across two faces rather than the diagonal), searched every 2°.
 fn grasp_yaw(n: &Node) -> f64 {
     let top = n.bbox.max[2];
     let pts: Vec<[f64; 2]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
     if pts.len() < 3 {
         return 0.0;
     }
-    let k = pts.len() as f64;
-    let (mx, my) = pts.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] / k, y + p[1] / k));
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in &pts {
-        let (dx, dy) = (p[0] - mx, p[1] - my);
-        sxx += dx * dx;
-        syy += dy * dy;
-        sxy += dx * dy;
-    }
-    // Principal axis angle; the gripper's x runs along it so the fingers close across it.
-    let a = 0.5 * (2.0 * sxy).atan2(sxx - syy);
-    // Keep the wrist turn small: fold the yaw into (-pi/2, pi/2].
-    let mut yaw = a;
+    let width = |theta: f64| {
+        let (s, c) = theta.sin_cos();
+        let (lo, hi) = pts.iter().map(|p| p[0] * c + p[1] * s).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        hi - lo
+    };
+    let close = (0..90).map(|k| (k as f64 * 2.0).to_radians()).min_by(|a, b| width(*a).total_cmp(&width(*b))).unwrap_or(0.0);
+    // The fingers close along the tool's y axis, so the tool's x runs across the closing line.
+    let mut yaw = close - std::f64::consts::FRAC_PI_2;
     while yaw > std::f64::consts::FRAC_PI_2 {
         yaw -= std::f64::consts::PI;
     }

@@ -1,7 +1,7 @@
 //! `bbsea run`: the main job on the built-in defaults (offline, scripted brain). Today it runs
 //! the pipeline as far as it exists: reset and settle the scene, sense it with both cameras,
-//! build the scene graph, propose tasks, and decompose them into primitive calls. Collection,
-//! training and evaluation join as they land.
+//! build the scene graph, propose tasks, decompose them into primitive calls, and collect
+//! demonstrations of every proposed task. Training and evaluation join as they land.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,6 +25,18 @@ pub struct RunArgs {
     /// How many of the proposed tasks to decompose and print.
     #[arg(long, default_value_t = 6)]
     show: usize,
+    /// Where the demonstrations go (a run restarted on it resumes).
+    #[arg(long, default_value = "bbsea-run")]
+    out: PathBuf,
+    /// Demonstrations to collect per proposed task.
+    #[arg(long, default_value_t = 3)]
+    demos_per_task: usize,
+    /// Attempts per task at most.
+    #[arg(long, default_value_t = 6)]
+    max_attempts: u64,
+    /// Attempts run in parallel.
+    #[arg(long, default_value_t = 2)]
+    jobs: usize,
     #[command(flatten)]
     llm: super::llm_args::LlmArgs,
 }
@@ -64,5 +76,42 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         println!("  ... and {} more with plans", planned - a.show);
     }
     println!("== {planned} of {} tasks decomposed into primitive calls in {:.2} s", proposal.tasks.tasks.len(), t0.elapsed().as_secs_f64());
+    let suite = crate::eval::Suite {
+        name: spec.name.clone(),
+        tasks: proposal
+            .tasks
+            .tasks
+            .iter()
+            .map(|t| crate::eval::SuiteTask { task: t.clone(), scene: crate::eval::SceneRef::Inline(Box::new(spec.clone())), success: None })
+            .collect(),
+    };
+    let cfg = crate::collect::CollectConfig {
+        out: a.out.join("demos"),
+        demos_per_task: a.demos_per_task,
+        max_attempts: a.max_attempts,
+        floor_rate: 0.01,
+        floor_after: 50,
+        jobs: a.jobs.max(1),
+        shard: crate::collect::Shard::ALL,
+        seed_base: a.seed,
+        attempt: crate::collect::AttemptConfig::default(),
+    };
+    println!("== collecting {} demonstrations of each task into {}", a.demos_per_task, cfg.out.display());
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} demos {msg} (ETA {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let report = crate::collect::run_collect(&suite, &brain, rt.handle(), &cfg, &|p| {
+        bar.set_length(p.length);
+        bar.set_position(p.position);
+        bar.set_message(format!("· {} kept of {} attempts", p.kept, p.attempts));
+    })
+    .context("demonstration collection")?;
+    bar.finish_and_clear();
+    print!("{}", report.table());
+    let kept: usize = report.tasks.iter().map(|t| t.successes).sum();
+    let attempts: usize = report.tasks.iter().map(|t| t.attempts).sum();
+    println!("== {kept} demonstrations from {attempts} attempts in {:.1} s ({:.1} s in all); see `bbsea inspect {}`", report.wall_s, t0.elapsed().as_secs_f64(), cfg.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -106,7 +106,11 @@ pub fn relate(nodes: &[Node]) -> Vec<super::Edge> {
                 // hidden under a), so its hull cannot be trusted here.
                 let gap = a.bbox.min[2] - b.bbox.max[2];
                 let over = (0..2).all(|k| a.bbox.min[k] < b.bbox.max[k] + FOOTPRINT_SLACK_M && b.bbox.min[k] < a.bbox.max[k] + FOOTPRINT_SLACK_M)
-                    && (in_hull(&hulls[j], a.position[0], a.position[1]) || hulls[j].len() < 3 || thin(&b.bbox));
+                    && (in_hull(&hulls[j], a.position[0], a.position[1])
+                        || hulls[j].len() < 3
+                        || thin(&b.bbox)
+                        // b's top hidden under a: its hull is only the faces seen from the side.
+                        || (a.position[0] > b.bbox.min[0] && a.position[0] < b.bbox.max[0] && a.position[1] > b.bbox.min[1] && a.position[1] < b.bbox.max[1]));
                 (a.position[2] > b.bbox.max[2] && gap > -RESTING_GAP_M && gap < RESTING_GAP_M && over).then_some(Relation::OnTopOf)
             };
             if let Some(relation) = relation {
