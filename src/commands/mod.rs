@@ -5,6 +5,7 @@ pub mod exit;
 mod collect;
 mod decompose;
 mod doctor;
+mod eval;
 mod graph;
 mod inspect;
 mod judge;
@@ -14,6 +15,7 @@ mod render;
 mod run;
 mod scene;
 mod sensing;
+mod train;
 
 use std::path::Path;
 use std::process::ExitCode;
@@ -56,6 +58,10 @@ pub enum Command {
     Collect(collect::CollectArgs),
     /// Summarise demonstration files (episodes, tasks, frames, size).
     Inspect(inspect::InspectArgs),
+    /// Distil demonstrations into a policy checkpoint.
+    Train(train::TrainArgs),
+    /// Evaluate a policy (and/or the primitives) on a task suite by ground truth.
+    Eval(eval::EvalArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -73,6 +79,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Judge(a) => judge::run(&a),
         Command::Collect(a) => collect::run(&a),
         Command::Inspect(a) => inspect::run(&a),
+        Command::Train(a) => train::run(&a),
+        Command::Eval(a) => eval::run(&a),
         Command::Doctor => doctor::run(),
     }
 }

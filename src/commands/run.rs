@@ -82,7 +82,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
             .tasks
             .tasks
             .iter()
-            .map(|t| crate::eval::SuiteTask { task: t.clone(), scene: crate::eval::SceneRef::Inline(Box::new(spec.clone())), success: None })
+            .map(|t| crate::eval::SuiteTask { task: t.clone(), scene: crate::eval::SceneRef::Inline(Box::new(spec.clone())), success: None, paper: Default::default() })
             .collect(),
     };
     let cfg = crate::collect::CollectConfig {

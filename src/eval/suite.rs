@@ -37,6 +37,10 @@ pub struct SuiteTask {
     /// Its ground-truth success condition, if known.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub success: Option<Predicate>,
+    /// Published success rates to print beside the results, percent (e.g. `{"collection":
+    /// 40.0, "distilled": 100.0}` for paper Table 3).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub paper: std::collections::BTreeMap<String, f64>,
 }
 
 /// A list of tasks.
@@ -64,7 +68,7 @@ impl Suite {
         if value.get("graph_text").is_some() {
             let p: ProposedTasks = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
             let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "tasks".into());
-            let tasks = p.tasks.into_iter().map(|task| SuiteTask { task, scene: SceneRef::Inline(Box::new(p.scene.clone())), success: None }).collect();
+            let tasks = p.tasks.into_iter().map(|task| SuiteTask { task, scene: SceneRef::Inline(Box::new(p.scene.clone())), success: None, paper: Default::default() }).collect();
             return Ok(Suite { name, tasks });
         }
         let mut suite: Suite = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;

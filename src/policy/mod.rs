@@ -1,7 +1,20 @@
-//! The distilled body: the language-conditioned behaviour-cloning policy (tch).
-//!
-//! Today it holds the libtorch check that every later piece stands on; the network, dataset,
-//! training and rollout arrive with the policy issue. Must not depend on the brain.
+//! The distilled body: the language-conditioned behaviour-cloning policy (tch). Demonstrations
+//! (MCAP episodes) become task-balanced batches; a conv + spatial-softmax network conditioned
+//! on the task's words predicts chunks of 10-D actions; checkpoints are directories; rollouts
+//! run the policy closed-loop in the simulator. Must not depend on the brain.
+
+mod checkpoint;
+mod dataset;
+mod net;
+mod rollout;
+pub mod text;
+mod train;
+
+pub use checkpoint::{Policy, TrainState};
+pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
+pub use net::{PolicyConfig, PolicyNet};
+pub use rollout::{RolloutResult, observe_u8, rollout};
+pub use train::{TrainConfig, TrainProgress, loss, train};
 
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
@@ -13,6 +26,12 @@ pub enum PolicyError {
     /// libtorch reported an error.
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
+    /// The demonstrations could not be read or do not fit the policy.
+    #[error("data: {0}")]
+    Data(String),
+    /// A checkpoint could not be written or read, or does not fit.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
 }
 
 /// What [`backend_check`] measured.

@@ -1,0 +1,82 @@
+//! `bbsea train`: distil demonstrations into a policy checkpoint.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::policy::{DataSelection, Dataset, PolicyConfig, TrainConfig, train};
+
+/// Arguments of `bbsea train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// A directory of episodes (searched recursively for `*.mcap`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The checkpoint directory (a run restarted on it resumes).
+    #[arg(long, default_value = "policy")]
+    pub out: PathBuf,
+    /// Passes over the training samples.
+    #[arg(long, default_value_t = 20)]
+    pub epochs: usize,
+    /// Samples per step.
+    #[arg(long, default_value_t = 64)]
+    pub batch: usize,
+    /// Peak learning rate (cosine schedule).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Fine-tune from this checkpoint.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Train on the first N tasks (by name) only.
+    #[arg(long)]
+    pub tasks_limit: Option<usize>,
+    /// Use at most N episodes per task.
+    #[arg(long)]
+    pub demos_per_task: Option<usize>,
+    /// Fraction of each task's episodes held out for the validation loss.
+    #[arg(long, default_value_t = 0.1)]
+    pub val_fraction: f64,
+    /// Steps per epoch (default: the training samples over the batch).
+    #[arg(long)]
+    pub steps_per_epoch: Option<usize>,
+    /// Seed of the weights and of the sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Runs `bbsea train`.
+pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(a.epochs >= 1 && a.batch >= 1, "--epochs and --batch must be at least 1");
+    anyhow::ensure!((0.0..0.5).contains(&a.val_fraction), "--val-fraction must be in [0, 0.5)");
+    let config = PolicyConfig::default();
+    let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
+    let t0 = std::time::Instant::now();
+    let data = Dataset::load(&a.data, &config, &sel, a.val_fraction)?;
+    println!(
+        "{} episodes of {} tasks ({} training samples, {} validation episodes) read in {:.1} s",
+        data.demos.len(),
+        data.tasks.len(),
+        data.train_samples(),
+        data.val.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    let cfg = TrainConfig { epochs: a.epochs, batch: a.batch, lr: a.lr, seed: a.seed, init: a.init.clone(), steps_per_epoch: a.steps_per_epoch, ..TrainConfig::default() };
+    let bar = ProgressBar::new(0);
+    bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg} (ETA {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let policy = train(&data, config, &cfg, &a.out, &|p| {
+        bar.set_length(p.steps as u64);
+        bar.set_position(p.step as u64);
+        let val = p.val_loss.map(|v| format!(", val {v:.4}")).unwrap_or_default();
+        bar.set_message(format!("epoch {}/{} loss {:.4}{val}", p.epoch, p.epochs, p.loss));
+    })?;
+    bar.finish_and_clear();
+    let s = &policy.state;
+    for (i, l) in s.train_loss.iter().enumerate() {
+        let val = s.val_loss.get(i).map(|v| format!("  val {v:.4}")).unwrap_or_default();
+        println!("epoch {:>3}: loss {l:.4}{val}", i + 1);
+    }
+    println!("checkpoint: {} ({:.0} samples/s in the last epoch)", a.out.display(), s.samples_per_s);
+    Ok(ExitCode::SUCCESS)
+}

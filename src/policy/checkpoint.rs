@@ -1,0 +1,121 @@
+//! One checkpoint directory: `model.safetensors` (the weights), `config.json` (the
+//! architecture and data layout), `norm.json` (normalisation), `vocab.json` (the text
+//! encoder's words), `tasks.json` (the training tasks), `train_state.json` (epochs done, losses).
+//! Files are written aside and renamed, the state last, so a killed save leaves the previous
+//! checkpoint whole.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use tch::nn;
+use tch::{Device, Tensor};
+
+use super::PolicyError;
+use super::dataset::{Norm, proprio_row};
+use super::net::{ACTION, PolicyConfig, PolicyNet};
+
+/// Progress of the training that wrote a checkpoint.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Epochs finished.
+    pub epoch: usize,
+    /// Epochs asked for.
+    pub epochs: usize,
+    /// Mean training loss per finished epoch.
+    pub train_loss: Vec<f64>,
+    /// Validation loss per finished epoch (empty without validation episodes).
+    pub val_loss: Vec<f64>,
+    /// The longest training episode, control steps (a rollout horizon).
+    pub max_steps: usize,
+    /// Training throughput of the last epoch, samples/s.
+    pub samples_per_s: f64,
+}
+
+fn write_json<T: Serialize>(dir: &Path, name: &str, v: &T) -> Result<(), PolicyError> {
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let text = serde_json::to_string_pretty(v).map_err(|e| PolicyError::Checkpoint(format!("{name}: {e}")))?;
+    std::fs::write(&tmp, text).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", tmp.display())))?;
+    std::fs::rename(&tmp, dir.join(name)).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.join(name).display())))
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(dir: &Path, name: &str) -> Result<T, PolicyError> {
+    let p = dir.join(name);
+    let text = std::fs::read_to_string(&p).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", p.display())))?;
+    serde_json::from_str(&text).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", p.display())))
+}
+
+/// A trained policy, loaded.
+pub struct Policy {
+    /// Its variables.
+    pub vs: nn::VarStore,
+    /// Its network.
+    pub net: PolicyNet,
+    /// Normalisation.
+    pub norm: Norm,
+    /// The tasks it was trained on.
+    pub tasks: Vec<String>,
+    /// How its training went.
+    pub state: TrainState,
+}
+
+impl Policy {
+    /// A fresh, untrained policy.
+    pub fn fresh(config: PolicyConfig, vocab: Vec<String>, norm: Norm, tasks: Vec<String>) -> Policy {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = PolicyNet::new(&vs.root(), config, vocab);
+        Policy { vs, net, norm, tasks, state: TrainState::default() }
+    }
+
+    /// Loads a checkpoint directory.
+    pub fn load(dir: &Path) -> Result<Policy, PolicyError> {
+        if !dir.join("model.safetensors").exists() {
+            return Err(PolicyError::Checkpoint(format!("{}: not a checkpoint (no model.safetensors)", dir.display())));
+        }
+        let config: PolicyConfig = read_json(dir, "config.json")?;
+        let vocab: Vec<String> = read_json(dir, "vocab.json")?;
+        let norm: Norm = read_json(dir, "norm.json")?;
+        let tasks: Vec<String> = read_json(dir, "tasks.json")?;
+        let state: TrainState = read_json(dir, "train_state.json")?;
+        let mut p = Policy::fresh(config, vocab, norm, tasks);
+        p.state = state;
+        p.vs.load(dir.join("model.safetensors"))
+            .map_err(|e| PolicyError::Checkpoint(format!("{}: the weights do not fit its config.json (a checkpoint of another configuration?): {e}", dir.display())))?;
+        Ok(p)
+    }
+
+    /// Writes the checkpoint directory.
+    pub fn save(&self, dir: &Path) -> Result<(), PolicyError> {
+        std::fs::create_dir_all(dir).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
+        let tmp = dir.join(".model.safetensors.tmp.safetensors");
+        self.vs.save(&tmp).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", tmp.display())))?;
+        std::fs::rename(&tmp, dir.join("model.safetensors")).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
+        write_json(dir, "config.json", &self.net.config)?;
+        write_json(dir, "vocab.json", &self.net.text.vocab().to_vec())?;
+        write_json(dir, "norm.json", &self.norm)?;
+        write_json(dir, "tasks.json", &self.tasks)?;
+        write_json(dir, "train_state.json", &self.state)
+    }
+
+    /// The action chunk for one observation: `images` [4·cameras, S, S] u8 as recorded, the
+    /// tool pose history (oldest first). Rotation rows as predicted (orthonormalised at use),
+    /// the gripper as a probability.
+    pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<[f64; 10]> {
+        let cfg = &self.net.config;
+        let (s, c) = (cfg.image_size, cfg.crop);
+        let off = (s - c) / 2;
+        let x = images.narrow(1, off, c).narrow(2, off, c).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
+        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task]));
+        let v: Vec<f32> = y.view([-1]).try_into().unwrap_or_default();
+        v.chunks(ACTION as usize)
+            .map(|a| {
+                let mut out = [0.0; 10];
+                for j in 0..9 {
+                    out[j] = (a[j] * self.norm.action_std[j] + self.norm.action_mean[j]) as f64;
+                }
+                out[9] = 1.0 / (1.0 + (-(a[9] as f64)).exp());
+                out
+            })
+            .collect()
+    }
+}

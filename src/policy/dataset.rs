@@ -1,0 +1,250 @@
+//! Demonstrations as training samples: every episode file under a directory decoded one at a
+//! time into compact tensors (u8 images, f32 poses), split into training and validation by
+//! episode, normalisation statistics, and task-balanced batches with augmentation.
+
+use std::path::{Path, PathBuf};
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+use super::PolicyError;
+use super::net::{ACTION, PROPRIO, PolicyConfig};
+
+/// One episode, ready to sample from.
+pub struct Demo {
+    /// Index into [`Dataset::tasks`].
+    pub task: usize,
+    /// The seed it was recorded at.
+    pub seed: u64,
+    /// [T, 4·cameras, S, S] u8: RGB and depth scaled to 0–255 per camera.
+    pub images: Tensor,
+    /// Measured tool pose per step (10-D, gap last).
+    pub tcp: Vec<[f32; 10]>,
+    /// The action per step.
+    pub actions: Vec<[f32; 10]>,
+}
+
+/// Mean and spread of the regressed values, for normalisation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Norm {
+    /// Mean of the tool pose (proprioception) per dimension.
+    pub proprio_mean: Vec<f32>,
+    /// Its spread.
+    pub proprio_std: Vec<f32>,
+    /// Mean of the first 9 action values.
+    pub action_mean: Vec<f32>,
+    /// Their spread.
+    pub action_std: Vec<f32>,
+}
+
+/// What to read.
+#[derive(Clone, Debug, Default)]
+pub struct DataSelection {
+    /// Keep the first N tasks (by name order) only.
+    pub tasks_limit: Option<usize>,
+    /// Keep the first N episodes (by seed) of each task only.
+    pub demos_per_task: Option<usize>,
+    /// Keep only these tasks.
+    pub only_tasks: Option<Vec<String>>,
+}
+
+/// The demonstrations of a directory.
+pub struct Dataset {
+    /// Task descriptions, sorted.
+    pub tasks: Vec<String>,
+    /// Every episode.
+    pub demos: Vec<Demo>,
+    /// Training episodes per task (indices into `demos`).
+    pub train: Vec<Vec<usize>>,
+    /// Validation episodes.
+    pub val: Vec<usize>,
+    /// Normalisation over the training episodes.
+    pub norm: Norm,
+    /// The longest episode, steps.
+    pub max_steps: usize,
+}
+
+fn episode_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), PolicyError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| PolicyError::Data(format!("{}: {e}", dir.display())))?;
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        if p.is_dir() {
+            episode_files(&p, out)?;
+        } else if p.extension().is_some_and(|e| e == "mcap") {
+            out.push(p);
+        }
+    }
+    Ok(())
+}
+
+fn stats(rows: &[[f32; 10]], dims: usize, floor: f32) -> (Vec<f32>, Vec<f32>) {
+    let n = rows.len().max(1) as f64;
+    let mean: Vec<f64> = (0..dims).map(|k| rows.iter().map(|r| r[k] as f64).sum::<f64>() / n).collect();
+    let std: Vec<f32> = (0..dims).map(|k| ((rows.iter().map(|r| (r[k] as f64 - mean[k]).powi(2)).sum::<f64>() / n).sqrt() as f32).max(floor)).collect();
+    (mean.into_iter().map(|m| m as f32).collect(), std)
+}
+
+impl Dataset {
+    /// Reads every episode under `dir` that matches `cfg`'s cameras and image size.
+    pub fn load(dir: &Path, cfg: &PolicyConfig, sel: &DataSelection, val_fraction: f64) -> Result<Dataset, PolicyError> {
+        let mut files = Vec::new();
+        episode_files(dir, &mut files)?;
+        if files.is_empty() {
+            return Err(PolicyError::Data(format!("{}: no .mcap episodes", dir.display())));
+        }
+        // First pass on summaries: which tasks and seeds, without decoding images.
+        let mut metas = Vec::new();
+        for f in &files {
+            let s = crate::data::summarize(f).map_err(|e| PolicyError::Data(e.to_string()))?;
+            metas.push((f.clone(), s.meta.task.clone(), s.meta.seed));
+        }
+        let mut tasks: Vec<String> = metas.iter().map(|m| m.1.clone()).collect();
+        tasks.sort();
+        tasks.dedup();
+        if let Some(only) = &sel.only_tasks {
+            tasks.retain(|t| only.contains(t));
+        }
+        if let Some(n) = sel.tasks_limit {
+            tasks.truncate(n);
+        }
+        if tasks.is_empty() {
+            return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
+        }
+        metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
+        let mut demos = Vec::new();
+        let mut per_task = vec![0usize; tasks.len()];
+        let s = cfg.image_size;
+        for (path, task, seed) in metas {
+            let Ok(ti) = tasks.binary_search(&task) else { continue };
+            if sel.demos_per_task.is_some_and(|n| per_task[ti] >= n) {
+                continue;
+            }
+            let e = crate::data::read_episode(&path).map_err(|e| PolicyError::Data(e.to_string()))?;
+            if e.steps.is_empty() {
+                continue;
+            }
+            let mut bytes = Vec::with_capacity(e.steps.len() * cfg.cameras.len() * 4 * (s * s) as usize);
+            for st in &e.steps {
+                for cam in &cfg.cameras {
+                    let img = st.images.iter().find(|i| &i.camera == cam).ok_or_else(|| PolicyError::Data(format!("{}: no '{cam}' camera", path.display())))?;
+                    if img.width as i64 != s || img.height as i64 != s {
+                        return Err(PolicyError::Data(format!("{}: {}×{} images, the policy takes {s}×{s}", path.display(), img.width, img.height)));
+                    }
+                    for c in 0..3 {
+                        bytes.extend(img.rgb.iter().skip(c).step_by(3));
+                    }
+                    bytes.extend(img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8));
+                }
+            }
+            let t = e.steps.len() as i64;
+            let images = Tensor::from_slice(&bytes).view([t, 4 * cfg.cameras.len() as i64, s, s]);
+            let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
+            let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
+            demos.push(Demo { task: ti, seed, images, tcp, actions });
+            per_task[ti] += 1;
+        }
+        // Validation: every k-th episode of a task with enough of them.
+        let mut train = vec![Vec::new(); tasks.len()];
+        let mut val = Vec::new();
+        let every = if val_fraction > 0.0 { (1.0 / val_fraction).round().max(2.0) as usize } else { usize::MAX };
+        let mut seen = vec![0usize; tasks.len()];
+        for (i, d) in demos.iter().enumerate() {
+            seen[d.task] += 1;
+            if per_task[d.task] >= 4 && seen[d.task] % every == 0 {
+                val.push(i);
+            } else {
+                train[d.task].push(i);
+            }
+        }
+        let rows_p: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].tcp.iter().copied()).collect();
+        let rows_a: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].actions.iter().copied()).collect();
+        let (pm, ps) = stats(&rows_p, PROPRIO as usize, 0.02);
+        let (am, as_) = stats(&rows_a, 9, 0.02);
+        let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
+        Ok(Dataset { tasks, demos, train, val, norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_ }, max_steps })
+    }
+
+    /// Training samples (steps of training episodes).
+    pub fn train_samples(&self) -> usize {
+        self.train.iter().flatten().map(|&i| self.demos[i].tcp.len()).sum()
+    }
+}
+
+/// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10] and
+/// targets [B, chunk, 10] (9 normalised values, gripper 0/1), and the tasks.
+pub struct Batch {
+    /// Images.
+    pub images: Tensor,
+    /// Proprioception.
+    pub proprio: Tensor,
+    /// Targets.
+    pub target: Tensor,
+    /// Task per row.
+    pub tasks: Vec<String>,
+}
+
+/// Normalised proprioception of a history of tool poses (oldest first).
+pub fn proprio_row(norm: &Norm, history: &[[f32; 10]]) -> Vec<f32> {
+    history.iter().flat_map(|r| (0..PROPRIO as usize).map(move |k| (r[k] - norm.proprio_mean[k]) / norm.proprio_std[k])).collect()
+}
+
+/// Draws a batch: a task uniformly, then an episode and a step of it (`val`: from the
+/// validation episodes). `augment` crops at random and jitters colours.
+pub fn sample_batch(d: &Dataset, cfg: &PolicyConfig, rng: &mut impl Rng, batch: usize, val: bool, augment: bool) -> Option<Batch> {
+    let tasks_with: Vec<usize> = (0..d.tasks.len()).filter(|&t| !d.train[t].is_empty()).collect();
+    if tasks_with.is_empty() || (val && d.val.is_empty()) {
+        return None;
+    }
+    let (s, c) = (cfg.image_size, cfg.crop);
+    let mut imgs = Vec::with_capacity(batch);
+    let mut proprio = Vec::with_capacity(batch * (cfg.history * PROPRIO) as usize);
+    let mut target = Vec::with_capacity(batch * (cfg.chunk * ACTION) as usize);
+    let mut tasks = Vec::with_capacity(batch);
+    let mut gains = Vec::with_capacity(batch);
+    for _ in 0..batch {
+        let di = if val { d.val[rng.random_range(0..d.val.len())] } else {
+            let t = tasks_with[rng.random_range(0..tasks_with.len())];
+            d.train[t][rng.random_range(0..d.train[t].len())]
+        };
+        let demo = &d.demos[di];
+        let n = demo.tcp.len();
+        let t = rng.random_range(0..n);
+        let (ox, oy) = if augment { (rng.random_range(0..=s - c), rng.random_range(0..=s - c)) } else { ((s - c) / 2, (s - c) / 2) };
+        imgs.push(demo.images.get(t as i64).narrow(1, oy, c).narrow(2, ox, c));
+        let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
+        proprio.extend(proprio_row(&d.norm, &hist));
+        for k in 0..cfg.chunk as usize {
+            let a = demo.actions[(t + k).min(n - 1)];
+            for j in 0..9 {
+                target.push((a[j] - d.norm.action_mean[j]) / d.norm.action_std[j]);
+            }
+            target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
+        }
+        tasks.push(d.tasks[demo.task].clone());
+        gains.push(if augment { rng.random_range(0.8f32..1.2) } else { 1.0 });
+    }
+    let b = batch as i64;
+    let mut images = Tensor::stack(&imgs, 0).to_kind(Kind::Float) / 255.0;
+    if augment {
+        // Colour jitter: a brightness gain per sample on the RGB channels only.
+        let cams = cfg.cameras.len() as i64;
+        let mut mask = vec![0f32; (4 * cams) as usize];
+        for k in 0..cams as usize {
+            for ch in 0..3 {
+                mask[4 * k + ch] = 1.0;
+            }
+        }
+        let g = Tensor::from_slice(&gains).view([b, 1, 1, 1]);
+        let m = Tensor::from_slice(&mask).view([1, 4 * cams, 1, 1]);
+        let gain: Tensor = (g - 1.0) * &m + 1.0;
+        images = (&images * &gain).clamp(0.0, 1.0);
+    }
+    Some(Batch {
+        images,
+        proprio: Tensor::from_slice(&proprio).view([b, cfg.history * PROPRIO]),
+        target: Tensor::from_slice(&target).view([b, cfg.chunk, ACTION]),
+        tasks,
+    })
+}

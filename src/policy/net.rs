@@ -1,0 +1,128 @@
+//! The network: per camera a small conv encoder ending in spatial-softmax keypoints, the task
+//! vector and the proprioception history concatenated, an MLP head predicting a chunk of
+//! future 10-D actions (position and rotation rows regressed, the gripper as a logit).
+
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, Module};
+use tch::{Kind, Tensor};
+
+use super::text::{TextEncoder, WordBag};
+
+/// The architecture and the data layout it expects; saved with every checkpoint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyConfig {
+    /// Recorded image side, pixels.
+    pub image_size: i64,
+    /// Side of the (random at training, central at run time) crop fed to the encoders.
+    pub crop: i64,
+    /// Camera names, in input order.
+    pub cameras: Vec<String>,
+    /// Depth is scaled by this before use, metres.
+    pub depth_max_m: f64,
+    /// Proprioception steps (now and earlier).
+    pub history: i64,
+    /// Actions predicted per step.
+    pub chunk: i64,
+    /// Of them, executed before predicting again.
+    pub execute: i64,
+    /// Keypoints per camera.
+    pub keypoints: i64,
+    /// Task vector size.
+    pub text_dim: i64,
+    /// Hidden width of the head.
+    pub hidden: i64,
+    /// The control rate of the data, Hz.
+    pub control_hz: f64,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig {
+            image_size: 64,
+            crop: 56,
+            cameras: vec!["front".into(), "top".into()],
+            depth_max_m: 2.5,
+            history: 2,
+            chunk: 8,
+            execute: 4,
+            keypoints: 32,
+            text_dim: 32,
+            hidden: 256,
+            control_hz: 10.0,
+        }
+    }
+}
+
+/// Proprioception per history step: the measured tool pose as 10-D (gap last).
+pub const PROPRIO: i64 = 10;
+/// Action size.
+pub const ACTION: i64 = 10;
+
+#[derive(Debug)]
+struct Encoder {
+    c1: nn::Conv2D,
+    c2: nn::Conv2D,
+    c3: nn::Conv2D,
+}
+
+impl Encoder {
+    fn new(p: nn::Path, keypoints: i64) -> Encoder {
+        let s2 = nn::ConvConfig { stride: 2, ..Default::default() };
+        Encoder {
+            c1: nn::conv2d(&p / "c1", 4, 16, 5, s2),
+            c2: nn::conv2d(&p / "c2", 16, 32, 3, s2),
+            c3: nn::conv2d(&p / "c3", 32, keypoints, 3, Default::default()),
+        }
+    }
+
+    /// [B, 4, S, S] → [B, 2K] expected keypoint coordinates in [-1, 1].
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let f = x.apply(&self.c1).relu().apply(&self.c2).relu().apply(&self.c3);
+        let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
+        let p = f.view([b, k, h * w]).softmax(-1, Kind::Float);
+        let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, f.device())).repeat([h]);
+        let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, f.device())).repeat_interleave_self_int(w, None::<i64>, None::<i64>);
+        let ex = (&p * xs.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
+        let ey = (&p * ys.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
+        Tensor::cat(&[ex, ey], 1)
+    }
+}
+
+/// The policy network.
+#[derive(Debug)]
+pub struct PolicyNet {
+    /// Its configuration.
+    pub config: PolicyConfig,
+    encoders: Vec<Encoder>,
+    /// The task encoder.
+    pub text: WordBag,
+    l1: nn::Linear,
+    l2: nn::Linear,
+    l3: nn::Linear,
+}
+
+impl PolicyNet {
+    /// A fresh network under `root`.
+    pub fn new(root: &nn::Path, config: PolicyConfig, vocab: Vec<String>) -> PolicyNet {
+        let encoders = (0..config.cameras.len()).map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints)).collect();
+        let text = WordBag::new(root / "text", vocab, config.text_dim);
+        let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
+        let h = config.hidden;
+        let l1 = nn::linear(root / "l1", input, h, Default::default());
+        let l2 = nn::linear(root / "l2", h, h, Default::default());
+        let l3 = nn::linear(root / "l3", h, config.chunk * ACTION, Default::default());
+        PolicyNet { config, encoders, text, l1, l2, l3 }
+    }
+
+    /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
+    /// [B, chunk, 10] (9 regressed values, then the gripper's logit).
+    pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str]) -> Tensor {
+        let mut feats: Vec<Tensor> = self.encoders.iter().enumerate().map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4))).collect();
+        feats.push(proprio.shallow_clone());
+        feats.push(self.text.encode(tasks));
+        let x = Tensor::cat(&feats, 1);
+        let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
+        self.l3.forward(&y).view([-1, self.config.chunk, ACTION])
+    }
+}

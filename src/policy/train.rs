@@ -1,0 +1,160 @@
+//! Training: AdamW on a cosine schedule over task-balanced, augmented batches; MSE on the
+//! position and rotation chunk, BCE on the gripper; a validation loss per epoch; a checkpoint
+//! per epoch, from which a killed run resumes.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rand::SeedableRng;
+use tch::nn::OptimizerConfig;
+use tch::{Tensor, nn};
+
+use super::PolicyError;
+use super::checkpoint::Policy;
+use super::dataset::{Dataset, sample_batch};
+use super::net::PolicyConfig;
+
+/// The settings of a training run.
+#[derive(Clone, Debug)]
+pub struct TrainConfig {
+    /// Passes over the training samples.
+    pub epochs: usize,
+    /// Samples per step.
+    pub batch: usize,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// AdamW weight decay.
+    pub weight_decay: f64,
+    /// Seed of the sampling and of the initial weights.
+    pub seed: u64,
+    /// Start from these weights (fine-tuning).
+    pub init: Option<PathBuf>,
+    /// Steps per epoch (default: training samples / batch).
+    pub steps_per_epoch: Option<usize>,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig { epochs: 20, batch: 64, lr: 1e-3, weight_decay: 1e-4, seed: 0, init: None, steps_per_epoch: None }
+    }
+}
+
+/// Where a training run is, for progress bars.
+#[derive(Clone, Debug)]
+pub struct TrainProgress {
+    /// The epoch (1-based).
+    pub epoch: usize,
+    /// Of how many.
+    pub epochs: usize,
+    /// Step within the whole run.
+    pub step: usize,
+    /// Steps of the whole run.
+    pub steps: usize,
+    /// Mean training loss of the epoch so far.
+    pub loss: f64,
+    /// The last validation loss.
+    pub val_loss: Option<f64>,
+}
+
+/// The loss of a prediction [B, chunk, 10] against its target.
+pub fn loss(pred: &Tensor, target: &Tensor) -> Tensor {
+    let reg = pred.narrow(2, 0, 9).mse_loss(&target.narrow(2, 0, 9), tch::Reduction::Mean);
+    let grip = pred.narrow(2, 9, 1).binary_cross_entropy_with_logits::<Tensor>(&target.narrow(2, 9, 1), None, None, tch::Reduction::Mean);
+    reg + grip
+}
+
+/// Copies every variable of `from` whose name and shape match into `to`, and the word
+/// embeddings of the words both vocabularies share. Returns how many tensors were copied.
+fn copy_matching(to: &mut Policy, from: &Policy) -> usize {
+    let src = from.vs.variables();
+    let mut dst = to.vs.variables();
+    let mut n = 0;
+    tch::no_grad(|| {
+        for (name, t) in dst.iter_mut() {
+            if let Some(s) = src.get(name).filter(|s| s.size() == t.size()) {
+                t.copy_(s);
+                n += 1;
+            } else if name.ends_with("words.weight") && let Some(s) = src.get(name) {
+                for (i, w) in to.net.text.vocab().iter().enumerate() {
+                    if let Ok(j) = from.net.text.vocab().binary_search(w) {
+                        t.get(i as i64).copy_(&s.get(j as i64));
+                    }
+                }
+                n += 1;
+            }
+        }
+    });
+    n
+}
+
+/// Trains on `data` into the checkpoint directory `out`, resuming a run found there.
+pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path, on_progress: &dyn Fn(&TrainProgress)) -> Result<Policy, PolicyError> {
+    tch::manual_seed(cfg.seed as i64);
+    let vocab = super::text::vocabulary(&data.tasks);
+    let mut policy = Policy::fresh(config.clone(), vocab, data.norm.clone(), data.tasks.clone());
+    let mut start_epoch = 0;
+    if out.join("train_state.json").exists() {
+        let old = Policy::load(out)?;
+        if old.tasks != data.tasks || old.net.config != config {
+            return Err(PolicyError::Checkpoint(format!("{}: holds a run on other tasks or another configuration; use another --out", out.display())));
+        }
+        if old.state.epochs != cfg.epochs {
+            return Err(PolicyError::Checkpoint(format!("{}: holds a run of {} epochs, this one asks {}", out.display(), old.state.epochs, cfg.epochs)));
+        }
+        tracing::info!("resuming {} after epoch {}", out.display(), old.state.epoch);
+        start_epoch = old.state.epoch;
+        policy = old;
+        if start_epoch >= cfg.epochs {
+            return Ok(policy);
+        }
+    } else if let Some(init) = &cfg.init {
+        let from = Policy::load(init)?;
+        if from.net.config != config {
+            return Err(PolicyError::Checkpoint(format!("{}: --init has another configuration than this run", init.display())));
+        }
+        let n = copy_matching(&mut policy, &from);
+        tracing::info!("initialised {n} tensors from {}", init.display());
+    }
+    policy.state.epochs = cfg.epochs;
+    policy.state.max_steps = policy.state.max_steps.max(data.max_steps);
+    let samples = data.train_samples();
+    if samples == 0 {
+        return Err(PolicyError::Data("no training samples".into()));
+    }
+    let per_epoch = cfg.steps_per_epoch.unwrap_or(samples.div_ceil(cfg.batch)).max(1);
+    let total = per_epoch * cfg.epochs;
+    let mut opt = nn::AdamW { wd: cfg.weight_decay, ..Default::default() }.build(&policy.vs, cfg.lr)?;
+    for epoch in start_epoch..cfg.epochs {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let t0 = Instant::now();
+        let mut sum = 0.0;
+        for k in 0..per_epoch {
+            let step = epoch * per_epoch + k;
+            opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
+            let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true) else { break };
+            let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
+            let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target);
+            opt.backward_step_clip_norm(&l, 1.0);
+            sum += l.double_value(&[]);
+            if k % 10 == 0 || k + 1 == per_epoch {
+                on_progress(&TrainProgress { epoch: epoch + 1, epochs: cfg.epochs, step: step + 1, steps: total, loss: sum / (k + 1) as f64, val_loss: policy.state.val_loss.last().copied() });
+            }
+        }
+        policy.state.samples_per_s = (per_epoch * cfg.batch) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
+        policy.state.train_loss.push(sum / per_epoch as f64);
+        let mut vrng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xA5A5);
+        let val = (0..4)
+            .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false))
+            .map(|b| {
+                let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
+                tch::no_grad(|| loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target)).double_value(&[])
+            })
+            .collect::<Vec<f64>>();
+        if !val.is_empty() {
+            policy.state.val_loss.push(val.iter().sum::<f64>() / val.len() as f64);
+        }
+        policy.state.epoch = epoch + 1;
+        policy.save(out)?;
+    }
+    Ok(policy)
+}
