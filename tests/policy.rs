@@ -6,3 +6,146 @@ fn libtorch_tensor_op_and_optimiser_step() {
     assert!(r.loss_before > 0.1, "the untrained layer is off: {}", r.loss_before);
     assert!(r.loss_after < r.loss_before * 0.01, "AdamW steps reduce the loss: {} -> {}", r.loss_before, r.loss_after);
 }
+
+use std::path::Path;
+
+use bbsea::brain::{Backend, Brain, BrainConfig};
+use bbsea::collect::{AttemptConfig, CollectConfig, Shard, run_collect};
+use bbsea::eval::{Controller, Suite, evaluate_task};
+use bbsea::policy::{DataSelection, Dataset, Policy, PolicyConfig, TrainConfig, train};
+
+use crate::util::{bbsea, repo};
+
+/// A one-task suite (Table 3's "push the red block towards the right") written to `dir`.
+fn one_task_suite(dir: &Path) -> std::path::PathBuf {
+    let full: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let mut t = full["tasks"][5].clone();
+    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
+    let path = dir.join("one.json");
+    std::fs::write(&path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
+    path
+}
+
+fn collect_demos(suite: &Path, out: &Path, demos: usize) {
+    let suite = Suite::from_file(suite).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let cfg = CollectConfig {
+        out: out.to_path_buf(),
+        demos_per_task: demos,
+        max_attempts: demos as u64 + 2,
+        floor_rate: 0.01,
+        floor_after: 50,
+        jobs: 2,
+        shard: Shard::ALL,
+        seed_base: 0,
+        attempt: AttemptConfig::default(),
+    };
+    run_collect(&suite, &brain, rt.handle(), &cfg, &|_| {}).unwrap();
+}
+
+#[test]
+fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 4);
+    let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    assert_eq!((data.tasks.len(), data.demos.len()), (1, 4));
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 25, steps_per_epoch: Some(8), ..TrainConfig::default() };
+    let policy = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    let l = &policy.state.train_loss;
+    assert!(l[0] > 10.0 * l[l.len() - 1], "the training loss falls at least 10x: {l:?}");
+    // Closed loop from the demonstrations' own seeds, judged by the ground-truth predicate.
+    let suite = Suite::from_file(&suite).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let loaded = Policy::load(&ckpt).unwrap();
+    let r = evaluate_task(&suite.tasks[0], &Controller::Policy(&loaded, data.max_steps + 10), &brain, rt.handle(), 4, 0).unwrap();
+    let wins = r.episodes.iter().filter(|e| e.success).count();
+    assert!(wins >= 1, "at least one rollout pushes the block right: {:?}", r.episodes);
+    // A killed (here: finished) run restarted on the directory resumes instead of retraining.
+    let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again")).unwrap();
+    assert_eq!(again.state.train_loss, policy.state.train_loss);
+}
+
+#[test]
+fn save_then_load_gives_identical_actions() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 1);
+    let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    let loaded = Policy::load(&ckpt).unwrap();
+    let d = &data.demos[0];
+    let hist = [d.tcp[3], d.tcp[4]];
+    for task in ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"] {
+        let a = trained.act(&d.images.get(4), &hist, task);
+        let b = loaded.act(&d.images.get(4), &hist, task);
+        assert_eq!(a, b, "{task}");
+        assert_eq!(a.len(), 8);
+        assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
+    }
+    for f in ["model.safetensors", "config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
+        assert!(ckpt.join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = bbsea(dir, &["train", "--data", empty.to_str().unwrap(), "--out", dir.join("c").to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("no .mcap episodes"), "{e}");
+
+    let corrupt = dir.join("corrupt");
+    std::fs::create_dir_all(&corrupt).unwrap();
+    std::fs::write(corrupt.join("bad.mcap"), b"\x89MCAP0\r\nnot really").unwrap();
+    let o = bbsea(dir, &["train", "--data", corrupt.to_str().unwrap(), "--out", dir.join("c").to_str().unwrap()]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("bad.mcap"), "{e}");
+
+    // A checkpoint whose weights do not fit its configuration.
+    let suite = one_task_suite(dir);
+    let demos = dir.join("demos");
+    collect_demos(&suite, &demos, 1);
+    let ckpt = dir.join("ckpt");
+    assert!(bbsea(dir, &["train", "--data", demos.to_str().unwrap(), "--out", ckpt.to_str().unwrap(), "--epochs", "1", "--steps-per-epoch", "2"]).status.success());
+    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).unwrap()).unwrap();
+    cfg["hidden"] = serde_json::json!(128);
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    for f in ["model.safetensors", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
+        std::fs::copy(ckpt.join(f), other.join(f)).unwrap();
+    }
+    std::fs::write(other.join("config.json"), cfg.to_string()).unwrap();
+    let o = bbsea(dir, &["eval", "--policy", other.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("another configuration"), "{e}");
+
+    // Zero-shot refuses a task the policy was trained on, by name.
+    let o = bbsea(dir, &["eval", "--policy", ckpt.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1", "--zero-shot"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("push the red block towards the right"), "{e}");
+
+    // Suites: an unknown scene file, an unknown object, an unknown predicate.
+    let scene = repo().join("scenes/table3_suite.json");
+    for (success, scene, expect) in [
+        (r#"{ "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(), "nowhere.json".to_string(), "tasks[0].scene"),
+        (r#"{ "moved": { "object": "purple unicorn", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(), scene.to_string_lossy().into_owned(), "purple unicorn"),
+        (r#"{ "levitates": { "object": "red block" } }"#.to_string(), scene.to_string_lossy().into_owned(), "tasks[0].success"),
+    ] {
+        let path = dir.join("bad_suite.json");
+        std::fs::write(&path, format!(r#"{{ "name": "bad", "tasks": [ {{ "task": "t", "scene": "{scene}", "success": {success} }} ] }}"#)).unwrap();
+        let o = bbsea(dir, &["eval", "--policy", ckpt.to_str().unwrap(), "--tasks", path.to_str().unwrap(), "--episodes", "1"]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.code() == Some(1) && e.contains("bad_suite.json") && e.contains(expect), "{expect}: {e}");
+    }
+}
