@@ -1,7 +1,9 @@
 //! `bbsea run`: the main job on the built-in defaults (offline, scripted brain). Today it runs
 //! the pipeline as far as it exists: reset and settle the scene, sense it with both cameras,
-//! build the scene graph, propose tasks, decompose them into primitive calls, and collect
-//! demonstrations of every proposed task. Training and evaluation join as they land.
+//! build the scene graph, propose tasks, decompose them into primitive calls, collect
+//! demonstrations of every proposed task, distil them into a policy, and evaluate it beside the
+//! data-collection policy on the built-in suite of the default scene (ground-truth predicates,
+//! seeds unused in collection). Every stage resumes in `--out`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,6 +14,9 @@ use clap::Args;
 use crate::graph::build_graph;
 use crate::sense::{Camera, observe};
 use crate::sim::World;
+
+/// The built-in evaluation suite of the default scene.
+const DEFAULT_SUITE: &str = include_str!("../../suites/default.json");
 
 /// Arguments of `bbsea run`.
 #[derive(Debug, Args)]
@@ -29,14 +34,20 @@ pub struct RunArgs {
     #[arg(long, default_value = "bbsea-run")]
     out: PathBuf,
     /// Demonstrations to collect per proposed task.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 5)]
     demos_per_task: usize,
     /// Attempts per task at most.
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 10)]
     max_attempts: u64,
     /// Attempts run in parallel.
     #[arg(long, default_value_t = 2)]
     jobs: usize,
+    /// Training epochs.
+    #[arg(long, default_value_t = 8)]
+    epochs: usize,
+    /// Evaluation episodes per task.
+    #[arg(long, default_value_t = 5)]
+    episodes: usize,
     #[command(flatten)]
     llm: super::llm_args::LlmArgs,
 }
@@ -113,5 +124,42 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let kept: usize = report.tasks.iter().map(|t| t.successes).sum();
     let attempts: usize = report.tasks.iter().map(|t| t.attempts).sum();
     println!("== {kept} demonstrations from {attempts} attempts in {:.1} s ({:.1} s in all); see `bbsea inspect {}`", report.wall_s, t0.elapsed().as_secs_f64(), cfg.out.display());
+
+    let pcfg = crate::policy::PolicyConfig::default();
+    let data = crate::policy::Dataset::load(&cfg.out, &pcfg, &Default::default(), 0.1)?;
+    let ckpt = a.out.join("policy");
+    println!("== training on {} episodes of {} tasks ({} samples) for {} epochs into {}", data.demos.len(), data.tasks.len(), data.train_samples(), a.epochs, ckpt.display());
+    let tcfg = crate::policy::TrainConfig { epochs: a.epochs, ..Default::default() };
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg} (ETA {eta})").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    let policy = crate::policy::train(&data, pcfg, &tcfg, &ckpt, &|p| {
+        bar.set_length(p.steps as u64);
+        bar.set_position(p.step as u64);
+        bar.set_message(format!("epoch {}/{} loss {:.4}", p.epoch, p.epochs, p.loss));
+    })?;
+    bar.finish_and_clear();
+    let losses = &policy.state.train_loss;
+    println!("== loss {:.4} -> {:.4}, {:.0} samples/s", losses.first().copied().unwrap_or(0.0), losses.last().copied().unwrap_or(0.0), policy.state.samples_per_s);
+    if a.scene.is_some() {
+        println!("== no ground-truth suite for this scene: evaluate with `bbsea eval --policy {} --tasks SUITE`", ckpt.display());
+        return Ok(ExitCode::SUCCESS);
+    }
+    let suite = crate::eval::Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?;
+    let horizon = (policy.state.max_steps as f64 * 1.5).ceil() as usize;
+    let seed_base = 1_000_000;
+    println!("== evaluating on {} tasks of the default scene, {} episodes each from seed {seed_base}", suite.tasks.len(), a.episodes);
+    let bar = indicatif::ProgressBar::new(2 * suite.tasks.len() as u64);
+    let (mut distilled, mut primitives) = (Vec::new(), Vec::new());
+    for t in &suite.tasks {
+        distilled.push(crate::eval::evaluate_task(t, &crate::eval::Controller::Policy(&policy, horizon), &brain, rt.handle(), a.episodes, seed_base)?);
+        bar.inc(1);
+        primitives.push(crate::eval::evaluate_task(t, &crate::eval::Controller::Primitives, &brain, rt.handle(), a.episodes, seed_base)?);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let table = crate::eval::markdown(&[("distilled policy", &distilled), ("data-collection policy", &primitives)], &[]);
+    print!("{table}");
+    std::fs::write(a.out.join("eval.md"), &table)?;
+    println!("== done in {:.1} s; {} holds the demonstrations, the policy and eval.md", t0.elapsed().as_secs_f64(), a.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -91,6 +91,22 @@ impl Suite {
     }
 }
 
+impl Suite {
+    /// Reads suite text whose every task is set in `spec` (the scene paths are ignored).
+    pub fn from_json_with_scene(text: &str, spec: &SceneSpec) -> Result<Suite, EvalError> {
+        let err = |message: String| EvalError::Suite { path: "built-in suite".into(), message };
+        let mut suite: Suite = serde_json::from_str(text).map_err(|e| err(e.to_string()))?;
+        let truth = crate::sim::World::load(spec, 0).map_err(|e| err(e.to_string()))?.ground_truth();
+        for (i, t) in suite.tasks.iter_mut().enumerate() {
+            t.scene = SceneRef::Inline(Box::new(spec.clone()));
+            if let Some(p) = &t.success {
+                p.check_names(&truth).map_err(|e| err(format!("field `tasks[{i}].success`: {e}")))?;
+            }
+        }
+        Ok(suite)
+    }
+}
+
 impl SuiteTask {
     /// The task's scene (suites read from files have every scene inline).
     pub fn spec(&self) -> Option<&SceneSpec> {
