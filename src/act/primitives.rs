@@ -302,6 +302,16 @@ fn drawer_opening(g: &SceneGraph, n: &Node) -> Option<Option<([f64; 2], f64)>> {
     Some(Some(([x, y], rim)))
 }
 
+/// The centroid of a handle's bar: its points farthest out along `out` (a unit vector on the
+/// table plane), within the bar's thickness.
+fn handle_bar(handle: &Node, out: [f64; 2]) -> [f64; 3] {
+    let along = |p: &[f32; 3]| p[0] as f64 * out[0] + p[1] as f64 * out[1];
+    let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
+    let bar: Vec<&[f32; 3]> = handle.points.iter().filter(|p| along(p) > far - 0.012).collect();
+    let k = bar.len().max(1) as f64;
+    bar.iter().fold([0.0; 3], |c, p| [c[0] + p[0] as f64 / k, c[1] + p[1] as f64 / k, c[2] + p[2] as f64 / k])
+}
+
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
 fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
     let handle = node(g, handle_name)?;
@@ -311,17 +321,7 @@ fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGr
         .find(|n| n.object == handle.object && !n.is_part && !n.points.is_empty())
         .ok_or_else(|| ActError::NoPoints(format!("the body of {handle_name}")))?;
     let a = pull_axis(body, handle);
-    let along = |p: &[f32; 3]| p[0] as f64 * a[0] + p[1] as f64 * a[1];
-    // The bar: the handle's points farthest out along the axis.
-    let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
-    let bar: Vec<&[f32; 3]> = handle.points.iter().filter(|p| along(p) > far - 0.012).collect();
-    let k = bar.len().max(1) as f64;
-    let (mut bx, mut by, mut bz) = (0.0, 0.0, 0.0);
-    for p in &bar {
-        bx += p[0] as f64 / k;
-        by += p[1] as f64 / k;
-        bz += p[2] as f64 / k;
-    }
+    let [bx, by, bz] = handle_bar(handle, a);
     // Centre of the bar's cross-section: half its thickness in from the outer face.
     let (gx, gy) = (bx - a[0] * 0.002, by - a[1] * 0.002);
     let gz = 0.5 * (handle.bbox.min[2] + handle.bbox.max[2]).max(bz - 0.004);
@@ -360,6 +360,20 @@ fn rot(v: [f64; 2], a: f64) -> [f64; 2] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
+/// The centroid of points on the table plane and the angle of their principal axis.
+fn principal_axis(pts: &[[f64; 2]]) -> ([f64; 2], f64) {
+    let k = pts.len().max(1) as f64;
+    let m = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    (m, 0.5 * (2.0 * sxy).atan2(sxx - syy))
+}
+
 /// Estimates a cupboard's hinge from the sensed points of its node and its handle.
 fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
     let top = body.bbox.max[2];
@@ -368,16 +382,7 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
         return None;
     }
     // The cabinet's rectangle: principal axes of its top surface.
-    let k = tops.len() as f64;
-    let c = tops.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in &tops {
-        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
-        sxx += dx * dx;
-        syy += dy * dy;
-        sxy += dx * dy;
-    }
-    let a = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let (c, a) = principal_axis(&tops);
     let axes = [[a.cos(), a.sin()], [-a.sin(), a.cos()]];
     let extent = |u: [f64; 2]| tops.iter().map(|p| (p[0] - c[0]) * u[0] + (p[1] - c[1]) * u[1]).fold(0.0, |m: f64, v| m.max(v.abs()));
     // The front: the rectangle's side facing the handle.
@@ -396,16 +401,7 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
     let outside: Vec<[f64; 2]> = body.points.iter().filter(|p| along_front(p) > depth + 0.02).map(|p| [p[0] as f64, p[1] as f64]).collect();
     let hinge = if outside.len() >= 10 {
         // Open: the door's points lie on a line through the hinge.
-        let k = outside.len() as f64;
-        let m = outside.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
-        let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-        for p in &outside {
-            let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
-            sxx += dx * dx;
-            syy += dy * dy;
-            sxy += dx * dy;
-        }
-        let b = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        let (m, b) = principal_axis(&outside);
         let off = |q: [f64; 2]| ((q[0] - m[0]) * b.sin() - (q[1] - m[1]) * b.cos()).abs();
         if off(corners[0]) <= off(corners[1]) { 0 } else { 1 }
     } else {
@@ -446,16 +442,7 @@ fn door(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGrap
     // The door's outward normal now, and the bar: the handle's points farthest out along it.
     let front_shut = rot(hinge.shut, hinge.sense * std::f64::consts::FRAC_PI_2);
     let normal = rot(front_shut, hinge.sense * angle_now);
-    let along = |p: &[f32; 3]| p[0] as f64 * normal[0] + p[1] as f64 * normal[1];
-    let far = handle.points.iter().map(along).fold(f64::NEG_INFINITY, f64::max);
-    let bar: Vec<&[f32; 3]> = handle.points.iter().filter(|p| along(p) > far - 0.012).collect();
-    let k = bar.len().max(1) as f64;
-    let (mut bx, mut by, mut bz) = (0.0, 0.0, 0.0);
-    for p in &bar {
-        bx += p[0] as f64 / k;
-        by += p[1] as f64 / k;
-        bz += p[2] as f64 / k;
-    }
+    let [bx, by, bz] = handle_bar(handle, normal);
     let grasp = [bx - normal[0] * 0.002, by - normal[1] * 0.002];
     let gz = 0.5 * (handle.bbox.min[2] + handle.bbox.max[2]).max(bz - 0.004);
     let yaw0 = normal[1].atan2(normal[0]) - std::f64::consts::FRAC_PI_2;

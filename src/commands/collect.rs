@@ -6,7 +6,6 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::collect::{AttemptConfig, CollectConfig, Shard, run_collect};
 use crate::eval::Suite;
@@ -72,11 +71,7 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
         seed_base: a.seed_base,
         attempt: AttemptConfig { record_cameras: Camera::policy_pair(a.image_size), control_hz: a.control_hz, ..AttemptConfig::default() },
     };
-    let bar = ProgressBar::new(0);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} demos {msg} (ETA {eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::progress_bar("demos");
     let report = run_collect(&suite, &brain, rt.handle(), &cfg, &|p| {
         bar.set_length(p.length);
         bar.set_position(p.position);

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::eval::{Controller, Suite, TaskResult, evaluate_task, markdown};
 use crate::policy::Policy;
@@ -55,8 +54,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     }
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
-    let bar = ProgressBar::new((suite.tasks.len() * (usize::from(policy.is_some()) + usize::from(a.primitives))) as u64);
-    bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} tasks {msg} (ETA {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let bar = super::progress_bar("tasks");
+    bar.set_length((suite.tasks.len() * (usize::from(policy.is_some()) + usize::from(a.primitives))) as u64);
     let mut columns: Vec<(String, Vec<TaskResult>)> = Vec::new();
     if let Some(p) = &policy {
         let horizon = a.max_steps.unwrap_or((p.state.max_steps as f64 * 1.5).ceil() as usize).max(10);

@@ -108,11 +108,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         attempt: crate::collect::AttemptConfig::default(),
     };
     println!("== collecting {} demonstrations of each task into {}", a.demos_per_task, cfg.out.display());
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} demos {msg} (ETA {eta})")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = super::progress_bar("demos");
     let report = crate::collect::run_collect(&suite, &brain, rt.handle(), &cfg, &|p| {
         bar.set_length(p.length);
         bar.set_position(p.position);
@@ -130,8 +126,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let ckpt = a.out.join("policy");
     println!("== training on {} episodes of {} tasks ({} samples) for {} epochs into {}", data.demos.len(), data.tasks.len(), data.train_samples(), a.epochs, ckpt.display());
     let tcfg = crate::policy::TrainConfig { epochs: a.epochs, ..Default::default() };
-    let bar = indicatif::ProgressBar::new(0);
-    bar.set_style(indicatif::ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg} (ETA {eta})").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    let bar = super::progress_bar("steps");
     let policy = crate::policy::train(&data, pcfg, &tcfg, &ckpt, &|p| {
         bar.set_length(p.steps as u64);
         bar.set_position(p.step as u64);
@@ -148,7 +143,8 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let horizon = (policy.state.max_steps as f64 * 1.5).ceil() as usize;
     let seed_base = 1_000_000;
     println!("== evaluating on {} tasks of the default scene, {} episodes each from seed {seed_base}", suite.tasks.len(), a.episodes);
-    let bar = indicatif::ProgressBar::new(2 * suite.tasks.len() as u64);
+    let bar = super::progress_bar("task evaluations");
+    bar.set_length(2 * suite.tasks.len() as u64);
     let (mut distilled, mut primitives) = (Vec::new(), Vec::new());
     for t in &suite.tasks {
         distilled.push(crate::eval::evaluate_task(t, &crate::eval::Controller::Policy(&policy, horizon), &brain, rt.handle(), a.episodes, seed_base)?);

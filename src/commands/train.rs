@@ -4,7 +4,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::policy::{DataSelection, Dataset, PolicyConfig, TrainConfig, train};
 
@@ -63,8 +62,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         t0.elapsed().as_secs_f64()
     );
     let cfg = TrainConfig { epochs: a.epochs, batch: a.batch, lr: a.lr, seed: a.seed, init: a.init.clone(), steps_per_epoch: a.steps_per_epoch, ..TrainConfig::default() };
-    let bar = ProgressBar::new(0);
-    bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} steps {msg} (ETA {eta})").unwrap_or_else(|_| ProgressStyle::default_bar()));
+    let bar = super::progress_bar("steps");
     let policy = train(&data, config, &cfg, &a.out, &|p| {
         bar.set_length(p.steps as u64);
         bar.set_position(p.step as u64);

@@ -11,6 +11,9 @@ use crate::data::{action_from_pose, pose_from_action};
 use crate::sense::{Camera, render};
 use crate::sim::{GripperCommand, PHYSICS_DT, World};
 
+/// The fastest a joint is driven during a rollout, rad/s.
+const MAX_JOINT_SPEED: f64 = 3.0;
+
 /// What a rollout did.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct RolloutResult {
@@ -57,13 +60,18 @@ pub fn rollout(world: &mut World, arm: &ArmModel, policy: &Policy, task: &str, m
             }
             let (pose, grip) = pose_from_action(a);
             let from = world.arm_target_q();
-            let to = match solve_ik(arm, &pose, &[from, world.arm_q()], &params) {
-                Ok(q) => q,
-                Err(_) => {
+            let solved = if a.iter().all(|v| v.is_finite()) { solve_ik(arm, &pose, &[from, world.arm_q()], &params).ok().filter(|q| q.iter().all(|v| v.is_finite())) } else { None };
+            let to = match solved {
+                Some(q) => q,
+                None => {
                     out.ik_failures += 1;
                     from
                 }
             };
+            // The joint velocity limit of the controller: a far target is approached, not jumped to.
+            let biggest = (0..6).map(|i| (to[i] - from[i]).abs()).fold(0.0, f64::max);
+            let max_step = MAX_JOINT_SPEED / cfg.control_hz;
+            let to: [f64; 6] = if biggest > max_step { std::array::from_fn(|i| from[i] + (to[i] - from[i]) * max_step / biggest) } else { to };
             world.set_gripper(if grip > 0.5 { GripperCommand::Close } else { GripperCommand::Open });
             let qd: [f64; 6] = std::array::from_fn(|i| (to[i] - from[i]) * cfg.control_hz);
             for j in 1..=per_step {

@@ -247,20 +247,7 @@ pub fn door_hinge([sx, sy, _]: [f64; 3]) -> [f64; 3] {
 }
 
 fn cupboard_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
-    let w = WALL_M;
-    let h = PartKind::Housing;
-    let housing = BodyGeom {
-        fixed: true,
-        mass: 1.0,
-        pose: Pose::identity(),
-        colliders: vec![
-            cuboid([sx, sy, w], at(0.0, 0.0, 0.5 * sz - 0.5 * w), h, rgb),
-            cuboid([sx, sy, w], at(0.0, 0.0, -0.5 * sz + 0.5 * w), h, rgb),
-            cuboid([sx, w, sz - 2.0 * w], at(0.0, 0.5 * (sy - w), 0.0), h, rgb),
-            cuboid([sx, w, sz - 2.0 * w], at(0.0, -0.5 * (sy - w), 0.0), h, rgb),
-            cuboid([w, sy - 2.0 * w, sz - 2.0 * w], at(0.5 * (sx - w), 0.0, 0.0), h, rgb),
-        ],
-    };
+    let housing = housing([sx, sy, sz], rgb);
     // The door's frame sits on the hinge axis; the panel reaches from it towards −y, clear of
     // the table and 2 cm below the cabinet's top (so the top surface is the cabinet's alone).
     let hinge = door_hinge([sx, sy, sz]);
@@ -286,10 +273,11 @@ fn cupboard_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
     }
 }
 
-fn drawer_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
+/// A fixed cabinet open at its front (−x): top, bottom, sides and back walls.
+fn housing([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> BodyGeom {
     let w = WALL_M;
     let h = PartKind::Housing;
-    let housing = BodyGeom {
+    BodyGeom {
         fixed: true,
         mass: 1.0,
         pose: Pose::identity(),
@@ -300,7 +288,12 @@ fn drawer_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
             cuboid([sx, w, sz - 2.0 * w], at(0.0, -0.5 * (sy - w), 0.0), h, rgb),
             cuboid([w, sy - 2.0 * w, sz - 2.0 * w], at(0.5 * (sx - w), 0.0, 0.0), h, rgb),
         ],
-    };
+    }
+}
+
+fn drawer_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
+    let w = WALL_M;
+    let housing = housing([sx, sy, sz], rgb);
     // The tray: its own frame at the cavity's centre; clearances keep it off the housing.
     let (cx, cy, cz) = (sx - w - 0.004, sy - 2.0 * w - 0.006, sz - 2.0 * w - 0.006);
     let tray_h = 0.6 * cz;

@@ -275,7 +275,12 @@ impl World {
     }
 
     /// Sets the arm's joint position targets (radians) and target velocities (rad/s).
+    /// Targets that are not finite are ignored (with a warning): they would poison the solver.
     pub fn set_arm_target(&mut self, q: [f64; 6], qd: [f64; 6]) {
+        if q.iter().chain(&qd).any(|v| !v.is_finite()) {
+            tracing::warn!(?q, ?qd, "a non-finite arm target was ignored");
+            return;
+        }
         self.targets.q = q;
         self.targets.qd = qd;
         robot::apply_targets(&mut self.physics, &self.arm, &self.targets);
