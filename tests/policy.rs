@@ -149,3 +149,35 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
         assert!(o.status.code() == Some(1) && e.contains("bad_suite.json") && e.contains(expect), "{expect}: {e}");
     }
 }
+
+#[test]
+fn a_killed_training_resumes_from_its_last_epoch() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 2);
+    let ckpt = tmp.path().join("ckpt");
+    let args = ["train", "--data", demos.to_str().unwrap(), "--out", ckpt.to_str().unwrap(), "--epochs", "4", "--steps-per-epoch", "25"];
+    let mut child = std::process::Command::new(crate::util::bbsea_bin())
+        .args(args)
+        .env("OMP_WAIT_POLICY", "PASSIVE")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let state = ckpt.join("train_state.json");
+    let t0 = std::time::Instant::now();
+    let epoch = |p: &Path| -> u64 { std::fs::read_to_string(p).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()).and_then(|v| v["epoch"].as_u64()).unwrap_or(0) };
+    while epoch(&state) < 1 {
+        assert!(t0.elapsed().as_secs() < 120, "no epoch finished");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = epoch(&state);
+    assert!(done < 4, "killed before the end (after epoch {done})");
+    let o = bbsea(tmp.path(), &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p = Policy::load(&ckpt).unwrap();
+    assert_eq!((p.state.epoch, p.state.train_loss.len()), (4, 4), "resumed after epoch {done} and finished");
+}

@@ -104,6 +104,8 @@ pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path
         tracing::info!("resuming {} after epoch {}", out.display(), old.state.epoch);
         start_epoch = old.state.epoch;
         policy = old;
+        policy.state.train_loss.truncate(start_epoch);
+        policy.state.val_loss.truncate(start_epoch);
         if start_epoch >= cfg.epochs {
             return Ok(policy);
         }
