@@ -39,6 +39,8 @@ impl Default for AttemptConfig {
 pub enum FailureKind {
     /// The decomposition could not be read.
     UnparseablePlan,
+    /// The brain answered that the task cannot be done.
+    Declined,
     /// The plan names an object the graph lacks, or misuses one.
     InvalidPlan,
     /// No joint configuration reached a waypoint.
@@ -59,8 +61,9 @@ pub enum FailureKind {
 
 impl FailureKind {
     /// Every kind, in report order.
-    pub const ALL: [FailureKind; 9] = [
+    pub const ALL: [FailureKind; 10] = [
         FailureKind::UnparseablePlan,
+        FailureKind::Declined,
         FailureKind::InvalidPlan,
         FailureKind::Ik,
         FailureKind::NoPath,
@@ -75,6 +78,7 @@ impl FailureKind {
     pub fn name(self) -> &'static str {
         match self {
             FailureKind::UnparseablePlan => "unparseable plan",
+            FailureKind::Declined => "declined",
             FailureKind::InvalidPlan => "invalid plan",
             FailureKind::Ik => "IK",
             FailureKind::NoPath => "no path",
@@ -143,7 +147,11 @@ pub fn run_attempt(task: &SuiteTask, seed: u64, attempt: u64, brain: &Brain, rt:
     let plan = match decomposition.plan {
         Ok(p) => p,
         Err(e) => {
-            let kind = if matches!(e, PlanError::Invalid(_)) { FailureKind::InvalidPlan } else { FailureKind::UnparseablePlan };
+            let kind = match e {
+                PlanError::Invalid(_) => FailureKind::InvalidPlan,
+                PlanError::Infeasible(_) => FailureKind::Declined,
+                _ => FailureKind::UnparseablePlan,
+            };
             return Ok(AttemptResult { meta, failure: Some((kind, e.to_string())), steps: Vec::new() });
         }
     };
