@@ -62,9 +62,16 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
-    let r = evaluate_task(&suite.tasks[0], &Controller::Policy(&loaded, data.max_steps + 10), &brain, rt.handle(), 4, 0).unwrap();
+    let r = evaluate_task(&suite.tasks[0], 0, &Controller::Policy(&loaded, data.max_steps + 10, Some(&tmp.path().join("rollouts"))), &brain, rt.handle(), 4, 0).unwrap();
     let wins = r.episodes.iter().filter(|e| e.success).count();
     assert!(wins >= 1, "at least one rollout pushes the block right: {:?}", r.episodes);
+    // Each rollout was recorded as an episode the reader takes back, with its outcome.
+    for e in &r.episodes {
+        let path = bbsea::collect::episode_path(&tmp.path().join("rollouts"), 0, &suite.tasks[0].task, e.seed);
+        let ep = bbsea::data::read_episode(&path).unwrap_or_else(|err| panic!("{err}"));
+        assert_eq!((ep.meta.truth_success, ep.meta.verdict.as_str()), (Some(e.success), e.judge.as_str()));
+        assert!(ep.steps.len() >= e.steps && ep.steps.iter().all(|s| s.images.len() == 2));
+    }
     // A killed (here: finished) run restarted on the directory resumes instead of retraining.
     let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again")).unwrap();
     assert_eq!(again.state.train_loss, policy.state.train_loss);

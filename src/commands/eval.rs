@@ -32,6 +32,9 @@ pub struct EvalArgs {
     /// Control steps per policy episode (default: 1.5× the longest training episode).
     #[arg(long)]
     pub max_steps: Option<usize>,
+    /// Also write every policy rollout as an MCAP episode under `OUT/rollouts/`.
+    #[arg(long)]
+    pub record: bool,
     /// Where `eval.json` and `eval.md` go.
     #[arg(long, default_value = "eval")]
     pub out: PathBuf,
@@ -60,18 +63,19 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     if let Some(p) = &policy {
         let horizon = a.max_steps.unwrap_or((p.state.max_steps as f64 * 1.5).ceil() as usize).max(10);
         let mut rows = Vec::new();
-        for t in &suite.tasks {
+        let record = a.out.join("rollouts");
+        for (i, t) in suite.tasks.iter().enumerate() {
             bar.set_message(format!("policy: {}", t.task));
-            rows.push(evaluate_task(t, &Controller::Policy(p, horizon), &brain, rt.handle(), a.episodes, a.seed_base)?);
+            rows.push(evaluate_task(t, i, &Controller::Policy(p, horizon, a.record.then_some(record.as_path())), &brain, rt.handle(), a.episodes, a.seed_base)?);
             bar.inc(1);
         }
         columns.push(("distilled policy".into(), rows));
     }
     if a.primitives {
         let mut rows = Vec::new();
-        for t in &suite.tasks {
+        for (i, t) in suite.tasks.iter().enumerate() {
             bar.set_message(format!("primitives: {}", t.task));
-            rows.push(evaluate_task(t, &Controller::Primitives, &brain, rt.handle(), a.episodes, a.seed_base)?);
+            rows.push(evaluate_task(t, i, &Controller::Primitives, &brain, rt.handle(), a.episodes, a.seed_base)?);
             bar.inc(1);
         }
         columns.push(("data-collection policy".into(), rows));

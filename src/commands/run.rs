@@ -146,10 +146,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let bar = super::progress_bar("task evaluations");
     bar.set_length(2 * suite.tasks.len() as u64);
     let (mut distilled, mut primitives) = (Vec::new(), Vec::new());
-    for t in &suite.tasks {
-        distilled.push(crate::eval::evaluate_task(t, &crate::eval::Controller::Policy(&policy, horizon), &brain, rt.handle(), a.episodes, seed_base)?);
+    for (i, t) in suite.tasks.iter().enumerate() {
+        distilled.push(crate::eval::evaluate_task(t, i, &crate::eval::Controller::Policy(&policy, horizon, None), &brain, rt.handle(), a.episodes, seed_base)?);
         bar.inc(1);
-        primitives.push(crate::eval::evaluate_task(t, &crate::eval::Controller::Primitives, &brain, rt.handle(), a.episodes, seed_base)?);
+        primitives.push(crate::eval::evaluate_task(t, i, &crate::eval::Controller::Primitives, &brain, rt.handle(), a.episodes, seed_base)?);
         bar.inc(1);
     }
     bar.finish_and_clear();

@@ -6,7 +6,8 @@ use serde::Serialize;
 use super::{EvalError, SuiteTask};
 use crate::act::ArmModel;
 use crate::brain::{Answer, Brain};
-use crate::collect::{AttemptConfig, run_attempt};
+use crate::collect::{AttemptConfig, Recorder, run_attempt};
+use crate::data::{EpisodeMeta, EpisodeWriter, SCHEMA_VERSION};
 use crate::graph::build_graph;
 use crate::policy::{Policy, rollout};
 use crate::sense::{Camera, observe};
@@ -14,8 +15,9 @@ use crate::sim::World;
 
 /// What acts in the episodes.
 pub enum Controller<'a> {
-    /// The distilled policy, for at most this many control steps per episode.
-    Policy(&'a Policy, usize),
+    /// The distilled policy, for at most this many control steps per episode; with a directory,
+    /// each rollout is also written there as an MCAP episode.
+    Policy(&'a Policy, usize, Option<&'a std::path::Path>),
     /// The data-collection policy: the brain's plan executed by the primitives.
     Primitives,
 }
@@ -49,7 +51,9 @@ pub struct TaskResult {
 }
 
 /// Runs `episodes` episodes of a task from seeds `seed_base..`.
-pub fn evaluate_task(task: &SuiteTask, controller: &Controller<'_>, brain: &Brain, rt: &tokio::runtime::Handle, episodes: usize, seed_base: u64) -> Result<TaskResult, EvalError> {
+/// `task_index` names the task's folder of recorded rollouts.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_task(task: &SuiteTask, task_index: usize, controller: &Controller<'_>, brain: &Brain, rt: &tokio::runtime::Handle, episodes: usize, seed_base: u64) -> Result<TaskResult, EvalError> {
     let pred = task.success.as_ref().ok_or_else(|| EvalError::Suite { path: "".into(), message: format!("task '{}' has no success predicate", task.task) })?;
     let spec = task.spec().ok_or_else(|| EvalError::Suite { path: "".into(), message: format!("task '{}' has no scene", task.task) })?;
     let sim_err = |e: String| EvalError::Suite { path: "".into(), message: format!("task '{}': {e}", task.task) };
@@ -63,19 +67,49 @@ pub fn evaluate_task(task: &SuiteTask, controller: &Controller<'_>, brain: &Brai
                 let verdict = if r.meta.verdict.is_empty() { "no".to_string() } else { r.meta.verdict.clone() };
                 (r.meta.truth_success.unwrap_or(false), verdict, 0)
             }
-            Controller::Policy(policy, max_steps) => {
+            Controller::Policy(policy, max_steps, record) => {
                 let mut world = World::load(spec, seed).map_err(|e| sim_err(e.to_string()))?;
                 world.run_for(0.5);
                 let arm = ArmModel::from_urdf(world.urdf()).map_err(|e| sim_err(e.to_string()))?;
                 let cams = Camera::pair(320, 240);
                 let before = world.ground_truth();
                 let g0 = build_graph(&observe(&world.snapshot(), &cams, world.segments()).1);
+                let record_cams = Camera::policy_pair(policy.net.config.image_size as usize);
+                if record.is_some() {
+                    world.set_hook(Box::new(Recorder::new(&world, arm.clone(), record_cams.clone(), policy.net.config.control_hz)));
+                }
                 let r = rollout(&mut world, &arm, policy, &task.task, *max_steps).map_err(|e| sim_err(e.to_string()))?;
                 world.run_for(0.5);
+                let recorded = world.take_hook().and_then(|h| h.into_any().downcast::<Recorder>().ok()).map(|r| r.into_steps());
                 let after = world.ground_truth();
                 let g1 = build_graph(&observe(&world.snapshot(), &cams, world.segments()).1);
                 let success = pred.holds(&before, &after)?;
-                let verdict = rt.block_on(brain.judge(&task.task, &[g0, g1])).map_err(|e| sim_err(e.to_string()))?;
+                let verdict = rt.block_on(brain.judge(&task.task, &[g0.clone(), g1.clone()])).map_err(|e| sim_err(e.to_string()))?;
+                if let (Some(dir), Some(steps)) = (record, recorded) {
+                    let detail = brain.config().detail;
+                    let meta = EpisodeMeta {
+                        schema_version: SCHEMA_VERSION,
+                        task: task.task.clone(),
+                        scene_name: spec.name.clone(),
+                        scene: serde_json::to_value(spec).unwrap_or(serde_json::Value::Null),
+                        seed,
+                        attempt: k as u64,
+                        plan: vec![format!("distilled policy, {} control steps", r.steps)],
+                        verdict: verdict.answer.word().to_string(),
+                        reasoning: verdict.reasoning.clone(),
+                        graphs: vec![g0.to_text(detail), g1.to_text(detail)],
+                        brain: format!("{} {}", brain.backend_name(), brain.config().model),
+                        control_hz: policy.net.config.control_hz,
+                        cameras: record_cams.clone(),
+                        truth_success: Some(success),
+                    };
+                    let path = crate::collect::episode_path(dir, task_index, &task.task, seed);
+                    let mut w = EpisodeWriter::create(&path, &record_cams).map_err(|e| sim_err(e.to_string()))?;
+                    for s in &steps {
+                        w.write_step(s).map_err(|e| sim_err(e.to_string()))?;
+                    }
+                    w.finish(&meta).map_err(|e| sim_err(e.to_string()))?;
+                }
                 (success, verdict.answer.word().to_string(), r.steps)
             }
         };
