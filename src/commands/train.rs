@@ -28,7 +28,7 @@ pub struct TrainArgs {
     /// Fine-tune from this checkpoint.
     #[arg(long)]
     pub init: Option<PathBuf>,
-    /// Train on the first N tasks (by name) only.
+    /// Train on the first N tasks only (in their suite's order).
     #[arg(long)]
     pub tasks_limit: Option<usize>,
     /// Use at most N episodes per task.

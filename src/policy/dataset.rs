@@ -41,7 +41,8 @@ pub struct Norm {
 /// What to read.
 #[derive(Clone, Debug, Default)]
 pub struct DataSelection {
-    /// Keep the first N tasks (by name order) only.
+    /// Keep the first N tasks only, in the order of their suite (collect's `NNN-` folders), then
+    /// by name.
     pub tasks_limit: Option<usize>,
     /// Keep the first N episodes (by seed) of each task only.
     pub demos_per_task: Option<usize>,
@@ -100,15 +101,25 @@ impl Dataset {
             let s = crate::data::summarize(f).map_err(|e| PolicyError::Data(e.to_string()))?;
             metas.push((f.clone(), s.meta.task.clone(), s.meta.seed));
         }
-        let mut tasks: Vec<String> = metas.iter().map(|m| m.1.clone()).collect();
-        tasks.sort();
-        tasks.dedup();
+        // Suite order: the index collect puts in front of a task's folder name.
+        let order = |p: &Path| -> usize {
+            p.parent().and_then(|d| d.file_name()).and_then(|n| n.to_str()).and_then(|n| n.split('-').next()).and_then(|k| k.parse().ok()).unwrap_or(usize::MAX)
+        };
+        let mut ranked: Vec<(usize, String)> = metas.iter().map(|m| (order(&m.0), m.1.clone())).collect();
+        ranked.sort();
+        let mut tasks: Vec<String> = Vec::new();
+        for (_, t) in ranked {
+            if !tasks.contains(&t) {
+                tasks.push(t);
+            }
+        }
         if let Some(only) = &sel.only_tasks {
             tasks.retain(|t| only.contains(t));
         }
         if let Some(n) = sel.tasks_limit {
             tasks.truncate(n);
         }
+        tasks.sort();
         if tasks.is_empty() {
             return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
         }
