@@ -1,5 +1,5 @@
-//! `bbsea run`: the main job on the built-in defaults (offline, scripted brain). Today it runs
-//! the pipeline as far as it exists: reset and settle the scene, sense it with both cameras,
+//! `bbsea run`: the main job on the built-in defaults (offline, scripted brain), the whole
+//! pipeline: reset and settle the scene, sense it with both cameras,
 //! build the scene graph, propose tasks, decompose them into primitive calls, collect
 //! demonstrations of every proposed task, distil them into a policy, and evaluate it beside the
 //! data-collection policy on the built-in suite of the default scene (ground-truth predicates,
