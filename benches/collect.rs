@@ -5,8 +5,8 @@
 use std::time::Instant;
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{AttemptConfig, CollectConfig, Shard, run_collect};
-use bbsea::eval::Suite;
+use bbsea::collect::{EpisodeConfig, CollectConfig, Shard, run_collect};
+use bbsea::tasks::Suite;
 
 fn main() {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -24,10 +24,10 @@ fn main() {
             jobs,
             shard: Shard::ALL,
             seed_base: 0,
-            attempt: AttemptConfig::default(),
+            episode: EpisodeConfig::default(),
         };
         let t = Instant::now();
-        let report = run_collect(&suite, &brain, rt.handle(), &cfg, &|_| {}).expect("collect");
+        let report = run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).expect("collect");
         let wall = t.elapsed().as_secs_f64();
         let kept: usize = report.tasks.iter().map(|t| t.successes).sum();
         let attempts: usize = report.tasks.iter().map(|t| t.attempts).sum();

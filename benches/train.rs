@@ -57,7 +57,7 @@ fn main() {
         w.run_for(0.5);
         let arm = ArmModel::from_urdf(w.urdf()).expect("arm");
         let t = Instant::now();
-        let r = rollout(&mut w, &arm, &policy, "push the block number 1 towards the right", 100).expect("rollout");
+        let r = rollout(&mut w, &mut (), &arm, &policy, "push the block number 1 towards the right", 100).expect("rollout");
         times.push((t.elapsed().as_secs_f64(), r.steps));
     }
     for (s, steps) in &times {

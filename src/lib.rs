@@ -12,4 +12,18 @@ pub mod graph;
 pub mod math;
 pub mod policy;
 pub mod sense;
+pub mod pipeline;
 pub mod sim;
+pub mod tasks;
+
+/// An error and its causes, outermost first, joined by ': ' (as the CLI prints them).
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}

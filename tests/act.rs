@@ -93,8 +93,8 @@ fn rrt_connect_plans_around_a_wall_and_the_executed_path_is_free() {
     // Executed in the sim: every measured configuration, every physics step.
     let mut w = world(r#"{ "name": "e", "objects": [ { "kind": "block", "color": "red", "position": [0.8, 0.4] } ] }"#);
     let arm = ArmModel::builtin();
-    motion::move_tcp_line(&mut w, &arm, &arm.fk(&start), 0.3).unwrap();
-    motion::hold(&mut w, 0.5);
+    motion::move_tcp_line(&mut w, &mut (), &arm, &arm.fk(&start), 0.3).unwrap();
+    motion::hold(&mut w, &mut (), 0.5);
     let samples = time_parameterize(&path, &Limits::default(), PHYSICS_DT);
     let mut worst = 0.0f64;
     for (q, qd) in samples {
@@ -104,7 +104,7 @@ fn rrt_connect_plans_around_a_wall_and_the_executed_path_is_free() {
         worst = worst.max((0..6).map(|i| (now[i] - q[i]).abs()).fold(0.0, f64::max));
         assert!(model.first_contact(&now).is_none(), "executed configuration {now:?} touches {:?}", model.first_contact(&now));
     }
-    motion::hold(&mut w, 0.5);
+    motion::hold(&mut w, &mut (), 0.5);
     let end = w.arm_q();
     assert!((0..6).all(|i| (end[i] - goal[i]).abs() < 0.01), "reached the goal: {end:?} vs {goal:?}");
     println!("tracking error along the path: {worst:.4} rad");

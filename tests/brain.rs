@@ -175,10 +175,10 @@ fn allowed(g: &SceneGraph) -> Vec<&'static str> {
     use bbsea::sim::ObjectKind as K;
     let has = |f: &dyn Fn(K, bool) -> bool| g.nodes.iter().any(|n| f(n.kind, n.is_part));
     let mut v = vec![];
-    if has(&|k, p| !p && bbsea::brain::primitive::pickable(k)) {
+    if has(&|k, p| !p && k.pickable()) {
         v.extend(["Pick", "PlaceOn", "PlaceAt"]);
     }
-    if has(&|k, p| !p && bbsea::brain::primitive::pushable(k)) {
+    if has(&|k, p| !p && k.pushable()) {
         v.push("Push");
     }
     if has(&|k, _| k == K::Drawer) {

@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{AttemptConfig, CollectConfig, Report, Shard, run_collect};
+use bbsea::collect::{EpisodeConfig, CollectConfig, Report, Shard, run_collect};
 use bbsea::data::{DataError, read_episode, summarize};
-use bbsea::eval::Suite;
+use bbsea::tasks::Suite;
 
 use crate::util::{bbsea, repo};
 
@@ -37,7 +37,7 @@ fn config(out: &Path, demos: usize, attempts: u64, jobs: usize, shard: Shard) ->
         jobs,
         shard,
         seed_base: 0,
-        attempt: AttemptConfig::default(),
+        episode: EpisodeConfig::default(),
     }
 }
 
@@ -45,7 +45,7 @@ fn collect(suite: &Path, cfg: &CollectConfig) -> Report {
     let suite = Suite::from_file(suite).expect("suite");
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
-    run_collect(&suite, &brain, rt.handle(), cfg, &|_| {}).expect("collect")
+    run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, cfg, &|_| {}).expect("collect")
 }
 
 /// Every episode file under `dir`, relative, with its bytes.

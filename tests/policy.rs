@@ -10,8 +10,9 @@ fn libtorch_tensor_op_and_optimiser_step() {
 use std::path::Path;
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{AttemptConfig, CollectConfig, Shard, run_collect};
-use bbsea::eval::{Controller, Suite, evaluate_task};
+use bbsea::collect::{EpisodeConfig, CollectConfig, Shard, run_collect};
+use bbsea::eval::{EvalConfig, EvalController, run_suite};
+use bbsea::tasks::Suite;
 use bbsea::policy::{DataSelection, Dataset, Policy, PolicyConfig, TrainConfig, train};
 
 use crate::util::{bbsea, repo};
@@ -39,9 +40,9 @@ fn collect_demos(suite: &Path, out: &Path, demos: usize) {
         jobs: 2,
         shard: Shard::ALL,
         seed_base: 0,
-        attempt: AttemptConfig::default(),
+        episode: EpisodeConfig::default(),
     };
-    run_collect(&suite, &brain, rt.handle(), &cfg, &|_| {}).unwrap();
+    run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).unwrap();
 }
 
 #[test]
@@ -62,7 +63,10 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
-    let r = evaluate_task(&suite.tasks[0], 0, &Controller::Policy(&loaded, data.max_steps + 10, Some(&tmp.path().join("rollouts"))), &brain, rt.handle(), 4, 0).unwrap();
+    let ecfg = EvalConfig { episodes: 4, seed_base: 0, record: Some(tmp.path().join("rollouts")) };
+    let controllers = [EvalController::Policy { policy: &loaded, max_steps: data.max_steps + 10 }];
+    let report = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {}).unwrap();
+    let r = &report.results[0].tasks[0];
     let wins = r.episodes.iter().filter(|e| e.success).count();
     assert!(wins >= 1, "at least one rollout pushes the block right: {:?}", r.episodes);
     // Each rollout was recorded as an episode the reader takes back, with its outcome.

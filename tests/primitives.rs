@@ -5,7 +5,7 @@ use bbsea::act::primitives::{Held, execute};
 use bbsea::brain::PrimitiveCall as P;
 use bbsea::graph::{SceneGraph, build_graph};
 use bbsea::sense::{Camera, observe};
-use bbsea::sim::World;
+use bbsea::sim::{StepObserver, World};
 
 use crate::util::world;
 
@@ -21,13 +21,18 @@ fn settled(json: &str) -> World {
 
 /// Runs calls in order, sensing before each; returns what is held at the end.
 fn run(w: &mut World, calls: &[P]) -> Option<Held> {
+    run_observed(w, &mut (), calls)
+}
+
+/// [`run`], with `obs` watching every physics step.
+fn run_observed(w: &mut World, obs: &mut dyn StepObserver, calls: &[P]) -> Option<Held> {
     let arm = ArmModel::builtin();
     let mut held = None;
     for c in calls {
         let g = sensed(w);
-        execute(w, &arm, &g, c, &mut held).unwrap_or_else(|e| panic!("{c}: {e}"));
+        execute(w, obs, &arm, &g, c, &mut held).unwrap_or_else(|e| panic!("{c}: {e}"));
     }
-    w.run_for(0.5);
+    w.run_for_observed(0.5, obs);
     held
 }
 
@@ -99,16 +104,11 @@ fn press_triggers_the_catapult() {
 }
 
 /// Records the arm's measured joints after every physics step.
-struct JointLog(std::sync::Arc<std::sync::Mutex<Vec<[f64; 6]>>>);
+struct JointLog(Vec<[f64; 6]>);
 
-impl bbsea::sim::StepHook for JointLog {
+impl StepObserver for JointLog {
     fn after_step(&mut self, world: &World) {
-        if let Ok(mut v) = self.0.lock() {
-            v.push(world.arm_q());
-        }
-    }
-    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
-        self
+        self.0.push(world.arm_q());
     }
 }
 
@@ -122,9 +122,8 @@ fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
     );
     let t0 = w.ground_truth();
     let wall0 = t0.objects[0].pose;
-    let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    w.set_hook(Box::new(JointLog(log.clone())));
-    run(&mut w, &[P::Pick("red block".into()), P::PlaceOn("plate".into())]);
+    let mut log = JointLog(Vec::new());
+    run_observed(&mut w, &mut log, &[P::Pick("red block".into()), P::PlaceOn("plate".into())]);
     let t = w.ground_truth();
     let (b, p) = (t.objects[1].pose.translation.vector, t.objects[2].pose.translation.vector);
     assert!((b.xy() - p.xy()).norm() < 0.06, "the block is on the plate: {b:?} vs {p:?}");
@@ -136,7 +135,7 @@ fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
     let mut model = bbsea::act::collision::CollisionModel::new(&arm, &urdf, bbsea::sim::robot::FINGER_OPEN_M);
     model.margin = 0.0;
     model.add_obstacle(bbsea::act::collision::Obstacle { name: "wall".into(), aabb: t0.objects[0].aabb });
-    let qs = log.lock().unwrap();
+    let qs = &log.0;
     assert!(qs.len() > 1000);
     let touching = qs.iter().filter(|q| model.first_contact(q).is_some()).count();
     assert_eq!(touching, 0, "{touching} of {} executed configurations touch the wall", qs.len());
@@ -166,6 +165,6 @@ fn revolute_primitives_refuse_the_latched_catapult_arm() {
     let mut w = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
     let arm = ArmModel::builtin();
     let g = sensed(&w);
-    let err = execute(&mut w, &arm, &g, &P::RevoluteJointOpen("catapult".into()), &mut None).unwrap_err();
+    let err = execute(&mut w, &mut (), &arm, &g, &P::RevoluteJointOpen("catapult".into()), &mut None).unwrap_err();
     assert!(err.to_string().contains("latch"), "{err}");
 }

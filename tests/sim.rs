@@ -22,7 +22,7 @@ fn fk_matches_simulated_tcp() {
 
 /// Moves the TCP top-down through `points` at 0.25 m/s.
 fn go(w: &mut bbsea::sim::World, arm: &ArmModel, p: [f64; 3], yaw: f64) {
-    motion::move_tcp_line(w, arm, &motion::top_down(p, yaw), 0.25).unwrap_or_else(|e| panic!("move to {p:?}: {e}"));
+    motion::move_tcp_line(w, &mut (), arm, &motion::top_down(p, yaw), 0.25).unwrap_or_else(|e| panic!("move to {p:?}: {e}"));
 }
 
 #[test]
@@ -33,7 +33,7 @@ fn gripper_lifts_a_block_by_friction_and_holds_it() {
     go(&mut w, &arm, [0.5, 0.0, 0.15], 0.0);
     go(&mut w, &arm, [0.5, 0.0, 0.02], 0.0);
     w.set_gripper(GripperCommand::Close);
-    motion::hold(&mut w, 0.5);
+    motion::hold(&mut w, &mut (), 0.5);
     let width = w.gripper_width();
     assert!((width - 0.04).abs() < 0.004, "fingers stop on the 4 cm block: width {width}");
     go(&mut w, &arm, [0.5, 0.0, 0.12], 0.0);
@@ -42,7 +42,7 @@ fn gripper_lifts_a_block_by_friction_and_holds_it() {
         t.objects[0].pose.translation.vector - t.tcp.translation.vector
     };
     let before = rel(&w);
-    motion::hold(&mut w, 2.0);
+    motion::hold(&mut w, &mut (), 2.0);
     let slip = (rel(&w) - before).norm();
     assert!(slip < 0.002, "the block does not slip in the fingers over 2 s: {slip} m");
     let t = w.ground_truth();
@@ -76,14 +76,14 @@ fn drawer_opens_when_pulled_by_its_handle() {
     go(&mut w, &arm, [h[0], h[1], h[2] + 0.12], yaw);
     go(&mut w, &arm, [h[0], h[1], h[2]], yaw);
     w.set_gripper(GripperCommand::Close);
-    motion::hold(&mut w, 0.4);
-    motion::move_tcp_line(&mut w, &arm, &motion::top_down([h[0] - 0.12, h[1], h[2]], yaw), 0.1).expect("pull");
-    motion::hold(&mut w, 0.3);
+    motion::hold(&mut w, &mut (), 0.4);
+    motion::move_tcp_line(&mut w, &mut (), &arm, &motion::top_down([h[0] - 0.12, h[1], h[2]], yaw), 0.1).expect("pull");
+    motion::hold(&mut w, &mut (), 0.3);
     w.set_gripper(GripperCommand::Open);
-    motion::hold(&mut w, 0.3);
+    motion::hold(&mut w, &mut (), 0.3);
     let opening = w.ground_truth().objects[0].opening_m.unwrap();
     assert!(opening > 0.10, "pulled open by the handle: {opening} m");
-    motion::hold(&mut w, 1.0);
+    motion::hold(&mut w, &mut (), 1.0);
     let after = w.ground_truth().objects[0].opening_m.unwrap();
     assert!((after - opening).abs() < 0.005, "stays where it was left: {opening} then {after}");
 }
@@ -96,7 +96,7 @@ const CATAPULT: &str = r#"{ "name": "catapult", "objects": [
 fn pressing_the_button_launches_the_block_off_the_arm() {
     let mut w = world(CATAPULT);
     let arm = ArmModel::builtin();
-    motion::hold(&mut w, 0.5);
+    motion::hold(&mut w, &mut (), 0.5);
     let t0 = w.ground_truth();
     let block0 = t0.object("green block").unwrap().pose.translation.vector;
     assert!(t0.objects[0].arm_angle_rad.unwrap() < 0.05, "latched at rest");
@@ -106,10 +106,10 @@ fn pressing_the_button_launches_the_block_off_the_arm() {
     go(&mut w, &arm, [b[0], b[1], b[2] + 0.10], 0.0);
     // The TCP sits 1 cm above the fingertips: this presses the top 8 mm down.
     go(&mut w, &arm, [b[0], b[1], b[2] + 0.014 + 0.01 - 0.008], 0.0);
-    motion::hold(&mut w, 0.2);
+    motion::hold(&mut w, &mut (), 0.2);
     println!("button now {:?} was {:?}, tcp {:?}", node_center(&w, "catapult button"), b, w.tcp_pose().translation.vector);
     go(&mut w, &arm, [b[0], b[1], b[2] + 0.10], 0.0);
-    motion::hold(&mut w, 1.0);
+    motion::hold(&mut w, &mut (), 1.0);
     let t = w.ground_truth();
     let angle = t.objects[0].arm_angle_rad.unwrap();
     let block = t.object("green block").unwrap().pose.translation.vector;
@@ -129,7 +129,7 @@ fn same_scene_and_seed_give_bit_identical_states() {
         let arm = ArmModel::builtin();
         go(&mut w, &arm, [0.45, 0.1, 0.2], 0.3);
         w.set_gripper(GripperCommand::Close);
-        motion::hold(&mut w, 0.5);
+        motion::hold(&mut w, &mut (), 0.5);
         w.state_bytes()
     };
     let a = run(7);
@@ -142,10 +142,10 @@ fn same_scene_and_seed_give_bit_identical_states() {
 #[test]
 fn a_resting_arm_follows_new_targets() {
     let mut w = world(ONE_BLOCK);
-    motion::hold(&mut w, 3.0);
+    motion::hold(&mut w, &mut (), 3.0);
     let mut q = w.arm_q();
     q[0] += 0.3;
     w.set_arm_target(q, [0.0; 6]);
-    motion::hold(&mut w, 1.0);
+    motion::hold(&mut w, &mut (), 1.0);
     assert!((w.arm_q()[0] - q[0]).abs() < 0.01, "the arm moved: {:?}", w.arm_q());
 }

@@ -30,12 +30,12 @@ pub enum ActError {
         width_m: f64,
     },
     /// No collision-free path reaches the waypoint.
-    #[error("no collision-free path to {what}: {reason}")]
+    #[error("no collision-free path to {what}")]
     NoPath {
         /// The waypoint.
         what: String,
         /// The planner's answer.
-        reason: String,
+        source: super::rrt::RrtError,
     },
     /// A place was called with nothing in the gripper.
     #[error("{0} needs an object in the gripper")]

@@ -1,7 +1,9 @@
-//! The body's motion: the arm's kinematic model (FK from the URDF, Jacobians) and inverse
-//! kinematics. Kinematics are functions of `q`, never a chain mutated in place.
-//!
-//! Must not talk to the LLM. Limitations: IK is damped least squares with joint-limit clamping.
+//! The body: the nine primitives executed from sensed points (`primitives`), the arm's
+//! kinematic model (FK from the URDF, Jacobians), inverse kinematics (damped least squares, a
+//! box-constrained QP once a joint limit binds), the collision model of the arm against the
+//! sensed boxes (`collision`), RRT-Connect transits (`rrt`), time parameterisation
+//! (`trajectory`) and the motions that step the world with an observer (`motion`).
+//! Kinematics are functions of `q`, never a chain mutated in place. Must not talk to the LLM.
 
 pub mod collision;
 mod error;

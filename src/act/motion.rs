@@ -3,7 +3,7 @@
 
 use super::{ActError, ArmModel, IkParams, solve_ik};
 use crate::math::{Pose, Vec3};
-use crate::sim::{PHYSICS_DT, World};
+use crate::sim::{PHYSICS_DT, StepObserver, World};
 
 /// How often IK is solved along a Cartesian line, Hz.
 pub const CONTROL_HZ: f64 = 50.0;
@@ -17,7 +17,7 @@ pub fn top_down(position: [f64; 3], yaw: f64) -> Pose {
 
 /// Moves the tool centre point along a straight line (position and slerped rotation) to
 /// `target` at `speed_mps`, following the arm's current configuration.
-pub fn move_tcp_line(world: &mut World, arm: &ArmModel, target: &Pose, speed_mps: f64) -> Result<(), ActError> {
+pub fn move_tcp_line(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, target: &Pose, speed_mps: f64) -> Result<(), ActError> {
     let start_q = world.arm_q();
     let start = arm.fk(&start_q);
     let dist = (target.translation.vector - start.translation.vector).norm();
@@ -36,7 +36,7 @@ pub fn move_tcp_line(world: &mut World, arm: &ArmModel, target: &Pose, speed_mps
             let f = j as f64 / steps_per_tick as f64;
             let qi: [f64; 6] = std::array::from_fn(|i| q_prev[i] + f * (q[i] - q_prev[i]));
             world.set_arm_target(qi, qd);
-            world.step();
+            world.step_observed(obs);
         }
         q_prev = q;
     }
@@ -46,10 +46,10 @@ pub fn move_tcp_line(world: &mut World, arm: &ArmModel, target: &Pose, speed_mps
 
 /// Follows a joint-space path, time-parameterised under the default joint velocity and
 /// acceleration limits, with targets at the physics rate; ends holding its last configuration.
-pub fn follow_joint_path(world: &mut World, path: &[[f64; 6]]) {
+pub fn follow_joint_path(world: &mut World, obs: &mut dyn StepObserver, path: &[[f64; 6]]) {
     for (q, qd) in super::trajectory::time_parameterize(path, &super::trajectory::Limits::default(), PHYSICS_DT) {
         world.set_arm_target(q, qd);
-        world.step();
+        world.step_observed(obs);
     }
     if let Some(last) = path.last() {
         world.set_arm_target(*last, [0.0; 6]);
@@ -57,6 +57,6 @@ pub fn follow_joint_path(world: &mut World, path: &[[f64; 6]]) {
 }
 
 /// Holds the current targets for `seconds`.
-pub fn hold(world: &mut World, seconds: f64) {
-    world.run_for(seconds);
+pub fn hold(world: &mut World, obs: &mut dyn StepObserver, seconds: f64) {
+    world.run_for_observed(seconds, obs);
 }

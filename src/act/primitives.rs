@@ -32,7 +32,7 @@ use super::rrt::{RrtParams, rrt_connect};
 use super::{ActError, ArmModel, IkParams, solve_ik};
 use crate::brain::PrimitiveCall;
 use crate::graph::{Node, SceneGraph};
-use crate::sim::{GripperCommand, World};
+use crate::sim::{GripperCommand, StepObserver, World};
 
 /// Transit height of the tool centre point, metres.
 const TRANSIT_Z: f64 = 0.28;
@@ -120,16 +120,16 @@ fn grasp_yaw(n: &Node) -> f64 {
     yaw
 }
 
-fn go(world: &mut World, arm: &ArmModel, p: [f64; 3], yaw: f64, speed: f64) -> Result<(), ActError> {
-    move_tcp_line(world, arm, &top_down(p, yaw), speed)
+fn go(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, p: [f64; 3], yaw: f64, speed: f64) -> Result<(), ActError> {
+    move_tcp_line(world, obs, arm, &top_down(p, yaw), speed)
 }
 
 /// Rises out of contact, then moves to above (x, y) at the transit height and `yaw` along a
 /// collision-free joint path (RRT-Connect, shortcut; a straight joint segment when it is free).
-fn transit(world: &mut World, arm: &ArmModel, scene: &CollisionModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+fn transit(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
     let now = world.tcp_pose().translation.vector;
     let lifted = (now.z + LIFT_M).min(now.z.max(TRANSIT_Z));
-    go(world, arm, [now.x, now.y, lifted], yaw_now(world), FAST)?;
+    go(world, obs, arm, [now.x, now.y, lifted], yaw_now(world), FAST)?;
     let goal_pose = top_down([xy[0], xy[1], TRANSIT_Z], yaw);
     let goal = solve_ik(arm, &goal_pose, &[world.arm_q()], &IkParams::default())?;
     let what = format!("above ({:.2}, {:.2})", xy[0], xy[1]);
@@ -137,16 +137,16 @@ fn transit(world: &mut World, arm: &ArmModel, scene: &CollisionModel, xy: [f64; 
     if !scene.is_free(&start) {
         // Still among the sensed boxes (they are inflated): straight up to the transit height.
         let now = world.tcp_pose().translation.vector;
-        go(world, arm, [now.x, now.y, TRANSIT_Z], yaw_now(world), FAST)?;
+        go(world, obs, arm, [now.x, now.y, TRANSIT_Z], yaw_now(world), FAST)?;
         start = world.arm_q();
     }
     let lower: [f64; 6] = std::array::from_fn(|i| (start[i].min(goal[i]) - 1.2).max(arm.limits[i][0]));
     let upper: [f64; 6] = std::array::from_fn(|i| (start[i].max(goal[i]) + 1.2).min(arm.limits[i][1]));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(world.seed() ^ world.steps());
     let path = rrt_connect(start, goal, lower, upper, &RrtParams::default(), &mut rng, |q| scene.is_free(q))
-        .map_err(|e| ActError::NoPath { what, reason: e.to_string() })?;
-    follow_joint_path(world, &path);
-    hold(world, 0.1);
+        .map_err(|source| ActError::NoPath { what, source })?;
+    follow_joint_path(world, obs, &path);
+    hold(world, obs, 0.1);
     Ok(())
 }
 
@@ -158,7 +158,7 @@ fn yaw_now(world: &World) -> f64 {
 }
 
 /// Executes one primitive call on the world, from the sensed graph taken before it.
-pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &PrimitiveCall, held: &mut Option<Held>) -> Result<(), ActError> {
+pub fn execute(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, g: &SceneGraph, call: &PrimitiveCall, held: &mut Option<Held>) -> Result<(), ActError> {
     let scene = planning_scene(world, arm, g, held.as_ref());
     match call {
         PrimitiveCall::Pick(name) => {
@@ -169,17 +169,17 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
             // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
             let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
             world.set_gripper(GripperCommand::Open);
-            transit(world, arm, &scene, c, yaw)?;
-            go(world, arm, [c[0], c[1], top + 0.10], yaw, FAST)?;
-            go(world, arm, [c[0], c[1], grasp_z], yaw, SLOW)?;
+            transit(world, obs, arm, &scene, c, yaw)?;
+            go(world, obs, arm, [c[0], c[1], top + 0.10], yaw, FAST)?;
+            go(world, obs, arm, [c[0], c[1], grasp_z], yaw, SLOW)?;
             world.set_gripper(GripperCommand::Close);
-            hold(world, 0.4);
+            hold(world, obs, 0.4);
             let width = world.gripper_width();
             if width < EMPTY_GRIP_M {
                 world.set_gripper(GripperCommand::Open);
                 return Err(ActError::GraspMissed { object: name.clone(), width_m: width });
             }
-            go(world, arm, [c[0], c[1], top + 0.15], yaw, SLOW)?;
+            go(world, obs, arm, [c[0], c[1], top + 0.15], yaw, SLOW)?;
             let e = n.bbox.extents();
             *held = Some(Held { object: name.clone(), tcp_above_bottom_m: grasp_z - n.bbox.min[2], height_m: height, half_extents: e.map(|v| 0.5 * v) });
             Ok(())
@@ -192,14 +192,14 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
                 None => top_surface(n),
             };
             let z = top + 0.01 + h.tcp_above_bottom_m;
-            release_at(world, arm, &scene, &h, [c[0], c[1], z])?;
+            release_at(world, obs, arm, &scene, &h, [c[0], c[1], z])?;
             *held = None;
             Ok(())
         }
         PrimitiveCall::PlaceAt(p) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
-            release_at(world, arm, &scene, &h, [p[0], p[1], z])?;
+            release_at(world, obs, arm, &scene, &h, [p[0], p[1], z])?;
             *held = None;
             Ok(())
         }
@@ -217,36 +217,36 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
             // Fingers closed, the pad across the push direction.
             let yaw = d[1].atan2(d[0]);
             world.set_gripper(GripperCommand::Close);
-            transit(world, arm, &scene, start, yaw)?;
-            go(world, arm, [start[0], start[1], z + 0.08], yaw, FAST)?;
-            go(world, arm, [start[0], start[1], z], yaw, SLOW)?;
+            transit(world, obs, arm, &scene, start, yaw)?;
+            go(world, obs, arm, [start[0], start[1], z + 0.08], yaw, FAST)?;
+            go(world, obs, arm, [start[0], start[1], z], yaw, SLOW)?;
             let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
-            go(world, arm, [end[0], end[1], z], yaw, 0.08)?;
-            go(world, arm, [end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
-            go(world, arm, [end[0], end[1], TRANSIT_Z], yaw, FAST)?;
+            go(world, obs, arm, [end[0], end[1], z], yaw, 0.08)?;
+            go(world, obs, arm, [end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
+            go(world, obs, arm, [end[0], end[1], TRANSIT_Z], yaw, FAST)?;
             world.set_gripper(GripperCommand::Open);
             Ok(())
         }
         PrimitiveCall::PrismaticJointOpen(name) | PrimitiveCall::PrismaticJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::PrismaticJointOpen(_));
-            drawer(world, arm, &scene, g, name, opening)
+            drawer(world, obs, arm, &scene, g, name, opening)
         }
         PrimitiveCall::Press(name) => {
             let n = node(g, name)?;
             let (c, top) = top_surface(n);
             world.set_gripper(GripperCommand::Close);
-            transit(world, arm, &scene, c, 0.0)?;
-            go(world, arm, [c[0], c[1], top + 0.06], 0.0, FAST)?;
+            transit(world, obs, arm, &scene, c, 0.0)?;
+            go(world, obs, arm, [c[0], c[1], top + 0.06], 0.0, FAST)?;
             // The fingertips are 1 cm below the TCP: this presses 9 mm down.
-            go(world, arm, [c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
-            hold(world, 0.2);
-            go(world, arm, [c[0], c[1], top + 0.10], 0.0, FAST)?;
+            go(world, obs, arm, [c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
+            hold(world, obs, 0.2);
+            go(world, obs, arm, [c[0], c[1], top + 0.10], 0.0, FAST)?;
             world.set_gripper(GripperCommand::Open);
             Ok(())
         }
         PrimitiveCall::RevoluteJointOpen(name) | PrimitiveCall::RevoluteJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::RevoluteJointOpen(_));
-            door(world, arm, &scene, g, name, opening).map_err(|e| match e {
+            door(world, obs, arm, &scene, g, name, opening).map_err(|e| match e {
                 ActError::WrongTarget { object, .. } => ActError::WrongTarget { primitive: call.name(), object },
                 e => e,
             })
@@ -254,18 +254,18 @@ pub fn execute(world: &mut World, arm: &ArmModel, g: &SceneGraph, call: &Primiti
     }
 }
 
-fn release_at(world: &mut World, arm: &ArmModel, scene: &CollisionModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
+fn release_at(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
     let yaw = yaw_now(world);
-    transit(world, arm, scene, [p[0], p[1]], yaw)?;
+    transit(world, obs, arm, scene, [p[0], p[1]], yaw)?;
     let width = world.gripper_width();
     if width < EMPTY_GRIP_M {
         world.set_gripper(GripperCommand::Open);
         return Err(ActError::GraspSlipped { object: held.object.clone(), width_m: width });
     }
-    go(world, arm, p, yaw, SLOW)?;
+    go(world, obs, arm, p, yaw, SLOW)?;
     world.set_gripper(GripperCommand::Open);
-    hold(world, 0.3);
-    go(world, arm, [p[0], p[1], TRANSIT_Z], yaw, FAST)
+    hold(world, obs, 0.3);
+    go(world, obs, arm, [p[0], p[1], TRANSIT_Z], yaw, FAST)
 }
 
 /// The pull axis of a drawer on the table plane: from its body's centre towards its handle.
@@ -313,7 +313,7 @@ fn handle_bar(handle: &Node, out: [f64; 2]) -> [f64; 3] {
 }
 
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
-fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
+fn drawer(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
     let handle = node(g, handle_name)?;
     let body = g
         .nodes
@@ -331,17 +331,17 @@ fn drawer(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGr
     // graph merges cabinet and tray, so the opening is not known here).
     let travel = if opening { 0.13 } else { 0.15 };
     world.set_gripper(GripperCommand::Open);
-    transit(world, arm, scene, [gx, gy], yaw)?;
-    go(world, arm, [gx, gy, gz + 0.10], yaw, FAST)?;
-    go(world, arm, [gx, gy, gz], yaw, SLOW)?;
+    transit(world, obs, arm, scene, [gx, gy], yaw)?;
+    go(world, obs, arm, [gx, gy, gz + 0.10], yaw, FAST)?;
+    go(world, obs, arm, [gx, gy, gz], yaw, SLOW)?;
     world.set_gripper(GripperCommand::Close);
-    hold(world, 0.4);
+    hold(world, obs, 0.4);
     let s = if opening { 1.0 } else { -1.0 };
-    go(world, arm, [gx + s * a[0] * travel, gy + s * a[1] * travel, gz], yaw, 0.08)?;
+    go(world, obs, arm, [gx + s * a[0] * travel, gy + s * a[1] * travel, gz], yaw, 0.08)?;
     world.set_gripper(GripperCommand::Open);
-    hold(world, 0.3);
+    hold(world, obs, 0.3);
     let now = world.tcp_pose().translation.vector;
-    go(world, arm, [now.x, now.y, TRANSIT_Z], yaw, FAST)
+    go(world, obs, arm, [now.x, now.y, TRANSIT_Z], yaw, FAST)
 }
 
 /// How far a door is swung open by `RevoluteJointOpen`, radians.
@@ -417,7 +417,7 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
 }
 
 /// Grasps a cupboard door's handle and swings it about the estimated hinge, open or shut.
-fn door(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, name: &str, opening: bool) -> Result<(), ActError> {
+fn door(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, name: &str, opening: bool) -> Result<(), ActError> {
     let target = node(g, name)?;
     if g.nodes.iter().any(|n| n.object == target.object && n.is_part && n.name.ends_with("button")) {
         return Err(ActError::WrongTarget { primitive: "RevoluteJointOpen", object: format!("{name} (its arm is held by a latch: press its button)") });
@@ -448,25 +448,25 @@ fn door(world: &mut World, arm: &ArmModel, scene: &CollisionModel, g: &SceneGrap
     let yaw0 = normal[1].atan2(normal[0]) - std::f64::consts::FRAC_PI_2;
     let goal = if opening { DOOR_OPEN_RAD.max(angle_now) } else { 0.0 };
     world.set_gripper(GripperCommand::Open);
-    transit(world, arm, scene, grasp, yaw0)?;
-    go(world, arm, [grasp[0], grasp[1], gz + 0.10], yaw0, FAST)?;
-    go(world, arm, [grasp[0], grasp[1], gz], yaw0, SLOW)?;
+    transit(world, obs, arm, scene, grasp, yaw0)?;
+    go(world, obs, arm, [grasp[0], grasp[1], gz + 0.10], yaw0, FAST)?;
+    go(world, obs, arm, [grasp[0], grasp[1], gz], yaw0, SLOW)?;
     world.set_gripper(GripperCommand::Close);
-    hold(world, 0.4);
+    hold(world, obs, 0.4);
     // Along the arc, 5° at a time, the wrist turning with the door.
     let r = [grasp[0] - hinge.at[0], grasp[1] - hinge.at[1]];
     let steps = ((goal - angle_now).abs() / 5f64.to_radians()).ceil().max(1.0) as usize;
     for i in 1..=steps {
         let d = (goal - angle_now) * i as f64 / steps as f64;
         let p = rot(r, hinge.sense * d);
-        go(world, arm, [hinge.at[0] + p[0], hinge.at[1] + p[1], gz], yaw0 + hinge.sense * d, 0.06)?;
+        go(world, obs, arm, [hinge.at[0] + p[0], hinge.at[1] + p[1], gz], yaw0 + hinge.sense * d, 0.06)?;
     }
     world.set_gripper(GripperCommand::Open);
-    hold(world, 0.3);
+    hold(world, obs, 0.3);
     // Back off along the door's normal at the end, then up.
     let end_normal = rot(normal, hinge.sense * (goal - angle_now));
     let now = world.tcp_pose().translation.vector;
     let yaw = yaw_now(world);
-    go(world, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, now.z], yaw, SLOW)?;
-    go(world, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, TRANSIT_Z], yaw, FAST)
+    go(world, obs, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, now.z], yaw, SLOW)?;
+    go(world, obs, arm, [now.x + end_normal[0] * 0.03, now.y + end_normal[1] * 0.03, TRANSIT_Z], yaw, FAST)
 }

@@ -68,6 +68,34 @@ impl Backend {
     }
 }
 
+/// Which backend answers (the `--llm` flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendKind {
+    /// The rule-based baseline: offline, no key.
+    Scripted,
+    /// A live OpenAI-compatible server.
+    Openai,
+    /// A live server, recording every exchange into the cassette.
+    Record,
+    /// Answers from the cassette only.
+    Replay,
+}
+
+/// Everything a brain is built from.
+#[derive(Clone, Debug)]
+pub struct BrainSpec {
+    /// The backend.
+    pub kind: BackendKind,
+    /// The server of `openai` and `record`.
+    pub server: OpenAiConfig,
+    /// The recordings directory of `record` and `replay`.
+    pub cassette: PathBuf,
+    /// The settings (the scripted backend's model is always `scripted`).
+    pub config: BrainConfig,
+    /// A directory of base prompts instead of the paper's.
+    pub prompts: Option<PathBuf>,
+}
+
 /// Settings of a brain.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -121,6 +149,26 @@ impl Brain {
         Brain::with_prompts(backend, config, Prompts::default())
     }
 
+    /// The brain a spec describes.
+    pub fn build(spec: BrainSpec) -> Result<Brain, BrainError> {
+        let client = || OpenAiClient::new(spec.server.clone());
+        let backend = match spec.kind {
+            BackendKind::Scripted => Backend::Scripted,
+            BackendKind::Openai => Backend::OpenAi(client()?),
+            BackendKind::Record => Backend::Record(client()?, Cassette::open(&spec.cassette, true)?),
+            BackendKind::Replay => Backend::Replay(Cassette::open(&spec.cassette, false)?),
+        };
+        let mut config = spec.config;
+        if spec.kind == BackendKind::Scripted {
+            config.model = "scripted".into();
+        }
+        let prompts = match &spec.prompts {
+            Some(dir) => Prompts::from_dir(dir)?,
+            None => Prompts::default(),
+        };
+        Ok(Brain::with_prompts(backend, config, prompts))
+    }
+
     /// A brain with other base prompts.
     pub fn with_prompts(backend: Backend, config: BrainConfig, prompts: Prompts) -> Brain {
         Brain { backend, prompts, config, answered: Mutex::new(HashMap::new()) }
@@ -129,6 +177,11 @@ impl Brain {
     /// The backend's name.
     pub fn backend_name(&self) -> &'static str {
         self.backend.name()
+    }
+
+    /// The backend and model, as reports and episode files name the brain.
+    pub fn label(&self) -> String {
+        format!("{} {}", self.backend.name(), self.config.model)
     }
 
     /// The settings.

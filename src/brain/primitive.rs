@@ -30,9 +30,9 @@ pub enum PrimitiveCall {
     PrismaticJointOpen(String),
     /// Push a drawer closed by its handle.
     PrismaticJointClose(String),
-    /// Swing a hinged part open (the catapult arm up).
+    /// Swing a cupboard's door open by its handle (the latched catapult arm is refused).
     RevoluteJointOpen(String),
-    /// Swing a hinged part closed (the catapult arm down).
+    /// Swing a cupboard's door shut by its handle.
     RevoluteJointClose(String),
     /// Press a button.
     Press(String),
@@ -121,16 +121,6 @@ impl PrimitiveCall {
     }
 }
 
-/// Kinds the gripper can pick up.
-pub fn pickable(kind: ObjectKind) -> bool {
-    matches!(kind, ObjectKind::Block | ObjectKind::Stick | ObjectKind::AirplaneToy | ObjectKind::BusToy)
-}
-
-/// Kinds that slide when pushed.
-pub fn pushable(kind: ObjectKind) -> bool {
-    pickable(kind) || matches!(kind, ObjectKind::Bowl | ObjectKind::Plate | ObjectKind::Bin)
-}
-
 /// Checks a sequence of calls against the graph: names exist, each primitive acts on something
 /// it can act on, and places follow picks. Names are matched case-insensitively and rewritten
 /// to the graph's spelling. Returns the reason of the first bad call.
@@ -147,9 +137,9 @@ pub fn validate(calls: &mut [PrimitiveCall], graph: &SceneGraph) -> Result<(), S
             let (kind, part) = (node.kind, node.is_part);
             let canonical = node.name.clone();
             let ok = match call {
-                PrimitiveCall::Pick(_) => !part && pickable(kind),
+                PrimitiveCall::Pick(_) => !part && kind.pickable(),
                 PrimitiveCall::PlaceOn(_) => !part,
-                PrimitiveCall::Push { .. } => !part && pushable(kind),
+                PrimitiveCall::Push { .. } => !part && kind.pushable(),
                 PrimitiveCall::PrismaticJointOpen(_) | PrimitiveCall::PrismaticJointClose(_) => kind == ObjectKind::Drawer,
                 PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => kind == ObjectKind::Cupboard,
                 PrimitiveCall::Press(_) => part && kind == ObjectKind::Catapult,

@@ -10,8 +10,9 @@
 //! ledger does not list yet, reports `*.partial` files (killed mid-write) and unreadable ones
 //! by name, and goes on. `--shard K/N` takes the tasks whose index is K mod N.
 
-mod attempt;
+mod episode;
 mod ledger;
+mod primitives;
 mod recorder;
 mod report;
 
@@ -20,25 +21,35 @@ use std::path::{Path, PathBuf};
 use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
-pub use attempt::{AttemptConfig, AttemptResult, FailureKind, run_attempt};
+pub use episode::{Acted, Body, Controller, EpisodeConfig, EpisodeError, EpisodeResult, Failure, FailureKind, Judge, SETTLE_S, reset_settled, run_episode, sense_graph, write_episode};
 pub use ledger::LedgerEntry;
+pub use primitives::Primitives;
 pub use recorder::Recorder;
 pub use report::{Report, TaskReport};
 
-use crate::brain::Brain;
-use crate::data::{DataError, EpisodeWriter};
-use crate::eval::Suite;
+use crate::data::DataError;
+use crate::tasks::Suite;
 
 /// What stops a collect run (a task's own failures never do).
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum CollectError {
-    /// A task's scene could not be built.
-    #[error("scene: {0}")]
-    Scene(String),
-    /// The brain could not answer (server down, timed out, replay miss).
-    #[error("brain: {0}")]
-    Brain(String),
+    /// An attempt could not be run (a scene that does not build, a brain that does not answer).
+    #[error("attempt {attempt} of '{task}'")]
+    Attempt {
+        /// The task.
+        task: String,
+        /// The attempt number.
+        attempt: u64,
+        /// Why.
+        source: EpisodeError,
+    },
+    /// The settings cannot run.
+    #[error("{0}")]
+    Config(String),
+    /// A worker thread panicked while holding the run's state.
+    #[error("a collect worker panicked")]
+    Poisoned,
     /// The output directory could not be written or read.
     #[error("{path}: {source}")]
     Io {
@@ -108,7 +119,42 @@ pub struct CollectConfig {
     /// Attempt `a` of every task resets with seed `seed_base + a`.
     pub seed_base: u64,
     /// Sensing and recording.
-    pub attempt: AttemptConfig,
+    pub episode: EpisodeConfig,
+}
+
+impl Default for CollectConfig {
+    fn default() -> Self {
+        CollectConfig {
+            out: PathBuf::from("demos"),
+            demos_per_task: 10,
+            max_attempts: 50,
+            floor_rate: 0.01,
+            floor_after: 50,
+            jobs: 2,
+            shard: Shard::ALL,
+            seed_base: 0,
+            episode: EpisodeConfig::default(),
+        }
+    }
+}
+
+impl CollectConfig {
+    /// Refuses settings that cannot run, naming the flag.
+    pub fn validate(&self) -> Result<(), CollectError> {
+        let bad = |message: &str| Err(CollectError::Config(message.to_string()));
+        let side = self.episode.record_cameras.first().map_or(64, |c| c.width);
+        if self.demos_per_task == 0 {
+            bad("--demos-per-task must be at least 1")
+        } else if self.max_attempts == 0 {
+            bad("--max-attempts must be at least 1")
+        } else if !(8..=512).contains(&side) {
+            bad("--image-size must be in 8..=512")
+        } else if !(self.episode.control_hz > 0.5 && self.episode.control_hz <= 60.0) {
+            bad("--control-hz must be in (0.5, 60]")
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// How far a run is, after each committed attempt.
@@ -227,7 +273,8 @@ fn progress(cfg: &CollectConfig, st: &Shared) -> Progress {
 }
 
 /// Runs (or resumes) a collect run over the suite's tasks of this shard.
-pub fn run_collect(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cfg: &CollectConfig, on_progress: &(dyn Fn(&Progress) + Sync)) -> Result<Report, CollectError> {
+pub fn run_collect(suite: &Suite, judge: Judge<'_>, cfg: &CollectConfig, on_progress: &(dyn Fn(&Progress) + Sync)) -> Result<Report, CollectError> {
+    cfg.validate()?;
     let started = Instant::now();
     let io = |path: &Path| {
         let path = path.to_path_buf();
@@ -244,9 +291,9 @@ pub fn run_collect(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cf
         floor_after: cfg.floor_after,
         shard: cfg.shard,
         seed_base: cfg.seed_base,
-        brain: format!("{} {}", brain.backend_name(), brain.config().model),
-        control_hz: cfg.attempt.control_hz,
-        record_cameras: cfg.attempt.record_cameras.iter().map(|c| format!("{} {}x{}", c.name, c.width, c.height)).collect(),
+        brain: judge.brain.label(),
+        control_hz: cfg.episode.control_hz,
+        record_cameras: cfg.episode.record_cameras.iter().map(|c| format!("{} {}x{}", c.name, c.width, c.height)).collect(),
     };
     let id_path = cfg.out.join(format!("run{suffix}.json"));
     match std::fs::read_to_string(&id_path) {
@@ -322,7 +369,7 @@ pub fn run_collect(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cf
     }
     let shared = Mutex::new(Shared { tasks, error: None, ledger, resumed: 0 });
     {
-        let mut st = shared.lock().map_err(|_| CollectError::Scene("lock poisoned".into()))?;
+        let mut st = shared.lock().map_err(|_| CollectError::Poisoned)?;
         for ti in 0..st.tasks.len() {
             // Adopted entries of the ledger are re-committed in order; files past a gap wait.
             commit(cfg, &mut st, ti)?;
@@ -343,10 +390,10 @@ pub fn run_collect(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cf
     let jobs = cfg.jobs.max(1);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
-            scope.spawn(|| worker(suite, brain, rt, cfg, &shared, &wake, on_progress));
+            scope.spawn(|| worker(suite, judge, cfg, &shared, &wake, on_progress));
         }
     });
-    let mut st = shared.into_inner().map_err(|_| CollectError::Scene("lock poisoned".into()))?;
+    let mut st = shared.into_inner().map_err(|_| CollectError::Poisoned)?;
     if let Some(e) = st.error.take() {
         return Err(e);
     }
@@ -356,7 +403,7 @@ pub fn run_collect(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cf
     Ok(report)
 }
 
-fn worker(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cfg: &CollectConfig, shared: &Mutex<Shared>, wake: &Condvar, on_progress: &(dyn Fn(&Progress) + Sync)) {
+fn worker(suite: &Suite, judge: Judge<'_>, cfg: &CollectConfig, shared: &Mutex<Shared>, wake: &Condvar, on_progress: &(dyn Fn(&Progress) + Sync)) {
     loop {
         let job = {
             let Ok(mut st) = shared.lock() else { return };
@@ -396,7 +443,7 @@ fn worker(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cfg: &Colle
             }
         };
         let (ti, index, a) = job;
-        let outcome = one_attempt(suite, brain, rt, cfg, index, a);
+        let outcome = one_attempt(suite, judge, cfg, index, a);
         let Ok(mut st) = shared.lock() else { return };
         st.tasks[ti].in_flight -= 1;
         match outcome {
@@ -423,24 +470,21 @@ fn worker(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cfg: &Colle
     }
 }
 
-fn one_attempt(suite: &Suite, brain: &Brain, rt: &tokio::runtime::Handle, cfg: &CollectConfig, index: usize, a: u64) -> Result<LedgerEntry, CollectError> {
+fn one_attempt(suite: &Suite, judge: Judge<'_>, cfg: &CollectConfig, index: usize, a: u64) -> Result<LedgerEntry, CollectError> {
     let task = &suite.tasks[index];
     let seed = cfg.seed_base + a;
     let t0 = Instant::now();
-    let r = run_attempt(task, seed, a, brain, rt, &cfg.attempt)?;
+    let mut controller = Primitives::new(judge.brain, judge.rt);
+    let r = run_episode(task, seed, a, &mut controller, judge, &cfg.episode).map_err(|source| CollectError::Attempt { task: task.task.clone(), attempt: a, source })?;
     let n = r.steps.len();
     let entry = match &r.failure {
         None => {
             let path = episode_path(&cfg.out, index, &task.task, seed);
-            let mut w = EpisodeWriter::create(&path, &cfg.attempt.record_cameras)?;
-            for s in &r.steps {
-                w.write_step(s)?;
-            }
-            w.finish(&r.meta)?;
+            write_episode(&path, &cfg.episode.record_cameras, &r.steps, &r.meta)?;
             let rel = path.strip_prefix(&cfg.out).unwrap_or(&path).to_string_lossy().into_owned();
             LedgerEntry::kept(index, &task.task, a, seed, rel, &r.meta, n, t0.elapsed().as_secs_f64())
         }
-        Some((kind, detail)) => LedgerEntry::failed(index, &task.task, a, seed, *kind, detail, &r.meta, n, t0.elapsed().as_secs_f64()),
+        Some(f) => LedgerEntry::failed(index, &task.task, a, seed, f.kind, &f.detail, &r.meta, n, t0.elapsed().as_secs_f64()),
     };
     Ok(entry)
 }

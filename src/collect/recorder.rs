@@ -4,7 +4,7 @@
 use crate::act::ArmModel;
 use crate::data::{CameraImage, Step, action_from_pose};
 use crate::sense::{Camera, render};
-use crate::sim::{GripperCommand, PHYSICS_DT, StepHook, World};
+use crate::sim::{GripperCommand, PHYSICS_DT, StepObserver, World};
 
 /// Records every `1 / control_hz` seconds of sim time.
 pub struct Recorder {
@@ -63,14 +63,10 @@ impl Recorder {
     }
 }
 
-impl StepHook for Recorder {
+impl StepObserver for Recorder {
     fn after_step(&mut self, world: &World) {
         if (world.steps() - self.start_step) % self.every == 0 {
             self.record(world);
         }
-    }
-
-    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any> {
-        self
     }
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 use super::{FailureKind, LedgerEntry};
-use crate::eval::Suite;
+use crate::tasks::Suite;
 
 /// One task's line of the report.
 #[derive(Clone, Debug, Serialize)]

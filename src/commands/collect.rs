@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use crate::collect::{AttemptConfig, CollectConfig, Shard, run_collect};
-use crate::eval::Suite;
+use crate::collect::{CollectConfig, EpisodeConfig, Judge, Shard, run_collect};
+use crate::tasks::Suite;
 use crate::sense::Camera;
 
 /// Arguments of `bbsea collect`.
@@ -18,22 +18,22 @@ pub struct CollectArgs {
     #[arg(long)]
     pub tasks: PathBuf,
     /// Demonstrations to keep per task.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = CollectConfig::default().demos_per_task)]
     pub demos_per_task: usize,
     /// Attempts per task at most.
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = CollectConfig::default().max_attempts)]
     pub max_attempts: u64,
     /// Stop a task whose success rate is under this fraction...
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = CollectConfig::default().floor_rate)]
     pub floor: f64,
     /// ...after this many attempts (the official rule: 1 % after 50).
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = CollectConfig::default().floor_after)]
     pub floor_after: u64,
     /// The output directory (episodes, ledger, report).
     #[arg(long, default_value = "demos")]
     pub out: PathBuf,
     /// Attempts run in parallel (the output does not depend on it).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = CollectConfig::default().jobs)]
     pub jobs: usize,
     /// Take the tasks whose index is K mod N (0 ≤ K < N), e.g. `$SLURM_ARRAY_TASK_ID/8`.
     #[arg(long, value_parser = Shard::parse)]
@@ -45,7 +45,7 @@ pub struct CollectArgs {
     #[arg(long, default_value_t = 64)]
     pub image_size: usize,
     /// Recording rate, Hz.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = EpisodeConfig::default().control_hz)]
     pub control_hz: f64,
     #[command(flatten)]
     pub llm: super::llm_args::LlmArgs,
@@ -53,13 +53,6 @@ pub struct CollectArgs {
 
 /// Runs `bbsea collect`.
 pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(a.demos_per_task >= 1, "--demos-per-task must be at least 1");
-    anyhow::ensure!(a.max_attempts >= 1, "--max-attempts must be at least 1");
-    anyhow::ensure!((8..=512).contains(&a.image_size), "--image-size must be in 8..=512");
-    anyhow::ensure!(a.control_hz > 0.5 && a.control_hz <= 60.0, "--control-hz must be in (0.5, 60]");
-    let suite = Suite::from_file(&a.tasks)?;
-    let brain = a.llm.brain()?;
-    let rt = super::llm_args::runtime()?;
     let cfg = CollectConfig {
         out: a.out.clone(),
         demos_per_task: a.demos_per_task,
@@ -69,22 +62,20 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
         jobs: a.jobs.max(1),
         shard: a.shard.unwrap_or(Shard::ALL),
         seed_base: a.seed_base,
-        attempt: AttemptConfig { record_cameras: Camera::policy_pair(a.image_size), control_hz: a.control_hz, ..AttemptConfig::default() },
+        episode: EpisodeConfig { record_cameras: Camera::policy_pair(a.image_size), control_hz: a.control_hz, ..EpisodeConfig::default() },
     };
-    let bar = super::progress_bar("demos");
-    let report = run_collect(&suite, &brain, rt.handle(), &cfg, &|p| {
-        bar.set_length(p.length);
-        bar.set_position(p.position);
-        bar.set_message(format!("· {} kept of {} attempts", p.kept, p.attempts));
-    })
-    .with_context(|| format!("collect into {}", a.out.display()))?;
-    bar.finish_and_clear();
+    cfg.validate()?;
+    let suite = Suite::from_file(&a.tasks)?;
+    let brain = a.llm.brain()?;
+    let rt = super::llm_args::runtime()?;
+    let bars = super::progress::StageBars::default();
+    let report = run_collect(&suite, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.collect(p)).with_context(|| format!("collect into {}", a.out.display()))?;
+    bars.finish();
     for t in &report.truncated {
         eprintln!("truncated or unreadable, not counted: {}", t.display());
     }
     print!("{}", report.table());
-    let kept: usize = report.tasks.iter().map(|t| t.successes).sum();
-    let attempts: usize = report.tasks.iter().map(|t| t.attempts).sum();
+    let (kept, attempts): (usize, usize) = report.tasks.iter().fold((0, 0), |(k, n), t| (k + t.successes, n + t.attempts));
     println!("{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s; report: {}", report.resumed, report.wall_s, a.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -4,30 +4,17 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Args, ValueEnum};
+use clap::Args;
 
-use crate::brain::{ApiKey, Backend, Brain, BrainConfig, Cassette, OpenAiClient, OpenAiConfig, Prompts};
+use crate::brain::{ApiKey, BackendKind, Brain, BrainConfig, BrainSpec, OpenAiConfig};
 use crate::graph::Detail;
-
-/// Which backend answers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum LlmKind {
-    /// The rule-based baseline: offline, no key.
-    Scripted,
-    /// A live OpenAI-compatible server.
-    Openai,
-    /// A live server, recording every exchange into --cassette.
-    Record,
-    /// Answers from --cassette only.
-    Replay,
-}
 
 /// Brain flags.
 #[derive(Debug, Args)]
 pub struct LlmArgs {
     /// Where answers come from.
-    #[arg(long, value_enum, default_value_t = LlmKind::Scripted, env = "BBSEA_LLM")]
-    pub llm: LlmKind,
+    #[arg(long, value_enum, default_value_t = BackendKind::Scripted, env = "BBSEA_LLM")]
+    pub llm: BackendKind,
     /// The OpenAI-compatible server (`/v1/chat/completions` is appended).
     #[arg(long, env = "BBSEA_LLM_URL", default_value = "http://127.0.0.1:8080")]
     pub llm_url: String,
@@ -61,33 +48,20 @@ pub struct LlmArgs {
 }
 
 impl LlmArgs {
-    /// The brain these flags describe.
+    /// The brain these flags describe (the key from the environment).
     pub fn brain(&self) -> anyhow::Result<Brain> {
-        let client = || -> anyhow::Result<OpenAiClient> {
-            let key = std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
-            let cfg = OpenAiConfig {
-                base_url: self.llm_url.clone(),
-                api_key: key,
-                timeout_s: self.llm_timeout,
-                max_retries: self.llm_retries,
-                max_concurrent: self.llm_concurrency,
-                ..Default::default()
-            };
-            Ok(OpenAiClient::new(cfg)?)
+        let api_key = std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
+        let server = OpenAiConfig {
+            base_url: self.llm_url.clone(),
+            api_key,
+            timeout_s: self.llm_timeout,
+            max_retries: self.llm_retries,
+            max_concurrent: self.llm_concurrency,
+            ..Default::default()
         };
-        let backend = match self.llm {
-            LlmKind::Scripted => Backend::Scripted,
-            LlmKind::Openai => Backend::OpenAi(client()?),
-            LlmKind::Record => Backend::Record(client()?, Cassette::open(&self.cassette, true)?),
-            LlmKind::Replay => Backend::Replay(Cassette::open(&self.cassette, false)?),
-        };
-        let model = if self.llm == LlmKind::Scripted { "scripted".to_string() } else { self.model.clone() };
-        let config = BrainConfig { model, temperature: self.temperature, max_tokens: Some(self.max_tokens), detail: self.detail };
-        let prompts = match &self.prompts {
-            Some(dir) => Prompts::from_dir(dir).with_context(|| format!("--prompts {}", dir.display()))?,
-            None => Prompts::default(),
-        };
-        Ok(Brain::with_prompts(backend, config, prompts))
+        let config = BrainConfig { model: self.model.clone(), temperature: self.temperature, max_tokens: Some(self.max_tokens), detail: self.detail };
+        let spec = BrainSpec { kind: self.llm, server, cassette: self.cassette.clone(), config, prompts: self.prompts.clone() };
+        Brain::build(spec).with_context(|| format!("the {:?} brain", self.llm).to_lowercase())
     }
 }
 

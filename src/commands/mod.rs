@@ -10,6 +10,7 @@ mod graph;
 mod inspect;
 mod judge;
 mod llm_args;
+mod progress;
 mod propose;
 mod render;
 mod run;
@@ -17,13 +18,10 @@ mod scene;
 mod sensing;
 mod train;
 
-use std::path::Path;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-use crate::sim::SceneSpec;
 
 /// bbsea: a robot arm that proposes, practises and distils its own manipulation skills.
 #[derive(Debug, Parser)]
@@ -94,24 +92,4 @@ fn init_logging(verbose: u8) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("bbsea={level}")));
     let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
-}
-
-/// A progress bar counting `unit`s with the elapsed time, a message and the ETA.
-pub(crate) fn progress_bar(unit: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(0);
-    let template = format!("{{spinner}} [{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} (ETA {{eta}})");
-    bar.set_style(indicatif::ProgressStyle::with_template(&template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
-    bar
-}
-
-/// The built-in default scene (scenes/default.json).
-pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.json");
-
-/// Reads the scene at `path`, or the built-in default when `None`.
-pub(crate) fn load_scene(path: Option<&Path>) -> anyhow::Result<SceneSpec> {
-    match path {
-        // SceneSpec's errors already name the file and the field.
-        Some(p) => Ok(SceneSpec::from_file(p)?),
-        None => SceneSpec::from_json(DEFAULT_SCENE).context("the built-in default scene"),
-    }
 }

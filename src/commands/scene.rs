@@ -41,14 +41,14 @@ pub fn run(a: &SceneArgs) -> anyhow::Result<ExitCode> {
     match &a.action {
         SceneAction::Check { files } => {
             for f in files {
-                let spec = super::load_scene(Some(f))?;
+                let spec = crate::sim::SceneSpec::from_file(f)?;
                 World::load(&spec, 0).with_context(|| format!("building scene {}", f.display()))?;
                 println!("{}: ok ({} objects)", f.display(), spec.objects.len());
             }
         }
-        SceneAction::PrintDefault => print!("{}", super::DEFAULT_SCENE),
+        SceneAction::PrintDefault => print!("{}", crate::sim::DEFAULT_SCENE_JSON),
         SceneAction::Show { scene, seed } => {
-            let spec = super::load_scene(scene.as_deref())?;
+            let spec = crate::sim::SceneSpec::from_file_or_default(scene.as_deref())?;
             let mut world = World::load(&spec, *seed)?;
             world.run_for(1.0);
             print_objects(&world);

@@ -24,15 +24,11 @@ pub struct SenseArgs {
     pub height: usize,
 }
 
-/// Seconds a freshly reset scene is stepped before it is sensed.
-pub const SETTLE_S: f64 = 0.5;
-
 /// Loads, resets, settles and senses the scene.
 pub fn sense(a: &SenseArgs) -> anyhow::Result<(World, Vec<Frame>, Observation)> {
     anyhow::ensure!(a.width >= 8 && a.height >= 8 && a.width <= 4096 && a.height <= 4096, "--width and --height must be in 8..=4096");
-    let spec = super::load_scene(a.scene.as_deref())?;
-    let mut world = World::load(&spec, a.seed)?;
-    world.run_for(SETTLE_S);
+    let spec = crate::sim::SceneSpec::from_file_or_default(a.scene.as_deref())?;
+    let world = crate::collect::reset_settled(&spec, a.seed, crate::collect::SETTLE_S)?;
     let (frames, obs) = observe(&world.snapshot(), &Camera::pair(a.width, a.height), world.segments());
     Ok((world, frames, obs))
 }

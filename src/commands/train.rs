@@ -17,13 +17,13 @@ pub struct TrainArgs {
     #[arg(long, default_value = "policy")]
     pub out: PathBuf,
     /// Passes over the training samples.
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = TrainConfig::default().epochs)]
     pub epochs: usize,
     /// Samples per step.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = TrainConfig::default().batch)]
     pub batch: usize,
     /// Peak learning rate (cosine schedule).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = TrainConfig::default().lr)]
     pub lr: f64,
     /// Fine-tune from this checkpoint.
     #[arg(long)]
@@ -35,24 +35,33 @@ pub struct TrainArgs {
     #[arg(long)]
     pub demos_per_task: Option<usize>,
     /// Fraction of each task's episodes held out for the validation loss.
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = TrainConfig::default().val_fraction)]
     pub val_fraction: f64,
     /// Steps per epoch (default: the training samples over the batch).
     #[arg(long)]
     pub steps_per_epoch: Option<usize>,
     /// Seed of the weights and of the sampling.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
 }
 
 /// Runs `bbsea train`.
 pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(a.epochs >= 1 && a.batch >= 1, "--epochs and --batch must be at least 1");
-    anyhow::ensure!((0.0..0.5).contains(&a.val_fraction), "--val-fraction must be in [0, 0.5)");
+    let cfg = TrainConfig {
+        epochs: a.epochs,
+        batch: a.batch,
+        lr: a.lr,
+        seed: a.seed,
+        init: a.init.clone(),
+        steps_per_epoch: a.steps_per_epoch,
+        val_fraction: a.val_fraction,
+        ..TrainConfig::default()
+    };
+    cfg.validate()?;
     let config = PolicyConfig::default();
     let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
     let t0 = std::time::Instant::now();
-    let data = Dataset::load(&a.data, &config, &sel, a.val_fraction)?;
+    let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;
     println!(
         "{} episodes of {} tasks ({} training samples, {} validation episodes) read in {:.1} s",
         data.demos.len(),
@@ -61,15 +70,9 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         data.val.len(),
         t0.elapsed().as_secs_f64()
     );
-    let cfg = TrainConfig { epochs: a.epochs, batch: a.batch, lr: a.lr, seed: a.seed, init: a.init.clone(), steps_per_epoch: a.steps_per_epoch, ..TrainConfig::default() };
-    let bar = super::progress_bar("steps");
-    let policy = train(&data, config, &cfg, &a.out, &|p| {
-        bar.set_length(p.steps as u64);
-        bar.set_position(p.step as u64);
-        let val = p.val_loss.map(|v| format!(", val {v:.4}")).unwrap_or_default();
-        bar.set_message(format!("epoch {}/{} loss {:.4}{val}", p.epoch, p.epochs, p.loss));
-    })?;
-    bar.finish_and_clear();
+    let bars = super::progress::StageBars::default();
+    let policy = train(&data, config, &cfg, &a.out, &|p| bars.train(p))?;
+    bars.finish();
     let s = &policy.state;
     for (i, l) in s.train_loss.iter().enumerate() {
         let val = s.val_loss.get(i).map(|v| format!("  val {v:.4}")).unwrap_or_default();

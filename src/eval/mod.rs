@@ -1,10 +1,51 @@
-//! Task suites and their ground-truth success predicates: what the collect report checks the
-//! judge against, and what evaluation scores policies with.
+//! Evaluation: episodes of a suite's tasks under each controller (the distilled policy, the
+//! data-collection policy) from seeds unused in collection, run by collect's one episode loop;
+//! success by each task's ground-truth predicate, the brain's judge beside it; the report as
+//! JSON and as a table like the paper's.
 
-mod predicate;
+mod controllers;
+mod report;
 mod run;
-mod suite;
 
-pub use predicate::{EvalError, Predicate};
-pub use run::{Controller, EpisodeOutcome, TaskResult, evaluate_task, markdown};
-pub use suite::{SceneRef, Suite, SuiteTask};
+pub use controllers::PolicyController;
+pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
+pub use run::{EvalConfig, EvalController, EvalProgress, run_suite, zero_shot_check};
+
+use std::path::PathBuf;
+
+/// The one error type of `eval/`.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum EvalError {
+    /// The suite cannot be evaluated as asked.
+    #[error("{0}")]
+    Suite(String),
+    /// An episode could not be run.
+    #[error("{controller}: episode {seed} of '{task}'")]
+    Episode {
+        /// The controller.
+        controller: String,
+        /// The task.
+        task: String,
+        /// The episode's reset seed.
+        seed: u64,
+        /// Why.
+        source: crate::collect::EpisodeError,
+    },
+    /// A recorded rollout could not be written.
+    #[error("recording {}", path.display())]
+    Record {
+        /// The episode file.
+        path: PathBuf,
+        /// Why.
+        source: crate::data::DataError,
+    },
+    /// The report could not be written.
+    #[error("{}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+}

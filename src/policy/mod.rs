@@ -32,6 +32,9 @@ pub enum PolicyError {
     /// A checkpoint could not be written or read, or does not fit.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// The settings cannot train.
+    #[error("{0}")]
+    Config(String),
 }
 
 /// What [`backend_check`] measured.

@@ -9,7 +9,7 @@ use super::checkpoint::Policy;
 use crate::act::{ArmModel, IkParams, solve_ik};
 use crate::data::{action_from_pose, pose_from_action};
 use crate::sense::{Camera, render};
-use crate::sim::{GripperCommand, PHYSICS_DT, World};
+use crate::sim::{GripperCommand, PHYSICS_DT, StepObserver, World};
 
 /// The fastest a joint is driven during a rollout, rad/s.
 const MAX_JOINT_SPEED: f64 = 3.0;
@@ -39,8 +39,8 @@ pub fn observe_u8(world: &World, cameras: &[Camera], depth_max_m: f64) -> Tensor
 }
 
 /// Runs the policy on `task` from the world's current state for at most `max_steps` control
-/// steps.
-pub fn rollout(world: &mut World, arm: &ArmModel, policy: &Policy, task: &str, max_steps: usize) -> Result<RolloutResult, PolicyError> {
+/// steps; `observer` sees every physics step.
+pub fn rollout(world: &mut World, observer: &mut dyn StepObserver, arm: &ArmModel, policy: &Policy, task: &str, max_steps: usize) -> Result<RolloutResult, PolicyError> {
     let cfg = &policy.net.config;
     let cameras: Vec<Camera> = Camera::policy_pair(cfg.image_size as usize).into_iter().filter(|c| cfg.cameras.contains(&c.name)).collect();
     if cameras.len() != cfg.cameras.len() {
@@ -77,7 +77,7 @@ pub fn rollout(world: &mut World, arm: &ArmModel, policy: &Policy, task: &str, m
             for j in 1..=per_step {
                 let f = j as f64 / per_step as f64;
                 world.set_arm_target(std::array::from_fn(|i| from[i] + f * (to[i] - from[i])), qd);
-                world.step();
+                world.step_observed(observer);
             }
             world.set_arm_target(to, [0.0; 6]);
             out.steps += 1;

@@ -31,11 +31,28 @@ pub struct TrainConfig {
     pub init: Option<PathBuf>,
     /// Steps per epoch (default: training samples / batch).
     pub steps_per_epoch: Option<usize>,
+    /// Fraction of each task's episodes held out for the validation loss.
+    pub val_fraction: f64,
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        TrainConfig { epochs: 20, batch: 64, lr: 1e-3, weight_decay: 1e-4, seed: 0, init: None, steps_per_epoch: None }
+        TrainConfig { epochs: 20, batch: 64, lr: 1e-3, weight_decay: 1e-4, seed: 0, init: None, steps_per_epoch: None, val_fraction: 0.1 }
+    }
+}
+
+impl TrainConfig {
+    /// Refuses settings that cannot train, naming the flag.
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        if self.epochs == 0 || self.batch == 0 {
+            Err(PolicyError::Config("--epochs and --batch must be at least 1".into()))
+        } else if !(0.0..0.5).contains(&self.val_fraction) {
+            Err(PolicyError::Config("--val-fraction must be in [0, 0.5)".into()))
+        } else if !(self.lr.is_finite() && self.lr > 0.0) {
+            Err(PolicyError::Config("--lr must be positive".into()))
+        } else {
+            Ok(())
+        }
     }
 }
 

@@ -23,6 +23,6 @@ pub use layout::Placement;
 pub use objects::PartKind;
 pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};
 pub use robot::GripperCommand;
-pub use spec::{Color, ObjectKind, ObjectSpec, SceneSpec};
+pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
-pub use world::{ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepHook, TABLE_SEGMENT, World};
+pub use world::{ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepObserver, TABLE_SEGMENT, World};

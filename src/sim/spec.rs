@@ -116,6 +116,22 @@ impl ObjectKind {
         matches!(self, ObjectKind::Block | ObjectKind::Bin | ObjectKind::Sticker | ObjectKind::Line)
     }
 
+    /// Whether the gripper can pick it up (the one table of affordances: the brain's plan
+    /// validation and the scripted brain both ask here).
+    pub fn pickable(self) -> bool {
+        matches!(self, ObjectKind::Block | ObjectKind::Stick | ObjectKind::AirplaneToy | ObjectKind::BusToy)
+    }
+
+    /// Whether it slides when pushed.
+    pub fn pushable(self) -> bool {
+        self.pickable() || matches!(self, ObjectKind::Bowl | ObjectKind::Plate | ObjectKind::Bin)
+    }
+
+    /// Whether things go into it.
+    pub fn container(self) -> bool {
+        matches!(self, ObjectKind::Bowl | ObjectKind::Bin | ObjectKind::Drawer)
+    }
+
     /// Whether the object is fixed to the table (it never moves).
     pub fn is_fixed(self) -> bool {
         matches!(self, ObjectKind::Sticker | ObjectKind::Line | ObjectKind::Drawer | ObjectKind::Catapult | ObjectKind::Cupboard)
@@ -285,7 +301,20 @@ pub struct ArticulationState {
     pub triggered: bool,
 }
 
+/// The built-in default scene's file (scenes/default.json).
+pub const DEFAULT_SCENE_JSON: &str = include_str!("../../scenes/default.json");
+
 impl SceneSpec {
+    /// The built-in default scene.
+    pub fn builtin_default() -> Result<SceneSpec, SimError> {
+        SceneSpec::from_json(DEFAULT_SCENE_JSON).map_err(|e| e.in_file(Path::new("built-in scenes/default.json")))
+    }
+
+    /// The scene at `path`, or the built-in default.
+    pub fn from_file_or_default(path: Option<&Path>) -> Result<SceneSpec, SimError> {
+        path.map_or_else(SceneSpec::builtin_default, SceneSpec::from_file)
+    }
+
     /// Reads and checks a scene file; every error names the file and the field.
     pub fn from_file(path: &Path) -> Result<SceneSpec, SimError> {
         let text = std::fs::read_to_string(path)

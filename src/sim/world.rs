@@ -98,16 +98,18 @@ pub struct World {
     catapults: Vec<CatapultLatch>,
     steps: u64,
     seed: u64,
-    hook: Option<Box<dyn StepHook>>,
 }
 
 /// Something that watches the world after every physics step (a recorder of demonstrations).
-/// It sees the world read-only; the world knows nothing of what it does.
-pub trait StepHook: Send {
+/// It is passed to each stepping call, as rapier passes its hooks, and sees the world
+/// read-only; the world never keeps it. `()` watches nothing.
+pub trait StepObserver {
     /// Called after each step.
     fn after_step(&mut self, world: &World);
-    /// The hook as `Any`, so its owner can take its concrete type back.
-    fn into_any(self: Box<Self>) -> Box<dyn std::any::Any>;
+}
+
+impl StepObserver for () {
+    fn after_step(&mut self, _world: &World) {}
 }
 
 /// The table's segmentation id.
@@ -232,7 +234,6 @@ impl World {
             catapults,
             steps: 0,
             seed,
-            hook: None,
         })
     }
 
@@ -242,14 +243,16 @@ impl World {
         Ok(())
     }
 
-    /// Advances the simulation by one physics step.
+    /// Advances the simulation by one physics step, unobserved.
     pub fn step(&mut self) {
+        self.step_observed(&mut ());
+    }
+
+    /// Advances the simulation by one physics step; `observer` sees the world after it.
+    pub fn step_observed(&mut self, observer: &mut dyn StepObserver) {
         self.physics.step();
         self.steps += 1;
-        if let Some(mut hook) = self.hook.take() {
-            hook.after_step(self);
-            self.hook = Some(hook);
-        }
+        observer.after_step(self);
         for latch in &mut self.catapults {
             if !latch.latched {
                 continue;
@@ -269,9 +272,16 @@ impl World {
         }
     }
 
-    /// Advances the simulation by at least `seconds`.
+    /// Advances the simulation by at least `seconds`, unobserved.
     pub fn run_for(&mut self, seconds: f64) {
-        self.step_n((seconds / PHYSICS_DT).ceil() as usize);
+        self.run_for_observed(seconds, &mut ());
+    }
+
+    /// Advances the simulation by at least `seconds`; `observer` sees every step.
+    pub fn run_for_observed(&mut self, seconds: f64, observer: &mut dyn StepObserver) {
+        for _ in 0..(seconds / PHYSICS_DT).ceil() as usize {
+            self.step_observed(observer);
+        }
     }
 
     /// Sets the arm's joint position targets (radians) and target velocities (rad/s).
@@ -289,16 +299,6 @@ impl World {
     /// The arm's joint position targets in force, radians (the controller's set-point).
     pub fn arm_target_q(&self) -> [f64; 6] {
         self.targets.q
-    }
-
-    /// Installs a hook called after every step (replacing any other).
-    pub fn set_hook(&mut self, hook: Box<dyn StepHook>) {
-        self.hook = Some(hook);
-    }
-
-    /// Removes the hook and hands it back.
-    pub fn take_hook(&mut self) -> Option<Box<dyn StepHook>> {
-        self.hook.take()
     }
 
     /// Opens or closes the gripper.

@@ -1,6 +1,8 @@
 //! The scene graph read back from prompt text — the scripted brain sees exactly what an LLM
 //! sees, nothing more.
 
+use crate::sim::ObjectKind;
+
 /// Object kinds the scripted brain recognises by name (longest nouns first).
 const NOUNS: [(&str, Kind); 15] = [
     ("turbo airplane toy", Kind::Toy),
@@ -54,17 +56,33 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// The simulator's kind of an object named so (parts and unknown names have none).
+    fn object_kind(self) -> Option<ObjectKind> {
+        match self {
+            Kind::Block => Some(ObjectKind::Block),
+            Kind::Stick => Some(ObjectKind::Stick),
+            Kind::Toy => Some(ObjectKind::AirplaneToy),
+            Kind::Bowl => Some(ObjectKind::Bowl),
+            Kind::Bin => Some(ObjectKind::Bin),
+            Kind::Plate => Some(ObjectKind::Plate),
+            Kind::Flat => Some(ObjectKind::Sticker),
+            Kind::Drawer => Some(ObjectKind::Drawer),
+            Kind::Cupboard => Some(ObjectKind::Cupboard),
+            Kind::Catapult => Some(ObjectKind::Catapult),
+            Kind::Handle | Kind::DoorHandle | Kind::Button | Kind::Other => None,
+        }
+    }
     /// Can be picked up.
     pub fn pickable(self) -> bool {
-        matches!(self, Kind::Block | Kind::Stick | Kind::Toy)
+        self.object_kind().is_some_and(ObjectKind::pickable)
     }
     /// Things go into it.
     pub fn container(self) -> bool {
-        matches!(self, Kind::Bowl | Kind::Bin | Kind::Drawer)
+        self.object_kind().is_some_and(ObjectKind::container)
     }
     /// Slides when pushed.
     pub fn pushable(self) -> bool {
-        self.pickable() || matches!(self, Kind::Bowl | Kind::Plate | Kind::Bin)
+        self.object_kind().is_some_and(ObjectKind::pushable)
     }
 }
 

@@ -3,34 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::TaskError;
 use crate::sim::{GroundTruth, ObjectKind, ObjectTruth};
-
-/// What can be wrong with a predicate.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum EvalError {
-    /// It names an object the scene does not have.
-    #[error("the predicate names '{0}', which is not in the scene")]
-    UnknownObject(String),
-    /// It asks a state of an object that has no such state.
-    #[error("'{object}' ({kind}) has no state '{state}'")]
-    WrongState {
-        /// The object.
-        object: String,
-        /// Its kind.
-        kind: &'static str,
-        /// The state asked.
-        state: String,
-    },
-    /// A suite file could not be read.
-    #[error("{path}: {message}")]
-    Suite {
-        /// The file.
-        path: std::path::PathBuf,
-        /// What is wrong, naming the field.
-        message: String,
-    },
-}
 
 /// A ground-truth success condition.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,8 +90,8 @@ pub enum Predicate {
     All(Vec<Predicate>),
 }
 
-fn get<'a>(t: &'a GroundTruth, name: &str) -> Result<&'a ObjectTruth, EvalError> {
-    t.object(name).ok_or_else(|| EvalError::UnknownObject(name.to_string()))
+fn get<'a>(t: &'a GroundTruth, name: &str) -> Result<&'a ObjectTruth, TaskError> {
+    t.object(name).ok_or_else(|| TaskError::UnknownObject(name.to_string()))
 }
 
 fn centre(o: &ObjectTruth) -> [f64; 3] {
@@ -133,7 +107,7 @@ const DOOR_CLOSED_RAD: f64 = 0.1;
 
 impl Predicate {
     /// Checks the names against a scene's ground truth without evaluating.
-    pub fn check_names(&self, t: &GroundTruth) -> Result<(), EvalError> {
+    pub fn check_names(&self, t: &GroundTruth) -> Result<(), TaskError> {
         let names: Vec<&str> = match self {
             Predicate::Inside { object, container } => vec![object, container],
             Predicate::OnTop { object, support } => vec![object, support],
@@ -164,19 +138,19 @@ impl Predicate {
                 (ObjectKind::Drawer | ObjectKind::Cupboard, "open" | "closed") | (ObjectKind::Catapult, "triggered" | "not triggered")
             );
             if !ok {
-                return Err(EvalError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() });
+                return Err(TaskError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() });
             }
         }
         if let Predicate::Side { side, .. } = self
             && !matches!(side.as_str(), "left" | "right" | "front" | "behind")
         {
-            return Err(EvalError::Suite { path: "".into(), message: format!("side '{side}' is not left, right, front or behind") });
+            return Err(TaskError::UnknownSide(side.clone()));
         }
         Ok(())
     }
 
     /// Whether the predicate holds, given the truth before and after the task.
-    pub fn holds(&self, before: &GroundTruth, after: &GroundTruth) -> Result<bool, EvalError> {
+    pub fn holds(&self, before: &GroundTruth, after: &GroundTruth) -> Result<bool, TaskError> {
         Ok(match self {
             Predicate::Inside { object, container } => {
                 let (o, c) = (centre(get(after, object)?), &get(after, container)?.aabb);
@@ -204,7 +178,7 @@ impl Predicate {
                 ((b[0] - a[0]) * direction[0] + (b[1] - a[1]) * direction[1]) / n >= *at_least_m
             }
             Predicate::MovedTowards { object, target, at_least_m } => {
-                let d = |t: &GroundTruth| -> Result<f64, EvalError> {
+                let d = |t: &GroundTruth| -> Result<f64, TaskError> {
                     let (o, g) = (centre(get(t, object)?), centre(get(t, target)?));
                     Ok((o[0] - g[0]).hypot(o[1] - g[1]))
                 };
@@ -228,7 +202,7 @@ impl Predicate {
                     ("closed", _, _) if o.door_angle_rad.is_some() => o.door_angle_rad.unwrap_or(1.0) < DOOR_CLOSED_RAD,
                     ("triggered", _, Some(a)) => a > 1.0,
                     ("not triggered", _, Some(a)) => a < 0.2,
-                    _ => return Err(EvalError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() }),
+                    _ => return Err(TaskError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() }),
                 }
             }
             Predicate::Launched { object, catapult } => {

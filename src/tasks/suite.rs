@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{EvalError, Predicate};
+use super::{Predicate, TaskError};
 use crate::sim::SceneSpec;
 
 /// Where a task's scene comes from.
@@ -61,8 +61,8 @@ struct ProposedTasks {
 
 impl Suite {
     /// Reads a suite file (or a `bbsea propose` task file), loading every scene it names.
-    pub fn from_file(path: &Path) -> Result<Suite, EvalError> {
-        let err = |message: String| EvalError::Suite { path: path.to_path_buf(), message };
+    pub fn from_file(path: &Path) -> Result<Suite, TaskError> {
+        let err = |message: String| TaskError::Suite { path: path.to_path_buf(), message };
         let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
         let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(format!("not JSON: {e}")))?;
         if value.get("graph_text").is_some() {
@@ -93,8 +93,8 @@ impl Suite {
 
 impl Suite {
     /// Reads suite text whose every task is set in `spec` (the scene paths are ignored).
-    pub fn from_json_with_scene(text: &str, spec: &SceneSpec) -> Result<Suite, EvalError> {
-        let err = |message: String| EvalError::Suite { path: "built-in suite".into(), message };
+    pub fn from_json_with_scene(text: &str, spec: &SceneSpec) -> Result<Suite, TaskError> {
+        let err = |message: String| TaskError::Suite { path: "built-in suite".into(), message };
         let mut suite: Suite = serde_json::from_str(text).map_err(|e| err(e.to_string()))?;
         let truth = crate::sim::World::load(spec, 0).map_err(|e| err(e.to_string()))?.ground_truth();
         for (i, t) in suite.tasks.iter_mut().enumerate() {

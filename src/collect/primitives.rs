@@ -1,0 +1,57 @@
+//! The data-collection policy as a controller: the brain decomposes the task from the first
+//! graph, and the primitives execute the plan call by call, sensing after each.
+
+use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind};
+use crate::act::primitives::execute;
+use crate::brain::{Brain, Plan, PlanError};
+use crate::graph::SceneGraph;
+
+/// The brain's plan executed by the primitives.
+pub struct Primitives<'a> {
+    brain: &'a Brain,
+    rt: &'a tokio::runtime::Handle,
+    plan: Option<Plan>,
+}
+
+impl<'a> Primitives<'a> {
+    /// A controller asking `brain` for its plans, on `rt`.
+    pub fn new(brain: &'a Brain, rt: &'a tokio::runtime::Handle) -> Primitives<'a> {
+        Primitives { brain, rt, plan: None }
+    }
+}
+
+impl Controller for Primitives<'_> {
+    fn plan(&mut self, task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        let decomposition = self.rt.block_on(self.brain.decompose(task, first))?;
+        let plan = match decomposition.plan {
+            Ok(p) => p,
+            Err(e) => {
+                let kind = match e {
+                    PlanError::Invalid(_) => FailureKind::InvalidPlan,
+                    PlanError::Infeasible(_) => FailureKind::Declined,
+                    _ => FailureKind::UnparseablePlan,
+                };
+                return Ok(Err(Failure::new(kind, e.to_string())));
+            }
+        };
+        let lines = plan.steps.iter().map(|s| format!("{} | [{}]", s.description, s.calls.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; "))).collect();
+        self.plan = Some(plan);
+        Ok(Ok(lines))
+    }
+
+    fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        let mut acted = Acted::default();
+        let Some(plan) = self.plan.take() else { return Ok(acted) };
+        let mut before = body.first.clone();
+        let mut held = None;
+        for call in plan.calls() {
+            if let Err(e) = execute(body.world, body.observer, body.arm, &before, call, &mut held) {
+                acted.failure = Some(Failure::new(FailureKind::of_act(&e), format!("{call}: {}", crate::error_chain(&e))));
+                break;
+            }
+            before = body.sense();
+            acted.graphs.push(before.clone());
+        }
+        Ok(acted)
+    }
+}

@@ -1,0 +1,166 @@
+//! What an evaluation run measured: per controller, per task, per episode; as JSON and as a
+//! Markdown table with the paper's figures beside it.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::{EvalConfig, EvalError};
+use crate::brain::Answer;
+use crate::tasks::Suite;
+
+/// One episode's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct EpisodeOutcome {
+    /// The reset seed.
+    pub seed: u64,
+    /// The predicate held.
+    pub success: bool,
+    /// The judge's answer (`no` when it was not asked: the controller failed).
+    pub judge: String,
+    /// Control steps (policy) or 0.
+    pub steps: usize,
+    /// Wall time, seconds.
+    pub wall_s: f64,
+}
+
+/// One task's line.
+#[derive(Clone, Debug, Serialize)]
+pub struct TaskResult {
+    /// The task.
+    pub task: String,
+    /// Its episodes.
+    pub episodes: Vec<EpisodeOutcome>,
+    /// Fraction of successes by the predicate.
+    pub success_rate: f64,
+    /// Fraction of episodes where the judge's yes/no matches the predicate.
+    pub judge_agreement: f64,
+}
+
+impl TaskResult {
+    /// The line of a task's episodes.
+    pub fn new(task: String, episodes: Vec<EpisodeOutcome>) -> TaskResult {
+        let n = episodes.len().max(1) as f64;
+        let success_rate = episodes.iter().filter(|e| e.success).count() as f64 / n;
+        let judge_agreement = episodes.iter().filter(|e| (e.judge == Answer::Yes.word()) == e.success).count() as f64 / n;
+        TaskResult { task, episodes, success_rate, judge_agreement }
+    }
+
+    fn successes(&self) -> usize {
+        self.episodes.iter().filter(|e| e.success).count()
+    }
+}
+
+/// One controller's column.
+#[derive(Clone, Debug, Serialize)]
+pub struct ControllerResults {
+    /// Its name.
+    pub controller: String,
+    /// Its lines, in suite order.
+    pub tasks: Vec<TaskResult>,
+}
+
+impl ControllerResults {
+    /// The mean success rate over the tasks.
+    pub fn mean_success(&self) -> f64 {
+        self.tasks.iter().map(|r| r.success_rate).sum::<f64>() / self.tasks.len().max(1) as f64
+    }
+
+    fn mean_agreement(&self) -> f64 {
+        self.tasks.iter().map(|r| r.judge_agreement).sum::<f64>() / self.tasks.len().max(1) as f64
+    }
+}
+
+/// A published figure column: its name and one value (percent) per task, where given.
+#[derive(Clone, Debug, Serialize)]
+pub struct Reference {
+    /// The column's name, e.g. `paper distilled`.
+    pub name: String,
+    /// Per task, percent.
+    pub values: Vec<Option<f64>>,
+}
+
+/// An evaluation run's results.
+#[derive(Clone, Debug, Serialize)]
+pub struct EvalReport {
+    /// The suite's name.
+    pub suite: String,
+    /// Episodes per task.
+    pub episodes: usize,
+    /// The first episode's seed.
+    pub seed_base: u64,
+    /// One column per controller.
+    pub results: Vec<ControllerResults>,
+    /// The suite's published figures.
+    pub paper: Vec<Reference>,
+}
+
+impl EvalReport {
+    /// The report of `results` on `suite`, with the suite's published figures.
+    pub fn new(suite: &Suite, cfg: &EvalConfig, results: Vec<ControllerResults>) -> EvalReport {
+        let mut keys: Vec<&String> = suite.tasks.iter().flat_map(|t| t.paper.keys()).collect();
+        keys.sort();
+        keys.dedup();
+        let paper = keys.iter().map(|k| Reference { name: format!("paper {k}"), values: suite.tasks.iter().map(|t| t.paper.get(*k).copied()).collect() }).collect();
+        EvalReport { suite: suite.name.clone(), episodes: cfg.episodes, seed_base: cfg.seed_base, results, paper }
+    }
+
+    /// The table: one row per task, a success and a judge-agreement column per controller,
+    /// then the published figures; the averages last.
+    pub fn to_markdown(&self) -> String {
+        let Some(first) = self.results.first() else { return String::new() };
+        let mut s = String::from("| task |");
+        for c in &self.results {
+            s.push_str(&format!(" {} | judge agrees |", c.controller));
+        }
+        for r in &self.paper {
+            s.push_str(&format!(" {} |", r.name));
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---:|---:|".repeat(self.results.len()));
+        s.push_str(&"---:|".repeat(self.paper.len()));
+        s.push('\n');
+        for (i, t) in first.tasks.iter().enumerate() {
+            s.push_str(&format!("| {} |", t.task));
+            for c in &self.results {
+                let r = &c.tasks[i];
+                s.push_str(&format!(" {:.1} % ({}/{}) | {:.0} % |", 100.0 * r.success_rate, r.successes(), r.episodes.len(), 100.0 * r.judge_agreement));
+            }
+            for r in &self.paper {
+                s.push_str(&match r.values.get(i).copied().flatten() {
+                    Some(v) => format!(" {v:.1} % |"),
+                    None => " – |".to_string(),
+                });
+            }
+            s.push('\n');
+        }
+        s.push_str("| **average** |");
+        for c in &self.results {
+            s.push_str(&format!(" **{:.1} %** | {:.0} % |", 100.0 * c.mean_success(), 100.0 * c.mean_agreement()));
+        }
+        for r in &self.paper {
+            let v: Vec<f64> = r.values.iter().flatten().copied().collect();
+            if v.is_empty() {
+                s.push_str(" – |");
+            } else {
+                s.push_str(&format!(" {:.1} % |", v.iter().sum::<f64>() / v.len() as f64));
+            }
+        }
+        s.push('\n');
+        s
+    }
+
+    /// Writes `eval.md` and `eval.json` into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<(), EvalError> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| EvalError::Io { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let md = dir.join("eval.md");
+        std::fs::write(&md, self.to_markdown()).map_err(io(&md))?;
+        let json = dir.join("eval.json");
+        let text = serde_json::to_string_pretty(self).unwrap_or_default();
+        std::fs::write(&json, text).map_err(io(&json))
+    }
+}

@@ -1,0 +1,156 @@
+//! The main job (`bbsea run`): sense a scene, propose tasks, decompose them, collect
+//! demonstrations of every proposed task, distil them into a policy, and evaluate it beside the
+//! data-collection policy on a ground-truth suite of the scene. Every stage resumes in its
+//! output directory. The caller sees each stage through [`Event`]s and prints them.
+
+use std::path::PathBuf;
+
+use crate::brain::{BrainError, Proposal};
+use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, SETTLE_S, reset_settled, run_collect, sense_graph};
+use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
+use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, TrainConfig, TrainProgress, train};
+use crate::sense::Camera;
+use crate::sim::{SceneSpec, SimError};
+use crate::tasks::{SceneRef, Suite, SuiteTask};
+
+/// The settings of the main job.
+#[derive(Clone, Debug)]
+pub struct PipelineConfig {
+    /// The scene.
+    pub scene: SceneSpec,
+    /// The reset seed of the proposal, and the first collection seed.
+    pub seed: u64,
+    /// The output directory: `demos/`, `policy/`, `eval.md`.
+    pub out: PathBuf,
+    /// Collection settings (its `out` is set under `out`).
+    pub collect: CollectConfig,
+    /// Training settings.
+    pub train: TrainConfig,
+    /// Evaluation settings.
+    pub eval: EvalConfig,
+    /// The ground-truth suite the policy is evaluated on; none skips the evaluation.
+    pub suite: Option<Suite>,
+}
+
+impl PipelineConfig {
+    /// The main job on `scene` with the built-in sizes: 5 demonstrations per task (10 attempts
+    /// at most, 2 jobs), 8 epochs, 5 evaluation episodes per task from seed 1,000,000.
+    pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
+        let collect = CollectConfig { demos_per_task: 5, max_attempts: 10, ..CollectConfig::default() };
+        PipelineConfig {
+            scene,
+            seed: 0,
+            out,
+            collect,
+            train: TrainConfig { epochs: 8, ..TrainConfig::default() },
+            eval: EvalConfig { episodes: 5, ..EvalConfig::default() },
+            suite: None,
+        }
+    }
+}
+
+/// What the main job tells its caller as it goes.
+pub enum Event<'a> {
+    /// The scene was reset, settled and sensed.
+    Sensed {
+        /// The graph's text, as the brain reads it.
+        graph_text: String,
+    },
+    /// The brain proposed tasks and decomposed each: the plan's calls, or why there is none.
+    Proposed {
+        /// The proposal.
+        proposal: &'a Proposal,
+        /// Per accepted task, its calls or the reason it has no plan.
+        plans: &'a [(String, Result<Vec<String>, String>)],
+    },
+    /// Collection is under way.
+    Collecting(&'a Progress),
+    /// Collection finished.
+    Collected(&'a Report),
+    /// Training is under way.
+    Training(&'a TrainProgress),
+    /// Training finished.
+    Trained(&'a Policy),
+    /// Evaluation of a controller on a task is starting.
+    Evaluating(EvalProgress<'a>),
+}
+
+/// What the main job produced.
+pub struct PipelineReport {
+    /// The collection report.
+    pub collect: Report,
+    /// The evaluation, when a suite was given.
+    pub eval: Option<EvalReport>,
+}
+
+/// What stops the main job.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// The scene could not be built.
+    #[error("scene")]
+    Scene(#[from] SimError),
+    /// The brain gave no proposal.
+    #[error("task proposal")]
+    Propose(#[source] BrainError),
+    /// The brain gave no decomposition.
+    #[error("task decomposition")]
+    Decompose(#[source] BrainError),
+    /// Collection stopped.
+    #[error("demonstration collection")]
+    Collect(#[from] CollectError),
+    /// Training stopped.
+    #[error("training")]
+    Policy(#[from] PolicyError),
+    /// Evaluation stopped.
+    #[error("evaluation")]
+    Eval(#[from] EvalError),
+}
+
+/// Runs the main job.
+pub fn run_pipeline(cfg: &PipelineConfig, judge: Judge<'_>, on: &(dyn Fn(Event<'_>) + Sync)) -> Result<PipelineReport, PipelineError> {
+    let world = reset_settled(&cfg.scene, cfg.seed, SETTLE_S)?;
+    let graph = sense_graph(&world, &Camera::pair(320, 240));
+    on(Event::Sensed { graph_text: graph.to_text(judge.brain.config().detail) });
+    let proposal = judge.rt.block_on(judge.brain.propose(&graph)).map_err(PipelineError::Propose)?;
+    let mut plans = Vec::new();
+    for task in &proposal.tasks.tasks {
+        let d = judge.rt.block_on(judge.brain.decompose(task, &graph)).map_err(PipelineError::Decompose)?;
+        plans.push((task.clone(), d.plan.map(|p| p.calls().map(|c| c.to_string()).collect()).map_err(|e| e.to_string())));
+    }
+    on(Event::Proposed { proposal: &proposal, plans: &plans });
+    let suite = proposed_suite(&cfg.scene, &proposal);
+    let ccfg = CollectConfig { out: cfg.out.join("demos"), seed_base: cfg.seed, ..cfg.collect.clone() };
+    let collect = run_collect(&suite, judge, &ccfg, &|p| on(Event::Collecting(p)))?;
+    on(Event::Collected(&collect));
+    let pcfg = PolicyConfig::default();
+    let data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
+    let policy = train(&data, pcfg, &cfg.train, &cfg.out.join("policy"), &|p| on(Event::Training(p)))?;
+    on(Event::Trained(&policy));
+    let Some(suite) = &cfg.suite else { return Ok(PipelineReport { collect, eval: None }) };
+    let max_steps = (policy.state.max_steps as f64 * 1.5).ceil() as usize;
+    let controllers = [EvalController::Policy { policy: &policy, max_steps }, EvalController::Primitives];
+    let report = run_suite(suite, &controllers, judge, &cfg.eval, &|p| on(Event::Evaluating(p)))?;
+    report.write(&cfg.out)?;
+    Ok(PipelineReport { collect, eval: Some(report) })
+}
+
+/// The proposal as text: the rejected tasks, the first `show` plans, and the counts.
+pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, String>)], show: usize) -> String {
+    let mut s = String::new();
+    for (t, why) in &proposal.tasks.rejected {
+        s.push_str(&format!("  rejected: {t} ({why})\n"));
+    }
+    for (task, plan) in plans.iter().take(show) {
+        s.push_str(&format!("  - {task}\n      {}\n", plan.as_ref().map(|c| c.join("; ")).unwrap_or_else(|e| format!("no plan: {e}"))));
+    }
+    let planned = plans.iter().filter(|(_, p)| p.is_ok()).count();
+    s.push_str(&format!("  ... {} tasks in all, {planned} with plans\n", plans.len()));
+    s
+}
+
+/// The proposed tasks as a suite on the scene (without predicates: they are proposals).
+fn proposed_suite(scene: &SceneSpec, proposal: &Proposal) -> Suite {
+    let tasks = proposal.tasks.tasks.iter().map(|t| SuiteTask { task: t.clone(), scene: SceneRef::Inline(Box::new(scene.clone())), success: None, paper: Default::default() }).collect();
+    Suite { name: scene.name.clone(), tasks }
+}
