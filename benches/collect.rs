@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{EpisodeConfig, CollectConfig, Shard, run_collect};
+use bbsea::collect::{CollectConfig, EpisodeConfig, Shard, run_collect};
 use bbsea::tasks::Suite;
 
 fn main() {
@@ -27,7 +27,8 @@ fn main() {
             episode: EpisodeConfig::default(),
         };
         let t = Instant::now();
-        let report = run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).expect("collect");
+        let report = run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {})
+            .expect("collect");
         let wall = t.elapsed().as_secs_f64();
         let kept: usize = report.tasks.iter().map(|t| t.successes).sum();
         let attempts: usize = report.tasks.iter().map(|t| t.attempts).sum();
@@ -43,5 +44,11 @@ fn main() {
 }
 
 fn walk(p: &std::path::Path) -> u64 {
-    std::fs::read_dir(p).map(|d| d.flatten().map(|e| if e.path().is_dir() { walk(&e.path()) } else { e.metadata().map(|m| m.len()).unwrap_or(0) }).sum()).unwrap_or(0)
+    std::fs::read_dir(p)
+        .map(|d| {
+            d.flatten()
+                .map(|e| if e.path().is_dir() { walk(&e.path()) } else { e.metadata().map(|m| m.len()).unwrap_or(0) })
+                .sum()
+        })
+        .unwrap_or(0)
 }

@@ -35,18 +35,29 @@ fn main() {
         us.push(start.elapsed().as_secs_f64() * 1e6);
         failed += r.is_err() as usize;
     }
-    println!("IK to < 1 mm / 2 mrad: median {:.1} µs, p90 {:.1} µs over {} targets ({} unsolved)", median(us.clone()), {
-        let mut v = us.clone();
-        v.sort_by(|a, b| a.total_cmp(b));
-        v[v.len() * 9 / 10]
-    }, targets.len(), failed);
+    println!(
+        "IK to < 1 mm / 2 mrad: median {:.1} µs, p90 {:.1} µs over {} targets ({} unsolved)",
+        median(us.clone()),
+        {
+            let mut v = us.clone();
+            v.sort_by(|a, b| a.total_cmp(b));
+            v[v.len() * 9 / 10]
+        },
+        targets.len(),
+        failed
+    );
 
     let urdf = urdf_rs::read_from_string(bbsea::sim::robot::BUILTIN_URDF).expect("built-in URDF");
     let mut model = CollisionModel::new(&arm, &urdf, bbsea::sim::robot::FINGER_OPEN_M);
     model.add_table([-0.3, 0.95], [-0.6, 0.6]);
-    model.add_obstacle(Obstacle { name: "wall".into(), aabb: Aabb { min: [0.30, -0.02, 0.0], max: [0.70, 0.02, 0.30] } });
-    let start = solve_ik(&arm, &motion::top_down([0.50, -0.25, 0.08], 0.0), &[HOME], &IkParams::default()).expect("start");
-    let goal = solve_ik(&arm, &motion::top_down([0.50, 0.25, 0.08], 0.0), &[start], &IkParams::default()).expect("goal");
+    model.add_obstacle(Obstacle {
+        name: "wall".into(),
+        aabb: Aabb { min: [0.30, -0.02, 0.0], max: [0.70, 0.02, 0.30] },
+    });
+    let start =
+        solve_ik(&arm, &motion::top_down([0.50, -0.25, 0.08], 0.0), &[HOME], &IkParams::default()).expect("start");
+    let goal =
+        solve_ik(&arm, &motion::top_down([0.50, 0.25, 0.08], 0.0), &[start], &IkParams::default()).expect("goal");
     let lo: [f64; 6] = std::array::from_fn(|i| start[i].min(goal[i]) - 1.2);
     let hi: [f64; 6] = std::array::from_fn(|i| start[i].max(goal[i]) + 1.2);
     let mut ms = Vec::new();
@@ -63,5 +74,10 @@ fn main() {
         checks.push(n as f64);
         assert!(path.is_ok(), "seed {seed}: {path:?}");
     }
-    println!("RRT-Connect around a wall (shortcut included): median {:.2} ms, worst {:.2} ms, median {:.0} collision checks, 20 seeds", median(ms.clone()), ms.iter().cloned().fold(0.0, f64::max), median(checks));
+    println!(
+        "RRT-Connect around a wall (shortcut included): median {:.2} ms, worst {:.2} ms, median {:.0} collision checks, 20 seeds",
+        median(ms.clone()),
+        ms.iter().cloned().fold(0.0, f64::max),
+        median(checks)
+    );
 }

@@ -31,7 +31,11 @@ fn main() {
                 }
                 rates.push(n as f64 / t.elapsed().as_secs_f64());
             }
-            println!("render {:<5} {size}x{size}: {:>7.0} frames/s (median of 7, snapshot included)", cam.name, median(rates));
+            println!(
+                "render {:<5} {size}x{size}: {:>7.0} frames/s (median of 7, snapshot included)",
+                cam.name,
+                median(rates)
+            );
         }
     }
     let cams = Camera::pair(160, 120);
@@ -43,5 +47,9 @@ fn main() {
         std::hint::black_box(text);
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    println!("sense -> graph, two 160x120 cameras: {:.2} ms median, {:.2} ms worst of 50", median(ms.clone()), ms.iter().cloned().fold(0.0, f64::max));
+    println!(
+        "sense -> graph, two 160x120 cameras: {:.2} ms median, {:.2} ms worst of 50",
+        median(ms.clone()),
+        ms.iter().cloned().fold(0.0, f64::max)
+    );
 }

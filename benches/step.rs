@@ -11,7 +11,10 @@ fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut paths: Vec<_> = std::fs::read_dir(&dir).expect("scenes/").map(|e| e.expect("entry").path()).collect();
     paths.sort();
-    println!("{:<22} {:>7} {:>20} {:>20} {:>16}", "scene", "bodies", "no sleep: median/s", "no sleep: min/s", "asleep ok: med/s");
+    println!(
+        "{:<22} {:>7} {:>20} {:>20} {:>16}",
+        "scene", "bodies", "no sleep: median/s", "no sleep: min/s", "asleep ok: med/s"
+    );
     for path in paths {
         let spec = SceneSpec::from_file(&path).expect("shipped scene parses");
         let measure = |sleeping: bool| {

@@ -14,7 +14,11 @@ use bbsea::policy::{Dataset, Demo, Norm, Policy, PolicyConfig, loss, rollout, sa
 use bbsea::sim::{SceneSpec, World};
 
 fn main() {
-    println!("libtorch threads: {}, OMP_WAIT_POLICY={}", tch::get_num_threads(), std::env::var("OMP_WAIT_POLICY").unwrap_or_default());
+    println!(
+        "libtorch threads: {}, OMP_WAIT_POLICY={}",
+        tch::get_num_threads(),
+        std::env::var("OMP_WAIT_POLICY").unwrap_or_default()
+    );
     let cfg = PolicyConfig::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let tasks: Vec<String> = (0..8).map(|i| format!("push the block number {i} towards the right")).collect();
@@ -23,11 +27,22 @@ fn main() {
             let t = 80;
             let bytes: Vec<u8> = (0..t * 8 * 64 * 64).map(|_| rng.random()).collect();
             let row = |k: usize| -> [f32; 10] { std::array::from_fn(|j| ((k + j) as f32 * 0.01).sin()) };
-            Demo { task: i % 8, seed: i as u64, images: Tensor::from_slice(&bytes).view([t as i64, 8, 64, 64]), tcp: (0..t).map(row).collect(), actions: (0..t).map(row).collect() }
+            Demo {
+                task: i % 8,
+                seed: i as u64,
+                images: Tensor::from_slice(&bytes).view([t as i64, 8, 64, 64]),
+                tcp: (0..t).map(row).collect(),
+                actions: (0..t).map(row).collect(),
+            }
         })
         .collect();
     let train = (0..8).map(|t| (0..40).filter(|i| i % 8 == t).collect()).collect();
-    let norm = Norm { proprio_mean: vec![0.0; 10], proprio_std: vec![1.0; 10], action_mean: vec![0.0; 9], action_std: vec![1.0; 9] };
+    let norm = Norm {
+        proprio_mean: vec![0.0; 10],
+        proprio_std: vec![1.0; 10],
+        action_mean: vec![0.0; 9],
+        action_std: vec![1.0; 9],
+    };
     let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
     let mut policy = Policy::fresh(cfg.clone(), bbsea::policy::text::vocabulary(&tasks), norm, tasks);
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");
@@ -47,7 +62,11 @@ fn main() {
         step(&mut policy);
     }
     let s = t.elapsed().as_secs_f64();
-    println!("training, batch {batch}, two 64x64 RGB-D views: {:.0} samples/s ({:.1} ms a step)", (n * batch) as f64 / s, 1e3 * s / n as f64);
+    println!(
+        "training, batch {batch}, two 64x64 RGB-D views: {:.0} samples/s ({:.1} ms a step)",
+        (n * batch) as f64 / s,
+        1e3 * s / n as f64
+    );
 
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let spec = SceneSpec::from_file(&root.join("scenes/table3.json")).expect("scene");
@@ -57,7 +76,8 @@ fn main() {
         w.run_for(0.5);
         let arm = ArmModel::from_urdf(w.urdf()).expect("arm");
         let t = Instant::now();
-        let r = rollout(&mut w, &mut (), &arm, &policy, "push the block number 1 towards the right", 100).expect("rollout");
+        let r =
+            rollout(&mut w, &mut (), &arm, &policy, "push the block number 1 towards the right", 100).expect("rollout");
         times.push((t.elapsed().as_secs_f64(), r.steps));
     }
     for (s, steps) in &times {

@@ -4,15 +4,15 @@
 
 pub mod act;
 pub mod brain;
+pub mod collect;
 pub mod commands;
 pub mod data;
 pub mod eval;
-pub mod collect;
 pub mod graph;
 pub mod math;
+pub mod pipeline;
 pub mod policy;
 pub mod sense;
-pub mod pipeline;
 pub mod sim;
 pub mod tasks;
 

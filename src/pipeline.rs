@@ -6,7 +6,9 @@
 use std::path::PathBuf;
 
 use crate::brain::{BrainError, Proposal};
-use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, SETTLE_S, reset_settled, run_collect, sense_graph};
+use crate::collect::{
+    CollectConfig, CollectError, Judge, Progress, Report, SETTLE_S, reset_settled, run_collect, sense_graph,
+};
 use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
 use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, TrainConfig, TrainProgress, train};
 use crate::sense::Camera;
@@ -108,7 +110,11 @@ pub enum PipelineError {
 }
 
 /// Runs the main job.
-pub fn run_pipeline(cfg: &PipelineConfig, judge: Judge<'_>, on: &(dyn Fn(Event<'_>) + Sync)) -> Result<PipelineReport, PipelineError> {
+pub fn run_pipeline(
+    cfg: &PipelineConfig,
+    judge: Judge<'_>,
+    on: &(dyn Fn(Event<'_>) + Sync),
+) -> Result<PipelineReport, PipelineError> {
     let world = reset_settled(&cfg.scene, cfg.seed, SETTLE_S)?;
     let graph = sense_graph(&world, &Camera::pair(320, 240));
     on(Event::Sensed { graph_text: graph.to_text(judge.brain.config().detail) });
@@ -116,7 +122,10 @@ pub fn run_pipeline(cfg: &PipelineConfig, judge: Judge<'_>, on: &(dyn Fn(Event<'
     let mut plans = Vec::new();
     for task in &proposal.tasks.tasks {
         let d = judge.rt.block_on(judge.brain.decompose(task, &graph)).map_err(PipelineError::Decompose)?;
-        plans.push((task.clone(), d.plan.map(|p| p.calls().map(|c| c.to_string()).collect()).map_err(|e| e.to_string())));
+        plans.push((
+            task.clone(),
+            d.plan.map(|p| p.calls().map(|c| c.to_string()).collect()).map_err(|e| e.to_string()),
+        ));
     }
     on(Event::Proposed { proposal: &proposal, plans: &plans });
     let suite = proposed_suite(&cfg.scene, &proposal);
@@ -142,7 +151,10 @@ pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, 
         s.push_str(&format!("  rejected: {t} ({why})\n"));
     }
     for (task, plan) in plans.iter().take(show) {
-        s.push_str(&format!("  - {task}\n      {}\n", plan.as_ref().map(|c| c.join("; ")).unwrap_or_else(|e| format!("no plan: {e}"))));
+        s.push_str(&format!(
+            "  - {task}\n      {}\n",
+            plan.as_ref().map(|c| c.join("; ")).unwrap_or_else(|e| format!("no plan: {e}"))
+        ));
     }
     let planned = plans.iter().filter(|(_, p)| p.is_ok()).count();
     s.push_str(&format!("  ... {} tasks in all, {planned} with plans\n", plans.len()));
@@ -151,6 +163,16 @@ pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, 
 
 /// The proposed tasks as a suite on the scene (without predicates: they are proposals).
 fn proposed_suite(scene: &SceneSpec, proposal: &Proposal) -> Suite {
-    let tasks = proposal.tasks.tasks.iter().map(|t| SuiteTask { task: t.clone(), scene: SceneRef::Inline(Box::new(scene.clone())), success: None, paper: Default::default() }).collect();
+    let tasks = proposal
+        .tasks
+        .tasks
+        .iter()
+        .map(|t| SuiteTask {
+            task: t.clone(),
+            scene: SceneRef::Inline(Box::new(scene.clone())),
+            success: None,
+            paper: Default::default(),
+        })
+        .collect();
     Suite { name: scene.name.clone(), tasks }
 }

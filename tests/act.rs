@@ -41,7 +41,9 @@ fn ik_says_when_a_pose_is_out_of_reach() {
     let arm = ArmModel::builtin();
     let far = motion::top_down([1.6, 0.0, 0.2], 0.0);
     match solve_ik(&arm, &far, &[HOME, [0.0; 6]], &IkParams::default()) {
-        Err(ActError::IkNotConverged { residual_m, seeds, .. }) => assert!(residual_m > 0.3 && seeds == 2, "{residual_m}"),
+        Err(ActError::IkNotConverged { residual_m, seeds, .. }) => {
+            assert!(residual_m > 0.3 && seeds == 2, "{residual_m}")
+        }
         other => panic!("out of reach: {other:?}"),
     }
 }
@@ -66,7 +68,10 @@ fn wall_problem() -> (CollisionModel, [f64; 6], [f64; 6]) {
     let urdf = urdf_rs::read_from_string(bbsea::sim::robot::BUILTIN_URDF).unwrap();
     let mut model = CollisionModel::new(&arm, &urdf, bbsea::sim::robot::FINGER_OPEN_M);
     model.add_table([-0.3, 0.95], [-0.6, 0.6]);
-    model.add_obstacle(Obstacle { name: "wall".into(), aabb: Aabb { min: [0.30, -0.02, 0.0], max: [0.70, 0.02, 0.30] } });
+    model.add_obstacle(Obstacle {
+        name: "wall".into(),
+        aabb: Aabb { min: [0.30, -0.02, 0.0], max: [0.70, 0.02, 0.30] },
+    });
     let start = solve_ik(&arm, &motion::top_down([0.50, -0.25, 0.08], 0.0), &[HOME], &IkParams::default()).unwrap();
     let goal = solve_ik(&arm, &motion::top_down([0.50, 0.25, 0.08], 0.0), &[start], &IkParams::default()).unwrap();
     (model, start, goal)
@@ -81,7 +86,10 @@ pub fn bounds(a: &[f64; 6], b: &[f64; 6]) -> ([f64; 6], [f64; 6]) {
 fn rrt_connect_plans_around_a_wall_and_the_executed_path_is_free() {
     let (model, start, goal) = wall_problem();
     assert!(model.is_free(&start) && model.is_free(&goal));
-    assert!(!bbsea::act::rrt::edge_free(&start, &goal, 0.02, &mut |q| model.is_free(q)), "the straight path hits the wall");
+    assert!(
+        !bbsea::act::rrt::edge_free(&start, &goal, 0.02, &mut |q| model.is_free(q)),
+        "the straight path hits the wall"
+    );
     let (lo, hi) = bounds(&start, &goal);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let path = rrt_connect(start, goal, lo, hi, &RrtParams::default(), &mut rng, |q| model.is_free(q)).expect("a path");
@@ -102,7 +110,11 @@ fn rrt_connect_plans_around_a_wall_and_the_executed_path_is_free() {
         w.step();
         let now = w.arm_q();
         worst = worst.max((0..6).map(|i| (now[i] - q[i]).abs()).fold(0.0, f64::max));
-        assert!(model.first_contact(&now).is_none(), "executed configuration {now:?} touches {:?}", model.first_contact(&now));
+        assert!(
+            model.first_contact(&now).is_none(),
+            "executed configuration {now:?} touches {:?}",
+            model.first_contact(&now)
+        );
     }
     motion::hold(&mut w, &mut (), 0.5);
     let end = w.arm_q();
@@ -113,7 +125,9 @@ fn rrt_connect_plans_around_a_wall_and_the_executed_path_is_free() {
 #[test]
 fn planning_from_a_colliding_start_says_which_end() {
     let (model, start, goal) = wall_problem();
-    let inside = solve_ik(&ArmModel::builtin(), &motion::top_down([0.50, 0.0, 0.10], 0.0), &[start], &IkParams::default()).unwrap();
+    let inside =
+        solve_ik(&ArmModel::builtin(), &motion::top_down([0.50, 0.0, 0.10], 0.0), &[start], &IkParams::default())
+            .unwrap();
     let (lo, hi) = bounds(&start, &goal);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let err = rrt_connect(inside, goal, lo, hi, &RrtParams::default(), &mut rng, |q| model.is_free(q)).unwrap_err();

@@ -4,7 +4,8 @@
 use std::time::{Duration, Instant};
 
 use bbsea::brain::{
-    Answer, ApiKey, Backend, Brain, BrainConfig, Cassette, LlmError, OpenAiClient, OpenAiConfig, PlanError, PrimitiveCall, Stage,
+    Answer, ApiKey, Backend, Brain, BrainConfig, Cassette, LlmError, OpenAiClient, OpenAiConfig, PlanError,
+    PrimitiveCall, Stage,
 };
 use bbsea::graph::{SceneGraph, build_graph};
 use bbsea::sense::{Camera, observe};
@@ -62,7 +63,11 @@ async fn a_normal_answer_is_parsed() {
 
 #[tokio::test]
 async fn too_many_requests_with_retry_after_is_retried() {
-    let server = FakeLlm::start(vec![Reply::Status(429, vec![("retry-after", "1".into())], "{\"error\":\"slow down\"}".into()), Reply::Answer(TASKS_ANSWER.into())]).await;
+    let server = FakeLlm::start(vec![
+        Reply::Status(429, vec![("retry-after", "1".into())], "{\"error\":\"slow down\"}".into()),
+        Reply::Answer(TASKS_ANSWER.into()),
+    ])
+    .await;
     let b = brain(Backend::OpenAi(client(&server.url, 3, 5.0, None)));
     let t = Instant::now();
     let p = b.propose(&default_graph()).await.expect("retried to success");
@@ -104,7 +109,7 @@ async fn a_body_that_is_not_json_is_a_clear_error() {
 #[tokio::test]
 async fn a_refused_key_says_so_without_the_key() {
     let secret = "sk-test-SECRET-0123456789";
-    let server = FakeLlm::start(vec![Reply::Status(401, vec![], format!("{{\"error\":\"bad key\"}}"))]).await;
+    let server = FakeLlm::start(vec![Reply::Status(401, vec![], "{\"error\":\"bad key\"}".to_string())]).await;
     let b = brain(Backend::OpenAi(client(&server.url, 3, 5.0, Some(secret))));
     let err = b.propose(&default_graph()).await.expect_err("refused");
     let shown = format!("{err} {err:?} {b:?}");
@@ -135,25 +140,46 @@ fn the_cli_never_prints_the_key() {
 async fn record_then_replay_without_the_server_gives_the_same_answers() {
     let plan = "reasoning: pick it, then place it.\nanswer:\n - 1. move the red block into the bowl | [Pick('red block'); PlaceOn('bowl')]\n";
     let verdict = "The red block is inside the bowl.\nreasoning: the edge is there.\nanswer:\n  yes\n";
-    let server = FakeLlm::start(vec![Reply::Answer(TASKS_ANSWER.into()), Reply::Answer(plan.into()), Reply::Answer(verdict.into())]).await;
+    let server = FakeLlm::start(vec![
+        Reply::Answer(TASKS_ANSWER.into()),
+        Reply::Answer(plan.into()),
+        Reply::Answer(verdict.into()),
+    ])
+    .await;
     let dir = tempfile::tempdir().unwrap();
     let g = default_graph();
     let task = "move the red block into the bowl";
     let rec = brain(Backend::Record(client(&server.url, 0, 5.0, None), Cassette::open(dir.path(), true).unwrap()));
-    let (p1, d1, v1) = (rec.propose(&g).await.unwrap(), rec.decompose(task, &g).await.unwrap(), rec.judge(task, &[g.clone(), g.clone()]).await.unwrap());
+    let (p1, d1, v1) = (
+        rec.propose(&g).await.unwrap(),
+        rec.decompose(task, &g).await.unwrap(),
+        rec.judge(task, &[g.clone(), g.clone()]).await.unwrap(),
+    );
     drop(server);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3, "one file per exchange");
     let rep = brain(Backend::Replay(Cassette::open(dir.path(), false).unwrap()));
-    let (p2, d2, v2) = (rep.propose(&g).await.unwrap(), rep.decompose(task, &g).await.unwrap(), rep.judge(task, &[g.clone(), g.clone()]).await.unwrap());
+    let (p2, d2, v2) = (
+        rep.propose(&g).await.unwrap(),
+        rep.decompose(task, &g).await.unwrap(),
+        rep.judge(task, &[g.clone(), g.clone()]).await.unwrap(),
+    );
     assert_eq!(p1.tasks, p2.tasks);
     assert_eq!(d1.plan, d2.plan);
-    assert_eq!(d2.plan.as_ref().unwrap().calls().cloned().collect::<Vec<_>>(), vec![PrimitiveCall::Pick("red block".into()), PrimitiveCall::PlaceOn("bowl".into())]);
+    assert_eq!(
+        d2.plan.as_ref().unwrap().calls().cloned().collect::<Vec<_>>(),
+        vec![PrimitiveCall::Pick("red block".into()), PrimitiveCall::PlaceOn("bowl".into())]
+    );
     assert_eq!(v1, v2);
     assert_eq!(v2.answer, Answer::Yes);
     let miss = rep.decompose("push the bowl towards the rear", &g).await.expect_err("not recorded");
     let msg = miss.to_string();
     assert!(msg.starts_with("decompose:") && msg.contains("misses"), "names the stage and the file: {msg}");
-    let LlmError::CassetteMiss { prompt, .. } = (match miss { bbsea::brain::BrainError::Llm(e) => e, e => panic!("{e}") }) else { panic!("a miss") };
+    let LlmError::CassetteMiss { prompt, .. } = (match miss {
+        bbsea::brain::BrainError::Llm(e) => e,
+        e => panic!("{e}"),
+    }) else {
+        panic!("a miss")
+    };
     let text = std::fs::read_to_string(&prompt).expect("the unanswered prompt was written");
     assert!(text.contains("task description: push the bowl towards the rear"));
 }
@@ -206,7 +232,8 @@ async fn scripted_brain_proposes_diverse_tasks_that_all_decompose_on_every_scene
         for t in &p.tasks.tasks {
             assert!(bbsea::brain::parse::task_rejection(t).is_none(), "{t}");
             let d = b.decompose(t, &g).await.unwrap();
-            let plan = d.plan.unwrap_or_else(|e| panic!("{}: `{t}` does not decompose: {e}\n{}", path.display(), d.raw));
+            let plan =
+                d.plan.unwrap_or_else(|e| panic!("{}: `{t}` does not decompose: {e}\n{}", path.display(), d.raw));
             used.extend(plan.calls().map(|c| c.name()));
         }
         for prim in allowed(&g) {
@@ -221,18 +248,29 @@ async fn judged(task: &str, before: &SceneGraph, after: &SceneGraph) -> Answer {
 
 #[tokio::test]
 async fn scripted_judge_is_right_on_constructed_before_and_after_graphs() {
-    let apart = graph_of(r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, 0.05] } ] }"#);
-    let inside = graph_of(r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, -0.2], "on": "bowl" } ] }"#);
+    let apart = graph_of(
+        r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, 0.05] } ] }"#,
+    );
+    let inside = graph_of(
+        r#"{ "name": "b", "objects": [ { "kind": "bowl", "color": "white", "position": [0.5, -0.2] }, { "kind": "block", "color": "red", "position": [0.5, -0.2], "on": "bowl" } ] }"#,
+    );
     assert_eq!(judged("move the red block into the bowl", &apart, &inside).await, Answer::Yes);
     assert_eq!(judged("move the red block into the bowl", &apart, &apart).await, Answer::No);
 
-    let closed = graph_of(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
-    let open = graph_of(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.8 } } ] }"#);
+    let closed =
+        graph_of(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
+    let open = graph_of(
+        r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.8 } } ] }"#,
+    );
     assert_eq!(judged("open the drawer", &closed, &open).await, Answer::Yes);
     assert_eq!(judged("open the drawer", &closed, &closed).await, Answer::No);
     assert_eq!(judged("close the drawer", &open, &closed).await, Answer::Yes);
 
-    let at = |y: f64| graph_of(&format!(r#"{{ "name": "p", "objects": [ {{ "kind": "block", "color": "red", "position": [0.5, {y}] }} ] }}"#));
+    let at = |y: f64| {
+        graph_of(&format!(
+            r#"{{ "name": "p", "objects": [ {{ "kind": "block", "color": "red", "position": [0.5, {y}] }} ] }}"#
+        ))
+    };
     let (mid, left, right) = (at(0.0), at(-0.1), at(0.1));
     assert_eq!(judged("push the red block towards the left", &mid, &left).await, Answer::Yes);
     assert_eq!(judged("push the red block towards the right", &mid, &left).await, Answer::No);
@@ -258,7 +296,8 @@ fn propose_runs_offline_on_the_default_scene() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("move the red block into the bowl"), "{stdout}");
     assert!(elapsed < Duration::from_secs(2), "under 2 s: {elapsed:?}");
-    let file: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/tasks.json")).unwrap()).unwrap();
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/tasks.json")).unwrap()).unwrap();
     assert_eq!(file["backend"], "scripted");
     assert!(file["graph_text"].as_str().unwrap().contains("[Nodes]"));
     assert!(file["tasks"].as_array().unwrap().len() >= 10);
@@ -282,7 +321,11 @@ async fn the_papers_table_3_and_4_tasks_decompose_with_the_scripted_brain() {
         assert!(d.plan.is_ok(), "table 3: `{t}`: {:?}\n{}", d.plan, d.raw);
     }
     let bus = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/bus.json")).unwrap(), 0);
-    for t in ["move the green block into the green bin", "gather the red block and the green block into the green bin", "push the block towards rear"] {
+    for t in [
+        "move the green block into the green bin",
+        "gather the red block and the green block into the green bin",
+        "push the block towards rear",
+    ] {
         let d = b.decompose(t, &bus).await.unwrap();
         assert!(d.plan.is_ok(), "table 4: `{t}`: {:?}", d.plan);
     }
@@ -297,7 +340,18 @@ async fn the_papers_table_3_and_4_tasks_decompose_with_the_scripted_brain() {
 fn recorded_real_answers_replay_through_the_cli() {
     let dir = tempfile::tempdir().unwrap();
     let cassette = repo().join("tests/fixtures/cassettes/qwen2.5-coder-1.5b");
-    let common = ["--llm", "replay", "--cassette", cassette.to_str().unwrap(), "--model", "qwen2.5-coder-1.5b-instruct-q4_k_m.gguf", "--width", "160", "--height", "120"];
+    let common = [
+        "--llm",
+        "replay",
+        "--cassette",
+        cassette.to_str().unwrap(),
+        "--model",
+        "qwen2.5-coder-1.5b-instruct-q4_k_m.gguf",
+        "--width",
+        "160",
+        "--height",
+        "120",
+    ];
     let table3 = repo().join("scenes/table3.json");
     let mut args = vec!["decompose", "--scene", table3.to_str().unwrap(), "--task", "close the drawer"];
     args.extend(common);

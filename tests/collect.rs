@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{EpisodeConfig, CollectConfig, Report, Shard, run_collect};
+use bbsea::collect::{CollectConfig, EpisodeConfig, Report, Shard, run_collect};
 use bbsea::data::{DataError, read_episode, summarize};
 use bbsea::tasks::Suite;
 
@@ -12,7 +12,8 @@ use crate::util::{bbsea, repo};
 
 /// A suite of `tasks` (index into the Table 3 suite) written to `dir`.
 fn table3_subset(dir: &Path, tasks: &[usize]) -> PathBuf {
-    let full: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
     let scene = repo().join("scenes/table3.json");
     let picked: Vec<serde_json::Value> = tasks
         .iter()
@@ -77,7 +78,10 @@ fn kept_episodes_read_back_with_images_joints_and_actions() {
     for (rel, _) in &files {
         let e = read_episode(&out.join(rel)).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(e.meta.verdict, "yes");
-        assert!(e.meta.task == "push the red block towards the right" || e.meta.task == "move the green block into the open drawer");
+        assert!(
+            e.meta.task == "push the red block towards the right"
+                || e.meta.task == "move the green block into the open drawer"
+        );
         assert!(e.meta.graphs.len() >= 2 && !e.meta.plan.is_empty() && !e.meta.reasoning.is_empty());
         assert!(e.steps.len() > 20, "{} steps", e.steps.len());
         for s in &e.steps {
@@ -91,10 +95,16 @@ fn kept_episodes_read_back_with_images_joints_and_actions() {
         // tool is one step later.
         for w in e.steps.windows(2) {
             assert!((w[1].t - w[0].t - 0.1).abs() < 1e-9);
-            let d = ((w[0].action[0] - w[1].tcp[0]).powi(2) + (w[0].action[1] - w[1].tcp[1]).powi(2) + (w[0].action[2] - w[1].tcp[2]).powi(2)).sqrt();
+            let d = ((w[0].action[0] - w[1].tcp[0]).powi(2)
+                + (w[0].action[1] - w[1].tcp[1]).powi(2)
+                + (w[0].action[2] - w[1].tcp[2]).powi(2))
+            .sqrt();
             assert!(d < 0.03, "action {:?} vs next tcp {:?}", &w[0].action[..3], &w[1].tcp[..3]);
         }
-        assert!(e.steps.iter().any(|s| s.action[9] == 1.0) && e.steps.iter().any(|s| s.action[9] == 0.0), "the gripper is commanded both ways");
+        assert!(
+            e.steps.iter().any(|s| s.action[9] == 1.0) && e.steps.iter().any(|s| s.action[9] == 0.0),
+            "the gripper is commanded both ways"
+        );
         let s = summarize(&out.join(rel)).unwrap();
         assert_eq!(s.steps as usize, e.steps.len());
     }
@@ -125,7 +135,19 @@ fn killed_collect_resumes_without_losing_or_duplicating_and_names_the_truncated_
     let tmp = tempfile::tempdir().unwrap();
     let suite = table3_subset(tmp.path(), &[5, 0]);
     let out = tmp.path().join("out");
-    let args = ["collect", "--tasks", suite.to_str().unwrap(), "--demos-per-task", "4", "--max-attempts", "6", "--jobs", "1", "--out", out.to_str().unwrap()];
+    let args = [
+        "collect",
+        "--tasks",
+        suite.to_str().unwrap(),
+        "--demos-per-task",
+        "4",
+        "--max-attempts",
+        "6",
+        "--jobs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ];
     let mut child = std::process::Command::new(crate::util::bbsea_bin())
         .args(args)
         .stdout(std::process::Stdio::null())
@@ -139,7 +161,8 @@ fn killed_collect_resumes_without_losing_or_duplicating_and_names_the_truncated_
     }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    let before: Vec<PathBuf> = episodes(&out).into_iter().map(|(p, _)| p).filter(|p| p.extension().is_some_and(|e| e == "mcap")).collect();
+    let before: Vec<PathBuf> =
+        episodes(&out).into_iter().map(|(p, _)| p).filter(|p| p.extension().is_some_and(|e| e == "mcap")).collect();
     // What a kill in the middle of a write leaves: a partial file.
     let dir = out.join(before[0].parent().unwrap());
     let partial = dir.join("seed-000042.mcap.partial");
@@ -150,7 +173,12 @@ fn killed_collect_resumes_without_losing_or_duplicating_and_names_the_truncated_
     assert!(stderr.contains("seed-000042.mcap.partial"), "the truncated file is named: {stderr}");
     assert!(!partial.exists());
     let stdout = String::from_utf8_lossy(&second.stdout);
-    let replayed: usize = stdout.split(" replayed)").next().and_then(|s| s.rsplit('(').next()).and_then(|n| n.trim().parse().ok()).unwrap_or(0);
+    let replayed: usize = stdout
+        .split(" replayed)")
+        .next()
+        .and_then(|s| s.rsplit('(').next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or(0);
     assert!(replayed >= 2, "the finished attempts are replayed, not run again: {stdout}");
     let after = episodes(&out);
     for p in &before {
@@ -170,7 +198,19 @@ fn killed_collect_resumes_without_losing_or_duplicating_and_names_the_truncated_
     keys.dedup();
     assert_eq!(keys.len(), n, "an attempt is in the ledger twice");
     let clean = tmp.path().join("clean");
-    let clean_args = ["collect", "--tasks", suite.to_str().unwrap(), "--demos-per-task", "4", "--max-attempts", "6", "--jobs", "1", "--out", clean.to_str().unwrap()];
+    let clean_args = [
+        "collect",
+        "--tasks",
+        suite.to_str().unwrap(),
+        "--demos-per-task",
+        "4",
+        "--max-attempts",
+        "6",
+        "--jobs",
+        "1",
+        "--out",
+        clean.to_str().unwrap(),
+    ];
     assert!(bbsea(tmp.path(), &clean_args).status.success());
     assert!(episodes(&clean) == after, "the resumed run differs from an uninterrupted one");
 }
@@ -215,7 +255,12 @@ fn an_independent_reader_and_the_official_schemas_accept_the_files() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(stdout.lines().filter(|l| l.starts_with("ok ")).count(), 2, "{stdout}");
-    assert!(stdout.contains("foxglove.RawImage") && stdout.contains("foxglove.JointStates") && stdout.contains("bbsea.Step"), "{stdout}");
+    assert!(
+        stdout.contains("foxglove.RawImage")
+            && stdout.contains("foxglove.JointStates")
+            && stdout.contains("bbsea.Step"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -227,7 +272,10 @@ fn inspect_summarises_and_names_a_truncated_file() {
     let o = bbsea(tmp.path(), &["inspect", out.to_str().unwrap()]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}");
-    assert!(stdout.contains("2 episodes, 1 tasks") && stdout.contains("push the red block towards the right | 2"), "{stdout}");
+    assert!(
+        stdout.contains("2 episodes, 1 tasks") && stdout.contains("push the red block towards the right | 2"),
+        "{stdout}"
+    );
     let (rel, bytes) = episodes(&out).remove(0);
     let cut = out.join(rel).with_file_name("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
@@ -237,4 +285,40 @@ fn inspect_summarises_and_names_a_truncated_file() {
     assert!(!o.status.success() && stderr.contains("cut.mcap") && stderr.contains("truncated"), "{stderr}");
     std::fs::write(&cut, b"not an mcap file at all").unwrap();
     assert!(read_episode(&cut).is_err());
+}
+
+#[test]
+fn a_run_that_cannot_reach_its_brain_prints_the_whole_chain_of_causes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = table3_subset(tmp.path(), &[1]);
+    // A port nobody listens on: bound, then released.
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let out = tmp.path().join("demos");
+    let url = format!("http://127.0.0.1:{port}");
+    let o = bbsea(
+        tmp.path(),
+        &[
+            "collect",
+            "--tasks",
+            suite.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            "1",
+            "--llm",
+            "openai",
+            "--llm-url",
+            &url,
+            "--llm-retries",
+            "0",
+        ],
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    let line = e.lines().last().unwrap_or_default();
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    let chain = format!(
+        "bbsea: collect into {}: attempt 0 of 'close the drawer': brain: decompose: {url}/v1/chat/completions failed 1 times; last: could not connect",
+        out.display()
+    );
+    assert_eq!(line, chain, "the chain, outermost first");
 }

@@ -24,7 +24,8 @@ pub struct Entry {
 /// Reads every entry of the corpus.
 pub fn corpus() -> Vec<Entry> {
     let mut out = Vec::new();
-    let mut paths: Vec<_> = std::fs::read_dir(repo().join("tests/fixtures/answers")).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut paths: Vec<_> =
+        std::fs::read_dir(repo().join("tests/fixtures/answers")).unwrap().map(|e| e.unwrap().path()).collect();
     paths.sort();
     for p in paths {
         let raw = std::fs::read_to_string(&p).unwrap();
@@ -63,7 +64,13 @@ fn every_corpus_answer_parses_to_its_expected_outcome() {
                 let n: usize = words[1].parse().unwrap();
                 assert_eq!(t.tasks.len(), n, "{}: {:?}", e.name, t);
                 if let Some(r) = words.iter().position(|w| *w == "rejected") {
-                    assert_eq!(t.rejected.len(), words[r + 1].parse::<usize>().unwrap(), "{}: {:?}", e.name, t.rejected);
+                    assert_eq!(
+                        t.rejected.len(),
+                        words[r + 1].parse::<usize>().unwrap(),
+                        "{}: {:?}",
+                        e.name,
+                        t.rejected
+                    );
                     assert!(t.rejected.iter().all(|(_, why)| !why.is_empty()), "{}: reasons", e.name);
                 }
             }

@@ -60,7 +60,11 @@ async fn read_request(sock: &mut tokio::net::TcpStream) -> Option<(String, Strin
             let head = String::from_utf8_lossy(&buf[..end]).to_string();
             let len = head
                 .lines()
-                .find_map(|l| l.to_ascii_lowercase().strip_prefix("content-length:").map(|v| v.trim().parse::<usize>().unwrap_or(0)))
+                .find_map(|l| {
+                    l.to_ascii_lowercase()
+                        .strip_prefix("content-length:")
+                        .map(|v| v.trim().parse::<usize>().unwrap_or(0))
+                })
                 .unwrap_or(0);
             while buf.len() < end + 4 + len {
                 let n = sock.read(&mut chunk).await.ok()?;
@@ -91,7 +95,10 @@ impl FakeLlm {
                 tokio::spawn(async move {
                     let Some((head, body)) = read_request(&mut sock).await else { return };
                     let i = h.fetch_add(1, Ordering::SeqCst);
-                    if let Some(v) = head.lines().find_map(|l| l.strip_prefix("authorization: ").or_else(|| l.strip_prefix("Authorization: "))) {
+                    if let Some(v) = head
+                        .lines()
+                        .find_map(|l| l.strip_prefix("authorization: ").or_else(|| l.strip_prefix("Authorization: ")))
+                    {
                         a.lock().unwrap().push(v.to_string());
                     }
                     b.lock().unwrap().push(body);
@@ -104,7 +111,10 @@ impl FakeLlm {
                             return;
                         }
                     };
-                    let mut out = format!("HTTP/1.1 {status} X\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n", body.len());
+                    let mut out = format!(
+                        "HTTP/1.1 {status} X\r\ncontent-type: application/json\r\ncontent-length: {}\r\nconnection: close\r\n",
+                        body.len()
+                    );
                     for (k, v) in headers {
                         out.push_str(&format!("{k}: {v}\r\n"));
                     }

@@ -8,12 +8,61 @@ use bbsea::sim::{ObjectId, ObjectKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-const CHARS: &[char] = &['\'', '"', '[', ']', '(', ')', ',', ';', '|', ':', '-', '*', '`', '\n', ' ', '0', '1', '9', '.', 'e', '+', 'é', '’', '‘', '—', '\t', '#', '=', 'a', 'Z', '\u{0}', '\u{feff}'];
+const CHARS: &[char] = &[
+    '\'', '"', '[', ']', '(', ')', ',', ';', '|', ':', '-', '*', '`', '\n', ' ', '0', '1', '9', '.', 'e', '+', 'é',
+    '’', '‘', '—', '\t', '#', '=', 'a', 'Z', '\u{0}', '\u{feff}',
+];
 const TOKENS: &[&str] = &[
-    "answer:", "Answer:", "**Answer:**", "reasoning:", "tasks:", "success metric:", " - ", "1.", "2)", "(3)", "|", "[", "]", "(", ")",
-    "Pick(", "PlaceOn(", "PlaceAt(", "Push(", "Press(", "PrismaticJointOpen(", "RevoluteJointClose(", "'red block'", "\"bowl\"",
-    "'drawer handle'", "'catapult button'", "'", "\"", ",", ";", "\n", "```", "**", "yes", "no", "not sure", "-0.5", "1e308", "NaN",
-    "inf", "-", "obj_name=", "[0, 1]", "[0.1, 0.2, 0.3]", "0.1", "cannot be done", "red block 1", "  ", "é", "\u{1F600}",
+    "answer:",
+    "Answer:",
+    "**Answer:**",
+    "reasoning:",
+    "tasks:",
+    "success metric:",
+    " - ",
+    "1.",
+    "2)",
+    "(3)",
+    "|",
+    "[",
+    "]",
+    "(",
+    ")",
+    "Pick(",
+    "PlaceOn(",
+    "PlaceAt(",
+    "Push(",
+    "Press(",
+    "PrismaticJointOpen(",
+    "RevoluteJointClose(",
+    "'red block'",
+    "\"bowl\"",
+    "'drawer handle'",
+    "'catapult button'",
+    "'",
+    "\"",
+    ",",
+    ";",
+    "\n",
+    "```",
+    "**",
+    "yes",
+    "no",
+    "not sure",
+    "-0.5",
+    "1e308",
+    "NaN",
+    "inf",
+    "-",
+    "obj_name=",
+    "[0, 1]",
+    "[0.1, 0.2, 0.3]",
+    "0.1",
+    "cannot be done",
+    "red block 1",
+    "  ",
+    "é",
+    "\u{1F600}",
 ];
 
 /// A graph with every kind of node the validator distinguishes.
@@ -61,7 +110,10 @@ pub struct Inputs {
 impl Inputs {
     /// A generator.
     pub fn new(seed: u64) -> Inputs {
-        Inputs { rng: ChaCha8Rng::seed_from_u64(seed), seeds: seeds().into_iter().map(|s| s.chars().collect()).collect() }
+        Inputs {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            seeds: seeds().into_iter().map(|s| s.chars().collect()).collect(),
+        }
     }
 
     /// The next input.
@@ -114,5 +166,10 @@ pub fn run_parsers(text: &str, g: &SceneGraph) -> Result<(), String> {
         let _ = bbsea::brain::parse::parse_verdict(text);
         let _ = bbsea::brain::parse::parse_calls(text);
     }))
-    .map_err(|p| p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default())
+    .map_err(|p| {
+        p.downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default()
+    })
 }

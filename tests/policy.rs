@@ -10,16 +10,17 @@ fn libtorch_tensor_op_and_optimiser_step() {
 use std::path::Path;
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{EpisodeConfig, CollectConfig, Shard, run_collect};
+use bbsea::collect::{CollectConfig, EpisodeConfig, Shard, run_collect};
 use bbsea::eval::{EvalConfig, EvalController, run_suite};
-use bbsea::tasks::Suite;
 use bbsea::policy::{DataSelection, Dataset, Policy, PolicyConfig, TrainConfig, train};
+use bbsea::tasks::Suite;
 
 use crate::util::{bbsea, repo};
 
 /// A one-task suite (Table 3's "push the red block towards the right") written to `dir`.
 fn one_task_suite(dir: &Path) -> std::path::PathBuf {
-    let full: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
     let mut t = full["tasks"][5].clone();
     t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
     let path = dir.join("one.json");
@@ -65,7 +66,9 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let loaded = Policy::load(&ckpt).unwrap();
     let ecfg = EvalConfig { episodes: 4, seed_base: 0, record: Some(tmp.path().join("rollouts")) };
     let controllers = [EvalController::Policy { policy: &loaded, max_steps: data.max_steps + 10 }];
-    let report = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {}).unwrap();
+    let report =
+        run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
+            .unwrap();
     let r = &report.results[0].tasks[0];
     let wins = r.episodes.iter().filter(|e| e.success).count();
     assert!(wins >= 1, "at least one rollout pushes the block right: {:?}", r.episodes);
@@ -94,7 +97,9 @@ fn save_then_load_gives_identical_actions() {
     let loaded = Policy::load(&ckpt).unwrap();
     let d = &data.demos[0];
     let hist = [d.tcp[3], d.tcp[4]];
-    for task in ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"] {
+    for task in
+        ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
+    {
         let a = trained.act(&d.images.get(4), &hist, task);
         let b = loaded.act(&d.images.get(4), &hist, task);
         assert_eq!(a, b, "{task}");
@@ -128,8 +133,26 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
     let demos = dir.join("demos");
     collect_demos(&suite, &demos, 1);
     let ckpt = dir.join("ckpt");
-    assert!(bbsea(dir, &["train", "--data", demos.to_str().unwrap(), "--out", ckpt.to_str().unwrap(), "--epochs", "1", "--steps-per-epoch", "2"]).status.success());
-    let mut cfg: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).unwrap()).unwrap();
+    assert!(
+        bbsea(
+            dir,
+            &[
+                "train",
+                "--data",
+                demos.to_str().unwrap(),
+                "--out",
+                ckpt.to_str().unwrap(),
+                "--epochs",
+                "1",
+                "--steps-per-epoch",
+                "2"
+            ]
+        )
+        .status
+        .success()
+    );
+    let mut cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).unwrap()).unwrap();
     cfg["hidden"] = serde_json::json!(128);
     let other = dir.join("other");
     std::fs::create_dir_all(&other).unwrap();
@@ -137,25 +160,59 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
         std::fs::copy(ckpt.join(f), other.join(f)).unwrap();
     }
     std::fs::write(other.join("config.json"), cfg.to_string()).unwrap();
-    let o = bbsea(dir, &["eval", "--policy", other.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1"]);
+    let o = bbsea(
+        dir,
+        &["eval", "--policy", other.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1"],
+    );
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.code() == Some(1) && e.contains("another configuration"), "{e}");
 
     // Zero-shot refuses a task the policy was trained on, by name.
-    let o = bbsea(dir, &["eval", "--policy", ckpt.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1", "--zero-shot"]);
+    let o = bbsea(
+        dir,
+        &[
+            "eval",
+            "--policy",
+            ckpt.to_str().unwrap(),
+            "--tasks",
+            suite.to_str().unwrap(),
+            "--episodes",
+            "1",
+            "--zero-shot",
+        ],
+    );
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.code() == Some(1) && e.contains("push the red block towards the right"), "{e}");
 
     // Suites: an unknown scene file, an unknown object, an unknown predicate.
     let scene = repo().join("scenes/table3_suite.json");
     for (success, scene, expect) in [
-        (r#"{ "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(), "nowhere.json".to_string(), "tasks[0].scene"),
-        (r#"{ "moved": { "object": "purple unicorn", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(), scene.to_string_lossy().into_owned(), "purple unicorn"),
-        (r#"{ "levitates": { "object": "red block" } }"#.to_string(), scene.to_string_lossy().into_owned(), "tasks[0].success"),
+        (
+            r#"{ "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(),
+            "nowhere.json".to_string(),
+            "tasks[0].scene",
+        ),
+        (
+            r#"{ "moved": { "object": "purple unicorn", "direction": [0, 1], "at_least_m": 0.05 } }"#.to_string(),
+            scene.to_string_lossy().into_owned(),
+            "purple unicorn",
+        ),
+        (
+            r#"{ "levitates": { "object": "red block" } }"#.to_string(),
+            scene.to_string_lossy().into_owned(),
+            "tasks[0].success",
+        ),
     ] {
         let path = dir.join("bad_suite.json");
-        std::fs::write(&path, format!(r#"{{ "name": "bad", "tasks": [ {{ "task": "t", "scene": "{scene}", "success": {success} }} ] }}"#)).unwrap();
-        let o = bbsea(dir, &["eval", "--policy", ckpt.to_str().unwrap(), "--tasks", path.to_str().unwrap(), "--episodes", "1"]);
+        std::fs::write(
+            &path,
+            format!(r#"{{ "name": "bad", "tasks": [ {{ "task": "t", "scene": "{scene}", "success": {success} }} ] }}"#),
+        )
+        .unwrap();
+        let o = bbsea(
+            dir,
+            &["eval", "--policy", ckpt.to_str().unwrap(), "--tasks", path.to_str().unwrap(), "--episodes", "1"],
+        );
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(o.status.code() == Some(1) && e.contains("bad_suite.json") && e.contains(expect), "{expect}: {e}");
     }
@@ -168,7 +225,17 @@ fn a_killed_training_resumes_from_its_last_epoch() {
     let demos = tmp.path().join("demos");
     collect_demos(&suite, &demos, 2);
     let ckpt = tmp.path().join("ckpt");
-    let args = ["train", "--data", demos.to_str().unwrap(), "--out", ckpt.to_str().unwrap(), "--epochs", "4", "--steps-per-epoch", "25"];
+    let args = [
+        "train",
+        "--data",
+        demos.to_str().unwrap(),
+        "--out",
+        ckpt.to_str().unwrap(),
+        "--epochs",
+        "4",
+        "--steps-per-epoch",
+        "25",
+    ];
     let mut child = std::process::Command::new(crate::util::bbsea_bin())
         .args(args)
         .env("OMP_WAIT_POLICY", "PASSIVE")
@@ -178,7 +245,13 @@ fn a_killed_training_resumes_from_its_last_epoch() {
         .unwrap();
     let state = ckpt.join("train_state.json");
     let t0 = std::time::Instant::now();
-    let epoch = |p: &Path| -> u64 { std::fs::read_to_string(p).ok().and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok()).and_then(|v| v["epoch"].as_u64()).unwrap_or(0) };
+    let epoch = |p: &Path| -> u64 {
+        std::fs::read_to_string(p)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["epoch"].as_u64())
+            .unwrap_or(0)
+    };
     while epoch(&state) < 1 {
         assert!(t0.elapsed().as_secs() < 120, "no epoch finished");
         std::thread::sleep(std::time::Duration::from_millis(20));

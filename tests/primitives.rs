@@ -86,7 +86,8 @@ fn push_moves_the_block_ten_centimetres_in_the_direction() {
 
 #[test]
 fn the_drawer_opens_and_closes_by_its_handle() {
-    let mut w = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.66, 0.05] } ] }"#);
+    let mut w =
+        settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.66, 0.05] } ] }"#);
     run(&mut w, &[P::PrismaticJointOpen("drawer handle".into())]);
     let open = w.ground_truth().objects[0].opening_m.unwrap();
     assert!(open > 0.10, "opened: {open}");
@@ -97,7 +98,8 @@ fn the_drawer_opens_and_closes_by_its_handle() {
 
 #[test]
 fn press_triggers_the_catapult() {
-    let mut w = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
+    let mut w =
+        settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
     run(&mut w, &[P::Press("catapult button".into())]);
     let angle = w.ground_truth().objects[0].arm_angle_rad.unwrap();
     assert!(angle > 1.5, "released: {angle}");
@@ -128,7 +130,11 @@ fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
     let (b, p) = (t.objects[1].pose.translation.vector, t.objects[2].pose.translation.vector);
     assert!((b.xy() - p.xy()).norm() < 0.06, "the block is on the plate: {b:?} vs {p:?}");
     let wall = t.objects[0].pose;
-    assert!((wall.translation.vector - wall0.translation.vector).norm() < 0.002 && wall.rotation.angle_to(&wall0.rotation) < 0.01, "the wall was not touched");
+    assert!(
+        (wall.translation.vector - wall0.translation.vector).norm() < 0.002
+            && wall.rotation.angle_to(&wall0.rotation) < 0.01,
+        "the wall was not touched"
+    );
     // Densely, every executed configuration against the wall's true box (no margin).
     let arm = ArmModel::builtin();
     let urdf = urdf_rs::read_from_string(bbsea::sim::robot::BUILTIN_URDF).unwrap();
@@ -146,7 +152,10 @@ fn a_place_over_a_tall_wall_is_planned_around_it_and_never_touches_it() {
 #[test]
 fn the_cupboard_door_swings_open_and_shut_about_its_sensed_hinge() {
     for (position, yaw) in [([0.66, 0.02], 0.0), ([0.62, -0.10], 20.0)] {
-        let json = format!(r#"{{ "name": "c", "objects": [ {{ "kind": "cupboard", "color": "brown", "position": [{}, {}], "yaw_deg": {yaw} }} ] }}"#, position[0], position[1]);
+        let json = format!(
+            r#"{{ "name": "c", "objects": [ {{ "kind": "cupboard", "color": "brown", "position": [{}, {}], "yaw_deg": {yaw} }} ] }}"#,
+            position[0], position[1]
+        );
         let mut w = settled(&json);
         run(&mut w, &[P::RevoluteJointOpen("cupboard handle".into())]);
         let open = w.ground_truth().objects[0].door_angle_rad.unwrap();
@@ -156,13 +165,18 @@ fn the_cupboard_door_swings_open_and_shut_about_its_sensed_hinge() {
         run(&mut w, &[P::RevoluteJointClose("cupboard".into())]);
         let shut = w.ground_truth().objects[0].door_angle_rad.unwrap();
         assert!(shut < 0.1, "yaw {yaw}: shut to {shut:.2} rad");
-        assert_eq!(sensed(&w).node("cupboard").and_then(|n| n.state.clone()).as_deref(), Some("closed"), "sensed closed");
+        assert_eq!(
+            sensed(&w).node("cupboard").and_then(|n| n.state.clone()).as_deref(),
+            Some("closed"),
+            "sensed closed"
+        );
     }
 }
 
 #[test]
 fn revolute_primitives_refuse_the_latched_catapult_arm() {
-    let mut w = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
+    let mut w =
+        settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.1] } ] }"#);
     let arm = ArmModel::builtin();
     let g = sensed(&w);
     let err = execute(&mut w, &mut (), &arm, &g, &P::RevoluteJointOpen("catapult".into()), &mut None).unwrap_err();

@@ -61,7 +61,8 @@ fn wrong_type_is_named() {
 
 #[test]
 fn unknown_kind_is_named() {
-    let err = check_fails(r#"{ "name": "x", "objects": [ { "kind": "banana", "color": "red", "position": [0.5, 0.0] } ] }"#);
+    let err =
+        check_fails(r#"{ "name": "x", "objects": [ { "kind": "banana", "color": "red", "position": [0.5, 0.0] } ] }"#);
     assert!(err.contains("objects[0].kind") && err.contains("banana"), "{err}");
 }
 
@@ -75,7 +76,8 @@ fn overlapping_objects_are_named() {
 
 #[test]
 fn object_off_the_table_is_named() {
-    let err = check_fails(r#"{ "name": "x", "objects": [ { "kind": "bowl", "color": "red", "position": [0.5, 0.58] } ] }"#);
+    let err =
+        check_fails(r#"{ "name": "x", "objects": [ { "kind": "bowl", "color": "red", "position": [0.5, 0.58] } ] }"#);
     assert!(err.contains("objects[0] (bowl)") && err.contains("off the table"), "{err}");
 }
 

@@ -39,8 +39,22 @@ fn sensed_boxes_match_ground_truth_on_every_shipped_scene() {
                 for k in 0..3 {
                     worst_c = worst_c.max((c[k] - sc[k]).abs());
                     worst_e = worst_e.max((e[k] - se[k]).abs());
-                    assert!((c[k] - sc[k]).abs() < 0.01, "{} seed {seed}: {} centre axis {k}: truth {:.4} sensed {:.4}", path.display(), n.name, c[k], sc[k]);
-                    assert!((e[k] - se[k]).abs() < 0.015, "{} seed {seed}: {} extent axis {k}: truth {:.4} sensed {:.4}", path.display(), n.name, e[k], se[k]);
+                    assert!(
+                        (c[k] - sc[k]).abs() < 0.01,
+                        "{} seed {seed}: {} centre axis {k}: truth {:.4} sensed {:.4}",
+                        path.display(),
+                        n.name,
+                        c[k],
+                        sc[k]
+                    );
+                    assert!(
+                        (e[k] - se[k]).abs() < 0.015,
+                        "{} seed {seed}: {} extent axis {k}: truth {:.4} sensed {:.4}",
+                        path.display(),
+                        n.name,
+                        e[k],
+                        se[k]
+                    );
                 }
                 checked += 1;
             }
@@ -56,19 +70,27 @@ fn state_of(w: &World, name: &str) -> Option<String> {
 
 #[test]
 fn drawer_open_and_closed_are_sensed() {
-    let closed = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
+    let closed =
+        settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1] } ] }"#);
     assert_eq!(state_of(&closed, "drawer").as_deref(), Some("closed"));
-    let open = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.7 } } ] }"#);
+    let open = settled(
+        r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, 0.1], "state": { "opening": 0.7 } } ] }"#,
+    );
     assert_eq!(state_of(&open, "drawer").as_deref(), Some("open"));
-    let turned = settled(r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, -0.1], "yaw_deg": 30, "state": { "opening": 0.7 } } ] }"#);
+    let turned = settled(
+        r#"{ "name": "d", "objects": [ { "kind": "drawer", "color": "brown", "position": [0.65, -0.1], "yaw_deg": 30, "state": { "opening": 0.7 } } ] }"#,
+    );
     assert_eq!(state_of(&turned, "drawer").as_deref(), Some("open"), "the pull axis is estimated, not assumed");
 }
 
 #[test]
 fn catapult_triggered_and_not_are_sensed() {
-    let latched = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0] } ] }"#);
+    let latched =
+        settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0] } ] }"#);
     assert_eq!(state_of(&latched, "catapult").as_deref(), Some("not triggered"));
-    let fired = settled(r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0], "state": { "triggered": true } } ] }"#);
+    let fired = settled(
+        r#"{ "name": "c", "objects": [ { "kind": "catapult", "color": "blue", "position": [0.55, 0.0], "state": { "triggered": true } } ] }"#,
+    );
     assert_eq!(state_of(&fired, "catapult").as_deref(), Some("triggered"));
 }
 
@@ -78,45 +100,62 @@ fn graph_of(json: &str) -> SceneGraph {
 
 #[test]
 fn block_in_the_bowl_is_inside() {
-    let g = graph_of(r#"{ "name": "r", "objects": [
+    let g = graph_of(
+        r#"{ "name": "r", "objects": [
         { "kind": "bowl", "color": "white", "position": [0.5, 0.0] },
-        { "kind": "block", "color": "red", "position": [0.5, 0.01], "on": "bowl" } ] }"#);
+        { "kind": "block", "color": "red", "position": [0.5, 0.01], "on": "bowl" } ] }"#,
+    );
     assert!(g.has_edge("red block", Relation::Inside, "bowl"), "{}", g.to_text(Detail::Full));
     assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
 }
 
 #[test]
 fn block_on_a_block_is_on_top_of() {
-    let g = graph_of(r#"{ "name": "r", "objects": [
+    let g = graph_of(
+        r#"{ "name": "r", "objects": [
         { "kind": "block", "color": "blue", "position": [0.5, 0.0] },
-        { "kind": "block", "color": "red", "position": [0.5, 0.0], "on": "blue block" } ] }"#);
+        { "kind": "block", "color": "red", "position": [0.5, 0.0], "on": "blue block" } ] }"#,
+    );
     assert!(g.has_edge("red block", Relation::OnTopOf, "blue block"), "{}", g.to_text(Detail::Full));
     assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
 }
 
 #[test]
 fn block_in_the_open_drawer_is_inside() {
-    let g = graph_of(r#"{ "name": "r", "objects": [
+    let g = graph_of(
+        r#"{ "name": "r", "objects": [
         { "kind": "drawer", "color": "brown", "position": [0.68, 0.0], "state": { "opening": 1.0 } },
-        { "kind": "block", "color": "green", "position": [0.52, 0.0], "on": "drawer" } ] }"#);
+        { "kind": "block", "color": "green", "position": [0.52, 0.0], "on": "drawer" } ] }"#,
+    );
     assert!(g.has_edge("green block", Relation::Inside, "drawer"), "{}", g.to_text(Detail::Full));
     assert_eq!(g.edges.len(), 1, "{}", g.to_text(Detail::Full));
 }
 
 #[test]
 fn objects_apart_have_no_edge() {
-    let g = graph_of(r#"{ "name": "r", "objects": [
+    let g = graph_of(
+        r#"{ "name": "r", "objects": [
         { "kind": "bowl", "color": "white", "position": [0.5, -0.2] },
         { "kind": "block", "color": "red", "position": [0.5, 0.0] },
         { "kind": "block", "color": "red", "position": [0.45, 0.2] },
-        { "kind": "plate", "color": "yellow", "position": [0.65, 0.2] } ] }"#);
+        { "kind": "plate", "color": "yellow", "position": [0.65, 0.2] } ] }"#,
+    );
     assert!(g.edges.is_empty(), "{}", g.to_text(Detail::Full));
     assert!(g.node("red block 1").is_some() && g.node("red block 2").is_some(), "instances are numbered");
 }
 
 fn node(name: &str, state: Option<&str>, min: [f64; 3], max: [f64; 3]) -> Node {
     let bbox = Aabb { min, max };
-    Node { name: name.into(), object: ObjectId(0), kind: ObjectKind::Block, is_part: false, state: state.map(String::from), position: bbox.center(), bbox, points: vec![] }
+    Node {
+        name: name.into(),
+        object: ObjectId(0),
+        kind: ObjectKind::Block,
+        is_part: false,
+        state: state.map(String::from),
+        position: bbox.center(),
+        bbox,
+        points: vec![],
+    }
 }
 
 #[test]
@@ -147,10 +186,14 @@ fn text_is_the_papers_format_byte_for_byte() {
 #[test]
 fn rendering_is_deterministic_to_the_byte() {
     let render = || {
-        let mut w = World::load(&bbsea::sim::SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap(), 3).unwrap();
+        let mut w =
+            World::load(&bbsea::sim::SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap(), 3).unwrap();
         w.run_for(0.5);
         let (frames, _) = observe(&w.snapshot(), &Camera::pair(160, 120), w.segments());
-        frames.into_iter().map(|f| (f.rgb, f.depth.iter().flat_map(|d| d.to_le_bytes()).collect::<Vec<u8>>(), f.segmentation)).collect::<Vec<_>>()
+        frames
+            .into_iter()
+            .map(|f| (f.rgb, f.depth.iter().flat_map(|d| d.to_le_bytes()).collect::<Vec<u8>>(), f.segmentation))
+            .collect::<Vec<_>>()
     };
     assert!(render() == render(), "same scene and seed, same bytes");
 }
@@ -166,9 +209,16 @@ fn graph_and_render_run_on_every_shipped_scene() {
         let text = String::from_utf8_lossy(&out.stdout);
         assert!(text.starts_with("  [Nodes]:\n") && text.contains("  [Edges]:\n"), "{scene}: {text}");
         let spec = bbsea::sim::SceneSpec::from_file(&path).unwrap();
-        assert!(text.lines().filter(|l| l.starts_with("    - ") && l.contains(" -- position")).count() >= spec.objects.len(), "{scene}: every object has a node\n{text}");
+        assert!(
+            text.lines().filter(|l| l.starts_with("    - ") && l.contains(" -- position")).count()
+                >= spec.objects.len(),
+            "{scene}: every object has a node\n{text}"
+        );
         let out_dir = dir.path().join(path.file_stem().unwrap());
-        let out = crate::util::bbsea(dir.path(), &["render", "--scene", scene, "--width", "96", "--height", "72", "--out", out_dir.to_str().unwrap()]);
+        let out = crate::util::bbsea(
+            dir.path(),
+            &["render", "--scene", scene, "--width", "96", "--height", "72", "--out", out_dir.to_str().unwrap()],
+        );
         assert!(out.status.success(), "{scene}: {}", String::from_utf8_lossy(&out.stderr));
         for cam in ["front", "top"] {
             for ch in ["rgb", "depth", "seg"] {

@@ -22,7 +22,8 @@ fn fk_matches_simulated_tcp() {
 
 /// Moves the TCP top-down through `points` at 0.25 m/s.
 fn go(w: &mut bbsea::sim::World, arm: &ArmModel, p: [f64; 3], yaw: f64) {
-    motion::move_tcp_line(w, &mut (), arm, &motion::top_down(p, yaw), 0.25).unwrap_or_else(|e| panic!("move to {p:?}: {e}"));
+    motion::move_tcp_line(w, &mut (), arm, &motion::top_down(p, yaw), 0.25)
+        .unwrap_or_else(|e| panic!("move to {p:?}: {e}"));
 }
 
 #[test]
@@ -53,7 +54,6 @@ fn gripper_lifts_a_block_by_friction_and_holds_it() {
     assert!((block.xy() - tcp.xy()).norm() < 0.01, "block still between the fingers: {block:?} vs {tcp:?}");
     assert!((block.z - tcp.z).abs() < 0.015, "block did not slip: {} vs tcp {}", block.z, tcp.z);
 }
-
 
 fn node_center(w: &bbsea::sim::World, node: &str) -> [f64; 3] {
     let t = w.ground_truth();
@@ -107,7 +107,12 @@ fn pressing_the_button_launches_the_block_off_the_arm() {
     // The TCP sits 1 cm above the fingertips: this presses the top 8 mm down.
     go(&mut w, &arm, [b[0], b[1], b[2] + 0.014 + 0.01 - 0.008], 0.0);
     motion::hold(&mut w, &mut (), 0.2);
-    println!("button now {:?} was {:?}, tcp {:?}", node_center(&w, "catapult button"), b, w.tcp_pose().translation.vector);
+    println!(
+        "button now {:?} was {:?}, tcp {:?}",
+        node_center(&w, "catapult button"),
+        b,
+        w.tcp_pose().translation.vector
+    );
     go(&mut w, &arm, [b[0], b[1], b[2] + 0.10], 0.0);
     motion::hold(&mut w, &mut (), 1.0);
     let t = w.ground_truth();
@@ -136,7 +141,6 @@ fn same_scene_and_seed_give_bit_identical_states() {
     assert_eq!(a, run(7), "same seed, same bytes");
     assert_ne!(a, run(8), "another seed, another layout");
 }
-
 
 /// Regression: a multibody at rest sleeps, and new motor targets alone did not wake it.
 #[test]

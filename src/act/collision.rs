@@ -45,11 +45,17 @@ pub struct CollisionModel {
 
 fn urdf_shape(g: &urdf_rs::Geometry) -> Option<(SharedShape, Pose)> {
     match g {
-        urdf_rs::Geometry::Box { size } => Some((SharedShape::cuboid(0.5 * size[0] as f32, 0.5 * size[1] as f32, 0.5 * size[2] as f32), Pose::identity())),
+        urdf_rs::Geometry::Box { size } => Some((
+            SharedShape::cuboid(0.5 * size[0] as f32, 0.5 * size[1] as f32, 0.5 * size[2] as f32),
+            Pose::identity(),
+        )),
         // URDF cylinders run along z; parry's along y.
         urdf_rs::Geometry::Cylinder { radius, length } => Some((
             SharedShape::new(Cylinder::new(0.5 * *length as f32, *radius as f32)),
-            Pose::from_parts(nalgebra::Translation3::identity(), nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::FRAC_PI_2)),
+            Pose::from_parts(
+                nalgebra::Translation3::identity(),
+                nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+            ),
         )),
         urdf_rs::Geometry::Sphere { radius } => Some((SharedShape::ball(*radius as f32), Pose::identity())),
         _ => None,
@@ -57,7 +63,10 @@ fn urdf_shape(g: &urdf_rs::Geometry) -> Option<(SharedShape, Pose)> {
 }
 
 fn origin(o: &urdf_rs::Pose) -> Pose {
-    Pose::from_parts(nalgebra::Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]), nalgebra::UnitQuaternion::from_euler_angles(o.rpy[0], o.rpy[1], o.rpy[2]))
+    Pose::from_parts(
+        nalgebra::Translation3::new(o.xyz[0], o.xyz[1], o.xyz[2]),
+        nalgebra::UnitQuaternion::from_euler_angles(o.rpy[0], o.rpy[1], o.rpy[2]),
+    )
 }
 
 impl CollisionModel {
@@ -82,7 +91,12 @@ impl CollisionModel {
             let slide = Pose::translation(0.0, sign * finger_m, 0.0);
             for c in &l.collision {
                 if let Some((shape, fix)) = urdf_shape(&c.geometry) {
-                    links.push(LinkShape { link: gripper, local: origin(&j.origin) * slide * origin(&c.origin) * fix, shape, vs_table: true });
+                    links.push(LinkShape {
+                        link: gripper,
+                        local: origin(&j.origin) * slide * origin(&c.origin) * fix,
+                        shape,
+                        vs_table: true,
+                    });
                 }
             }
         }
@@ -112,7 +126,10 @@ impl CollisionModel {
 
     /// Adds the table top (a slab under z = 0) as an obstacle for the links that can reach it.
     pub fn add_table(&mut self, x: [f64; 2], y: [f64; 2]) {
-        self.add_obstacle(Obstacle { name: "table".into(), aabb: Aabb { min: [x[0], y[0], -0.05], max: [x[1], y[1], -self.margin] } });
+        self.add_obstacle(Obstacle {
+            name: "table".into(),
+            aabb: Aabb { min: [x[0], y[0], -0.05], max: [x[1], y[1], -self.margin] },
+        });
     }
 
     /// The first obstacle a configuration touches, with the link index, if any.
@@ -124,7 +141,10 @@ impl CollisionModel {
                 if o.name == "table" && !s.vs_table {
                     continue;
                 }
-                if query::intersection_test(&p, s.shape.as_ref(), op, shape.as_ref()).map(|r| r.intersecting).unwrap_or(true) {
+                if query::intersection_test(&p, s.shape.as_ref(), op, shape.as_ref())
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true)
+                {
                     return Some((s.link, &o.name));
                 }
             }

@@ -49,7 +49,9 @@ pub enum ActError {
         object: String,
     },
     /// No joint configuration reaches the target pose.
-    #[error("IK did not converge after {iters} iterations from {seeds} seeds: {residual_m:.4} m and {residual_rad:.4} rad short of the target")]
+    #[error(
+        "IK did not converge after {iters} iterations from {seeds} seeds: {residual_m:.4} m and {residual_rad:.4} rad short of the target"
+    )]
     IkNotConverged {
         /// Iterations per seed.
         iters: usize,

@@ -32,7 +32,13 @@ impl Default for IkParams {
 const MAX_STEP: f64 = 0.5;
 
 /// One step from the QP  min ½‖J dq − e‖² + ½λ‖dq‖²  s.t. the joint limits and |dq| ≤ MAX_STEP.
-fn qp_step(j: &Matrix6<f64>, e: &Vector6<f64>, q: &[f64; 6], limits: &[[f64; 2]; 6], damping: f64) -> Option<Vector6<f64>> {
+fn qp_step(
+    j: &Matrix6<f64>,
+    e: &Vector6<f64>,
+    q: &[f64; 6],
+    limits: &[[f64; 2]; 6],
+    damping: f64,
+) -> Option<Vector6<f64>> {
     use clarabel::algebra::CscMatrix;
     use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
     let h = j.transpose() * j + Matrix6::identity() * damping;
@@ -48,16 +54,24 @@ fn qp_step(j: &Matrix6<f64>, e: &Vector6<f64>, q: &[f64; 6], limits: &[[f64; 2];
     }
     let pm = CscMatrix::new(6, 6, colptr, rowval, nzval);
     // [I; -I] dq <= [min(ub - q, s); min(q - lb, s)].
-    let am = CscMatrix::new(12, 6, (0..=6).map(|c| 2 * c).collect(), (0..6).flat_map(|c| [c, c + 6]).collect(), (0..6).flat_map(|_| [1.0, -1.0]).collect());
+    let am = CscMatrix::new(
+        12,
+        6,
+        (0..=6).map(|c| 2 * c).collect(),
+        (0..6).flat_map(|c| [c, c + 6]).collect(),
+        (0..6).flat_map(|_| [1.0, -1.0]).collect(),
+    );
     let mut b = vec![0.0; 12];
     for i in 0..6 {
         b[i] = (limits[i][1] - q[i]).clamp(0.0, MAX_STEP);
         b[i + 6] = (q[i] - limits[i][0]).clamp(0.0, MAX_STEP);
     }
     let settings = DefaultSettingsBuilder::default().verbose(false).max_iter(50).build().ok()?;
-    let mut solver = DefaultSolver::new(&pm, g.as_slice(), &am, &b, &[SupportedConeT::NonnegativeConeT(12)], settings).ok()?;
+    let mut solver =
+        DefaultSolver::new(&pm, g.as_slice(), &am, &b, &[SupportedConeT::NonnegativeConeT(12)], settings).ok()?;
     solver.solve();
-    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved).then(|| Vector6::from_column_slice(&solver.solution.x))
+    matches!(solver.solution.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        .then(|| Vector6::from_column_slice(&solver.solution.x))
 }
 
 /// The pose error `target ⊖ current` as (linear, angular) in the world frame.

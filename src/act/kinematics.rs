@@ -47,7 +47,12 @@ impl ArmModel {
             match (&j.joint_type, dof) {
                 (urdf_rs::JointType::Revolute, Some(i)) => limits[i] = [j.limit.lower, j.limit.upper],
                 (urdf_rs::JointType::Fixed, None) => {}
-                (t, _) => return Err(ActError::Model(format!("joint `{}` ({t:?}) between base and gripper is not one of the six arm joints", j.name))),
+                (t, _) => {
+                    return Err(ActError::Model(format!(
+                        "joint `{}` ({t:?}) between base and gripper is not one of the six arm joints",
+                        j.name
+                    )));
+                }
             }
             let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize();
             chain.push(ChainJoint { origin: origin_pose(&j.origin), dof, axis, child: j.child.link.clone() });
@@ -57,7 +62,9 @@ impl ArmModel {
         let root = link;
         let found: Vec<usize> = chain.iter().filter_map(|c| c.dof).collect();
         if found != [0, 1, 2, 3, 4, 5] {
-            return Err(ActError::Model(format!("expected the joints {ARM_JOINTS:?} in order from the base to `{GRIPPER_LINK}`")));
+            return Err(ActError::Model(format!(
+                "expected the joints {ARM_JOINTS:?} in order from the base to `{GRIPPER_LINK}`"
+            )));
         }
         Ok(ArmModel { chain, tool: Pose::translation(0.0, 0.0, TCP_OFFSET_M), limits, root })
     }

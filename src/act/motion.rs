@@ -17,7 +17,13 @@ pub fn top_down(position: [f64; 3], yaw: f64) -> Pose {
 
 /// Moves the tool centre point along a straight line (position and slerped rotation) to
 /// `target` at `speed_mps`, following the arm's current configuration.
-pub fn move_tcp_line(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, target: &Pose, speed_mps: f64) -> Result<(), ActError> {
+pub fn move_tcp_line(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    target: &Pose,
+    speed_mps: f64,
+) -> Result<(), ActError> {
     let start_q = world.arm_q();
     let start = arm.fk(&start_q);
     let dist = (target.translation.vector - start.translation.vector).norm();

@@ -99,16 +99,21 @@ fn top_surface(n: &Node) -> ([f64; 2], f64) {
 /// (for a square block, across two faces rather than the diagonal), searched every 2°.
 fn grasp_yaw(n: &Node) -> f64 {
     let top = n.bbox.max[2];
-    let pts: Vec<[f64; 2]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let pts: Vec<[f64; 2]> =
+        n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
     if pts.len() < 3 {
         return 0.0;
     }
     let width = |theta: f64| {
         let (s, c) = theta.sin_cos();
-        let (lo, hi) = pts.iter().map(|p| p[0] * c + p[1] * s).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        let (lo, hi) = pts
+            .iter()
+            .map(|p| p[0] * c + p[1] * s)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
         hi - lo
     };
-    let close = (0..90).map(|k| (k as f64 * 2.0).to_radians()).min_by(|a, b| width(*a).total_cmp(&width(*b))).unwrap_or(0.0);
+    let close =
+        (0..90).map(|k| (k as f64 * 2.0).to_radians()).min_by(|a, b| width(*a).total_cmp(&width(*b))).unwrap_or(0.0);
     // The fingers close along the tool's y axis, so the tool's x runs across the closing line.
     let mut yaw = close - std::f64::consts::FRAC_PI_2;
     while yaw > std::f64::consts::FRAC_PI_2 {
@@ -120,13 +125,27 @@ fn grasp_yaw(n: &Node) -> f64 {
     yaw
 }
 
-fn go(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, p: [f64; 3], yaw: f64, speed: f64) -> Result<(), ActError> {
+fn go(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    p: [f64; 3],
+    yaw: f64,
+    speed: f64,
+) -> Result<(), ActError> {
     move_tcp_line(world, obs, arm, &top_down(p, yaw), speed)
 }
 
 /// Rises out of contact, then moves to above (x, y) at the transit height and `yaw` along a
 /// collision-free joint path (RRT-Connect, shortcut; a straight joint segment when it is free).
-fn transit(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+fn transit(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    scene: &CollisionModel,
+    xy: [f64; 2],
+    yaw: f64,
+) -> Result<(), ActError> {
     let now = world.tcp_pose().translation.vector;
     let lifted = (now.z + LIFT_M).min(now.z.max(TRANSIT_Z));
     go(world, obs, arm, [now.x, now.y, lifted], yaw_now(world), FAST)?;
@@ -158,95 +177,43 @@ fn yaw_now(world: &World) -> f64 {
 }
 
 /// Executes one primitive call on the world, from the sensed graph taken before it.
-pub fn execute(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, g: &SceneGraph, call: &PrimitiveCall, held: &mut Option<Held>) -> Result<(), ActError> {
+pub fn execute(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    g: &SceneGraph,
+    call: &PrimitiveCall,
+    held: &mut Option<Held>,
+) -> Result<(), ActError> {
     let scene = planning_scene(world, arm, g, held.as_ref());
+    let mut m = Motion { world, obs, arm, scene: &scene };
     match call {
         PrimitiveCall::Pick(name) => {
-            let n = node(g, name)?;
-            let (c, top) = top_surface(n);
-            let height = n.bbox.max[2] - n.bbox.min[2];
-            let yaw = grasp_yaw(n);
-            // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
-            let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
-            world.set_gripper(GripperCommand::Open);
-            transit(world, obs, arm, &scene, c, yaw)?;
-            go(world, obs, arm, [c[0], c[1], top + 0.10], yaw, FAST)?;
-            go(world, obs, arm, [c[0], c[1], grasp_z], yaw, SLOW)?;
-            world.set_gripper(GripperCommand::Close);
-            hold(world, obs, 0.4);
-            let width = world.gripper_width();
-            if width < EMPTY_GRIP_M {
-                world.set_gripper(GripperCommand::Open);
-                return Err(ActError::GraspMissed { object: name.clone(), width_m: width });
-            }
-            go(world, obs, arm, [c[0], c[1], top + 0.15], yaw, SLOW)?;
-            let e = n.bbox.extents();
-            *held = Some(Held { object: name.clone(), tcp_above_bottom_m: grasp_z - n.bbox.min[2], height_m: height, half_extents: e.map(|v| 0.5 * v) });
+            *held = Some(pick(&mut m, node(g, name)?)?);
             Ok(())
         }
         PrimitiveCall::PlaceOn(target) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceOn"))?;
-            let n = node(g, target)?;
-            let (c, top) = match drawer_opening(g, n) {
-                Some(inside) => inside.ok_or_else(|| ActError::WrongTarget { primitive: call.name(), object: format!("{target} (it is closed)") })?,
-                None => top_surface(n),
-            };
-            let z = top + 0.01 + h.tcp_above_bottom_m;
-            release_at(world, obs, arm, &scene, &h, [c[0], c[1], z])?;
+            place_on(&mut m, g, &h, node(g, target)?)?;
             *held = None;
             Ok(())
         }
         PrimitiveCall::PlaceAt(p) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
-            release_at(world, obs, arm, &scene, &h, [p[0], p[1], z])?;
+            release_at(m.world, m.obs, arm, &scene, &h, [p[0], p[1], z])?;
             *held = None;
             Ok(())
         }
-        PrimitiveCall::Push { object, direction, distance } => {
-            let n = node(g, object)?;
-            let norm = direction[0].hypot(direction[1]);
-            let d = [direction[0] / norm, direction[1] / norm];
-            let c = n.bbox.center();
-            // How far the box reaches along the direction from its centre.
-            let reach = 0.5 * ((n.bbox.max[0] - n.bbox.min[0]) * d[0].abs() + (n.bbox.max[1] - n.bbox.min[1]) * d[1].abs());
-            let gap = 0.03;
-            let back = reach + gap + 0.012;
-            let start = [c[0] - d[0] * back, c[1] - d[1] * back];
-            let z = n.bbox.min[2] + 0.02;
-            // Fingers closed, the pad across the push direction.
-            let yaw = d[1].atan2(d[0]);
-            world.set_gripper(GripperCommand::Close);
-            transit(world, obs, arm, &scene, start, yaw)?;
-            go(world, obs, arm, [start[0], start[1], z + 0.08], yaw, FAST)?;
-            go(world, obs, arm, [start[0], start[1], z], yaw, SLOW)?;
-            let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
-            go(world, obs, arm, [end[0], end[1], z], yaw, 0.08)?;
-            go(world, obs, arm, [end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
-            go(world, obs, arm, [end[0], end[1], TRANSIT_Z], yaw, FAST)?;
-            world.set_gripper(GripperCommand::Open);
-            Ok(())
-        }
+        PrimitiveCall::Push { object, direction, distance } => push(&mut m, node(g, object)?, *direction, *distance),
         PrimitiveCall::PrismaticJointOpen(name) | PrimitiveCall::PrismaticJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::PrismaticJointOpen(_));
-            drawer(world, obs, arm, &scene, g, name, opening)
+            drawer(m.world, m.obs, arm, &scene, g, name, opening)
         }
-        PrimitiveCall::Press(name) => {
-            let n = node(g, name)?;
-            let (c, top) = top_surface(n);
-            world.set_gripper(GripperCommand::Close);
-            transit(world, obs, arm, &scene, c, 0.0)?;
-            go(world, obs, arm, [c[0], c[1], top + 0.06], 0.0, FAST)?;
-            // The fingertips are 1 cm below the TCP: this presses 9 mm down.
-            go(world, obs, arm, [c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
-            hold(world, obs, 0.2);
-            go(world, obs, arm, [c[0], c[1], top + 0.10], 0.0, FAST)?;
-            world.set_gripper(GripperCommand::Open);
-            Ok(())
-        }
+        PrimitiveCall::Press(name) => press(&mut m, node(g, name)?),
         PrimitiveCall::RevoluteJointOpen(name) | PrimitiveCall::RevoluteJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::RevoluteJointOpen(_));
-            door(world, obs, arm, &scene, g, name, opening).map_err(|e| match e {
+            door(m.world, m.obs, arm, &scene, g, name, opening).map_err(|e| match e {
                 ActError::WrongTarget { object, .. } => ActError::WrongTarget { primitive: call.name(), object },
                 e => e,
             })
@@ -254,7 +221,116 @@ pub fn execute(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, g:
     }
 }
 
-fn release_at(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, held: &Held, p: [f64; 3]) -> Result<(), ActError> {
+/// What a primitive moves with: the world (observed), the arm and the planning scene.
+struct Motion<'a> {
+    world: &'a mut World,
+    obs: &'a mut dyn StepObserver,
+    arm: &'a ArmModel,
+    scene: &'a CollisionModel,
+}
+
+impl Motion<'_> {
+    fn go(&mut self, p: [f64; 3], yaw: f64, speed: f64) -> Result<(), ActError> {
+        go(self.world, self.obs, self.arm, p, yaw, speed)
+    }
+
+    fn transit(&mut self, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+        transit(self.world, self.obs, self.arm, self.scene, xy, yaw)
+    }
+
+    fn hold(&mut self, seconds: f64) {
+        hold(self.world, self.obs, seconds);
+    }
+}
+
+/// Grasps the node's upper part across its narrowest width and lifts it.
+fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
+    let (c, top) = top_surface(n);
+    let height = n.bbox.max[2] - n.bbox.min[2];
+    let yaw = grasp_yaw(n);
+    // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
+    let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
+    m.world.set_gripper(GripperCommand::Open);
+    m.transit(c, yaw)?;
+    m.go([c[0], c[1], top + 0.10], yaw, FAST)?;
+    m.go([c[0], c[1], grasp_z], yaw, SLOW)?;
+    m.world.set_gripper(GripperCommand::Close);
+    m.hold(0.4);
+    let width = m.world.gripper_width();
+    if width < EMPTY_GRIP_M {
+        m.world.set_gripper(GripperCommand::Open);
+        return Err(ActError::GraspMissed { object: n.name.clone(), width_m: width });
+    }
+    m.go([c[0], c[1], top + 0.15], yaw, SLOW)?;
+    let e = n.bbox.extents();
+    Ok(Held {
+        object: n.name.clone(),
+        tcp_above_bottom_m: grasp_z - n.bbox.min[2],
+        height_m: height,
+        half_extents: e.map(|v| 0.5 * v),
+    })
+}
+
+/// Releases the held object just above the target's upward surface (an open drawer: its tray).
+fn place_on(m: &mut Motion<'_>, g: &SceneGraph, h: &Held, n: &Node) -> Result<(), ActError> {
+    let (c, top) = match drawer_opening(g, n) {
+        Some(inside) => inside.ok_or_else(|| ActError::WrongTarget {
+            primitive: "PlaceOn",
+            object: format!("{} (it is closed)", n.name),
+        })?,
+        None => top_surface(n),
+    };
+    let z = top + 0.01 + h.tcp_above_bottom_m;
+    release_at(m.world, m.obs, m.arm, m.scene, h, [c[0], c[1], z])
+}
+
+/// Pushes the node `distance` metres along `direction` with the closed fingers.
+fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Result<(), ActError> {
+    let norm = direction[0].hypot(direction[1]);
+    let d = [direction[0] / norm, direction[1] / norm];
+    let c = n.bbox.center();
+    // How far the box reaches along the direction from its centre.
+    let reach = 0.5 * ((n.bbox.max[0] - n.bbox.min[0]) * d[0].abs() + (n.bbox.max[1] - n.bbox.min[1]) * d[1].abs());
+    let gap = 0.03;
+    let back = reach + gap + 0.012;
+    let start = [c[0] - d[0] * back, c[1] - d[1] * back];
+    let z = n.bbox.min[2] + 0.02;
+    // Fingers closed, the pad across the push direction.
+    let yaw = d[1].atan2(d[0]);
+    m.world.set_gripper(GripperCommand::Close);
+    m.transit(start, yaw)?;
+    m.go([start[0], start[1], z + 0.08], yaw, FAST)?;
+    m.go([start[0], start[1], z], yaw, SLOW)?;
+    let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
+    m.go([end[0], end[1], z], yaw, 0.08)?;
+    m.go([end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
+    m.go([end[0], end[1], TRANSIT_Z], yaw, FAST)?;
+    m.world.set_gripper(GripperCommand::Open);
+    Ok(())
+}
+
+/// Presses the node (a button) 9 mm down from its top with the closed fingers.
+fn press(m: &mut Motion<'_>, n: &Node) -> Result<(), ActError> {
+    let (c, top) = top_surface(n);
+    m.world.set_gripper(GripperCommand::Close);
+    m.transit(c, 0.0)?;
+    m.go([c[0], c[1], top + 0.06], 0.0, FAST)?;
+    // The fingertips are 1 cm below the TCP: this presses 9 mm down.
+    m.go([c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
+    m.hold(0.2);
+    m.go([c[0], c[1], top + 0.10], 0.0, FAST)?;
+    m.world.set_gripper(GripperCommand::Open);
+    Ok(())
+}
+
+fn release_at(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    scene: &CollisionModel,
+    held: &Held,
+    p: [f64; 3],
+) -> Result<(), ActError> {
     let yaw = yaw_now(world);
     transit(world, obs, arm, scene, [p[0], p[1]], yaw)?;
     let width = world.gripper_width();
@@ -281,7 +357,10 @@ fn pull_axis(body: &Node, handle: &Node) -> [f64; 2] {
 /// points between the cabinet's front (the end of its top surface along the pull axis) and
 /// the handle. `None` for any other node.
 fn drawer_opening(g: &SceneGraph, n: &Node) -> Option<Option<([f64; 2], f64)>> {
-    let handle = g.nodes.iter().find(|h| h.object == n.object && h.is_part && h.name.ends_with("handle") && !h.points.is_empty())?;
+    let handle = g
+        .nodes
+        .iter()
+        .find(|h| h.object == n.object && h.is_part && h.name.ends_with("handle") && !h.points.is_empty())?;
     let a = pull_axis(n, handle);
     let along = |p: &[f32; 3]| p[0] as f64 * a[0] + p[1] as f64 * a[1];
     let top = n.bbox.max[2];
@@ -291,7 +370,8 @@ fn drawer_opening(g: &SceneGraph, n: &Node) -> Option<Option<([f64; 2], f64)>> {
     tops.sort_by(f64::total_cmp);
     let front = tops.windows(2).find(|w| w[1] - w[0] > 0.03).map(|w| w[0]).or(tops.last().copied())?;
     let tray_front = handle.points.iter().map(along).fold(f64::INFINITY, f64::min);
-    let inside: Vec<&[f32; 3]> = n.points.iter().filter(|p| along(p) > front + 0.015 && along(p) < tray_front - 0.015).collect();
+    let inside: Vec<&[f32; 3]> =
+        n.points.iter().filter(|p| along(p) > front + 0.015 && along(p) < tray_front - 0.015).collect();
     tracing::debug!(front, tray_front, inside = inside.len(), "drawer opening");
     if inside.len() < 10 || tray_front - front < 0.05 {
         return Some(None);
@@ -313,7 +393,15 @@ fn handle_bar(handle: &Node, out: [f64; 2]) -> [f64; 3] {
 }
 
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
-fn drawer(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
+fn drawer(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    scene: &CollisionModel,
+    g: &SceneGraph,
+    handle_name: &str,
+    opening: bool,
+) -> Result<(), ActError> {
     let handle = node(g, handle_name)?;
     let body = g
         .nodes
@@ -377,14 +465,17 @@ fn principal_axis(pts: &[[f64; 2]]) -> ([f64; 2], f64) {
 /// Estimates a cupboard's hinge from the sensed points of its node and its handle.
 fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
     let top = body.bbox.max[2];
-    let tops: Vec<[f64; 2]> = body.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let tops: Vec<[f64; 2]> =
+        body.points.iter().filter(|p| (p[2] as f64) > top - 0.01).map(|p| [p[0] as f64, p[1] as f64]).collect();
     if tops.len() < 10 {
         return None;
     }
     // The cabinet's rectangle: principal axes of its top surface.
     let (c, a) = principal_axis(&tops);
     let axes = [[a.cos(), a.sin()], [-a.sin(), a.cos()]];
-    let extent = |u: [f64; 2]| tops.iter().map(|p| (p[0] - c[0]) * u[0] + (p[1] - c[1]) * u[1]).fold(0.0, |m: f64, v| m.max(v.abs()));
+    let extent = |u: [f64; 2]| {
+        tops.iter().map(|p| (p[0] - c[0]) * u[0] + (p[1] - c[1]) * u[1]).fold(0.0, |m: f64, v| m.max(v.abs()))
+    };
     // The front: the rectangle's side facing the handle.
     let h = handle.bbox.center();
     let to_handle = [h[0] - c[0], h[1] - c[1]];
@@ -395,10 +486,12 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
         ([axes[i][0] * s, axes[i][1] * s], axes[1 - i])
     };
     let (depth, width) = (extent(front), extent(lateral));
-    let corner = |s: f64| [c[0] + front[0] * depth + lateral[0] * s * width, c[1] + front[1] * depth + lateral[1] * s * width];
+    let corner =
+        |s: f64| [c[0] + front[0] * depth + lateral[0] * s * width, c[1] + front[1] * depth + lateral[1] * s * width];
     let corners = [corner(1.0), corner(-1.0)];
     let along_front = |p: &[f32; 3]| (p[0] as f64 - c[0]) * front[0] + (p[1] as f64 - c[1]) * front[1];
-    let outside: Vec<[f64; 2]> = body.points.iter().filter(|p| along_front(p) > depth + 0.02).map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let outside: Vec<[f64; 2]> =
+        body.points.iter().filter(|p| along_front(p) > depth + 0.02).map(|p| [p[0] as f64, p[1] as f64]).collect();
     let hinge = if outside.len() >= 10 {
         // Open: the door's points lie on a line through the hinge.
         let (m, b) = principal_axis(&outside);
@@ -417,16 +510,30 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
 }
 
 /// Grasps a cupboard door's handle and swings it about the estimated hinge, open or shut.
-fn door(world: &mut World, obs: &mut dyn StepObserver, arm: &ArmModel, scene: &CollisionModel, g: &SceneGraph, name: &str, opening: bool) -> Result<(), ActError> {
+fn door(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    scene: &CollisionModel,
+    g: &SceneGraph,
+    name: &str,
+    opening: bool,
+) -> Result<(), ActError> {
     let target = node(g, name)?;
     if g.nodes.iter().any(|n| n.object == target.object && n.is_part && n.name.ends_with("button")) {
-        return Err(ActError::WrongTarget { primitive: "RevoluteJointOpen", object: format!("{name} (its arm is held by a latch: press its button)") });
+        return Err(ActError::WrongTarget {
+            primitive: "RevoluteJointOpen",
+            object: format!("{name} (its arm is held by a latch: press its button)"),
+        });
     }
     let handle = g
         .nodes
         .iter()
         .find(|n| n.object == target.object && n.is_part && n.name.ends_with("handle") && !n.points.is_empty())
-        .ok_or_else(|| ActError::WrongTarget { primitive: "RevoluteJointOpen", object: format!("{name} (no handle was seen: nothing with a hinge to swing)") })?;
+        .ok_or_else(|| ActError::WrongTarget {
+            primitive: "RevoluteJointOpen",
+            object: format!("{name} (no handle was seen: nothing with a hinge to swing)"),
+        })?;
     let body = g
         .nodes
         .iter()

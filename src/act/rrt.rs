@@ -56,7 +56,12 @@ fn dist<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
 }
 
 /// Whether the straight joint-space segment a→b is free, checked every `resolution`.
-pub fn edge_free<const N: usize>(a: &[f64; N], b: &[f64; N], resolution: f64, is_free: &mut impl FnMut(&[f64; N]) -> bool) -> bool {
+pub fn edge_free<const N: usize>(
+    a: &[f64; N],
+    b: &[f64; N],
+    resolution: f64,
+    is_free: &mut impl FnMut(&[f64; N]) -> bool,
+) -> bool {
     let n = (dist(a, b) / resolution).ceil().max(1.0) as usize;
     (1..=n).all(|k| {
         let t = k as f64 / n as f64;
@@ -156,7 +161,12 @@ pub fn rrt_connect<const N: usize, R: Rng>(
 }
 
 /// Random shortcuts: replaces the stretch between two waypoints by a straight segment when free.
-pub fn shortcut<const N: usize, R: Rng>(mut path: Vec<[f64; N]>, p: &RrtParams, rng: &mut R, is_free: &mut impl FnMut(&[f64; N]) -> bool) -> Vec<[f64; N]> {
+pub fn shortcut<const N: usize, R: Rng>(
+    mut path: Vec<[f64; N]>,
+    p: &RrtParams,
+    rng: &mut R,
+    is_free: &mut impl FnMut(&[f64; N]) -> bool,
+) -> Vec<[f64; N]> {
     for _ in 0..p.shortcut_tries {
         if path.len() < 3 {
             break;

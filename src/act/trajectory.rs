@@ -27,7 +27,12 @@ pub fn time_parameterize(path: &[[f64; 6]], lim: &Limits, dt: f64) -> Vec<([f64;
         }
         let (v, acc) = (lim.velocity, lim.acceleration);
         // Time to cover d with a trapezoid (or a triangle when it never reaches v).
-        let (t_total, t_acc, v_peak) = if d > v * v / acc { (d / v + v / acc, v / acc, v) } else { let t = (d / acc).sqrt(); (2.0 * t, t, acc * t) };
+        let (t_total, t_acc, v_peak) = if d > v * v / acc {
+            (d / v + v / acc, v / acc, v)
+        } else {
+            let t = (d / acc).sqrt();
+            (2.0 * t, t, acc * t)
+        };
         let steps = (t_total / dt).ceil() as usize;
         for k in 1..=steps {
             let t = (k as f64 * dt).min(t_total);

@@ -204,7 +204,11 @@ pub fn parse_tasks(text: &str) -> TaskList {
         }
         started = true;
         let item = strip_task_label(&item);
-        let task = item.trim_matches(|c: char| c == '"' || c == '\'' || c.is_whitespace()).trim_end_matches(['.', ';', ',']).trim().to_string();
+        let task = item
+            .trim_matches(|c: char| c == '"' || c == '\'' || c.is_whitespace())
+            .trim_end_matches(['.', ';', ','])
+            .trim()
+            .to_string();
         if task.is_empty() || task.ends_with(':') {
             continue;
         }
@@ -234,7 +238,11 @@ fn strip_task_label(item: &str) -> String {
 /// Why a proposed task breaks the proposal prompt's rules, if it does.
 pub fn task_rejection(task: &str) -> Option<String> {
     let lower = task.to_ascii_lowercase();
-    if lower.contains("x_range") || lower.contains("position:") || lower.contains("positioned at [") || lower.contains("state:") {
+    if lower.contains("x_range")
+        || lower.contains("position:")
+        || lower.contains("positioned at [")
+        || lower.contains("state:")
+    {
         return Some("repeats the scene graph instead of proposing a task".into());
     }
     if let Some((label, _)) = task.split_once(':')
@@ -251,7 +259,11 @@ pub fn task_rejection(task: &str) -> Option<String> {
             .position(|x| std::ptr::eq(*x, w[1]))
             .and_then(|i| words.get(i + 1))
             .is_some_and(|u| units.contains(&u.trim_end_matches(['.', ','])));
-        if a.chars().all(|c| c.is_alphabetic()) && !b.is_empty() && b.chars().all(|c| c.is_ascii_digit()) && !next_is_unit {
+        if a.chars().all(|c| c.is_alphabetic())
+            && !b.is_empty()
+            && b.chars().all(|c| c.is_ascii_digit())
+            && !next_is_unit
+        {
             return Some(format!("names the instance label `{a} {b}`; the prompt forbids numeric labels"));
         }
     }
@@ -279,7 +291,11 @@ const INFEASIBLE: [&str; 8] = [
 pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
     let reasoning = after_marker(text, "reasoning")
         .map(|(first, rest)| {
-            let rest_until_answer = rest.lines().take_while(|l| !strip_item(l).1.to_ascii_lowercase().starts_with("answer")).collect::<Vec<_>>().join("\n");
+            let rest_until_answer = rest
+                .lines()
+                .take_while(|l| !strip_item(l).1.to_ascii_lowercase().starts_with("answer"))
+                .collect::<Vec<_>>()
+                .join("\n");
             format!("{first}\n{rest_until_answer}").trim().to_string()
         })
         .unwrap_or_default();
@@ -307,7 +323,11 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
                 piped = true;
                 (d.trim().to_string(), c.trim().to_string())
             }
-            None if !piped && PRIMITIVE_NAMES.iter().any(|p| line.to_ascii_lowercase().contains(&format!("{}(", p.to_ascii_lowercase()))) => {
+            None if !piped
+                && PRIMITIVE_NAMES
+                    .iter()
+                    .any(|p| line.to_ascii_lowercase().contains(&format!("{}(", p.to_ascii_lowercase()))) =>
+            {
                 (String::new(), line.clone())
             }
             None => {
@@ -462,7 +482,9 @@ fn parse_arg(s: &str) -> Option<Arg> {
     let s = s.trim();
     // `obj_name='red block'` keyword style.
     let s = match s.split_once('=') {
-        Some((k, v)) if k.trim().chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && !k.trim().is_empty() => v.trim(),
+        Some((k, v)) if k.trim().chars().all(|c| c.is_ascii_alphanumeric() || c == '_') && !k.trim().is_empty() => {
+            v.trim()
+        }
         _ => s,
     };
     if s.starts_with('[') || s.starts_with('(') {
@@ -531,8 +553,10 @@ fn make_call(name: &str, args: &str, bad: &dyn Fn(String) -> PlanError) -> Resul
 
 /// Reads a success-inference answer: the word after the last `answer:`.
 pub fn parse_verdict(text: &str) -> Verdict {
-    let metric = after_marker(text, "success metric").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
-    let reasoning = after_marker(text, "reasoning").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
+    let metric =
+        after_marker(text, "success metric").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
+    let reasoning =
+        after_marker(text, "reasoning").map(|(first, rest)| first_paragraph(&first, rest)).unwrap_or_default();
     let word = after_answer(text).map(|(first, rest)| {
         if first.is_empty() {
             rest.lines().map(|l| strip_item(l).1).find(|l| !l.is_empty() && !is_fence(l)).unwrap_or_default()
@@ -543,7 +567,12 @@ pub fn parse_verdict(text: &str) -> Verdict {
     let answer = word.as_deref().map(read_answer_word);
     match answer {
         Some(Some(a)) => Verdict { answer: a, success_metric: metric, reasoning, raw: None },
-        _ => Verdict { answer: Answer::NotSure, success_metric: metric, reasoning, raw: Some(text.chars().take(2000).collect()) },
+        _ => Verdict {
+            answer: Answer::NotSure,
+            success_metric: metric,
+            reasoning,
+            raw: Some(text.chars().take(2000).collect()),
+        },
     }
 }
 
@@ -552,7 +581,11 @@ fn first_paragraph(first: &str, rest: &str) -> String {
     for l in rest.lines() {
         let (_, c) = strip_item(l);
         let lower = c.to_ascii_lowercase();
-        if c.is_empty() || lower.starts_with("reasoning") || lower.starts_with("answer") || lower.starts_with("success metric") {
+        if c.is_empty()
+            || lower.starts_with("reasoning")
+            || lower.starts_with("answer")
+            || lower.starts_with("success metric")
+        {
             break;
         }
         s.push(' ');
@@ -562,7 +595,8 @@ fn first_paragraph(first: &str, rest: &str) -> String {
 }
 
 fn read_answer_word(w: &str) -> Option<Answer> {
-    let w: String = w.to_ascii_lowercase().chars().map(|c| if c.is_alphanumeric() || c == ' ' { c } else { ' ' }).collect();
+    let w: String =
+        w.to_ascii_lowercase().chars().map(|c| if c.is_alphanumeric() || c == ' ' { c } else { ' ' }).collect();
     let words: Vec<&str> = w.split_whitespace().collect();
     match words.as_slice() {
         ["yes", ..] => Some(Answer::Yes),

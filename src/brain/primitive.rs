@@ -74,6 +74,23 @@ impl fmt::Display for PrimitiveCall {
     }
 }
 
+/// The object argument of a call, by reference or mutable reference as the call is given.
+macro_rules! object_arg {
+    ($call:expr) => {
+        match $call {
+            PrimitiveCall::PlaceAt(_) => None,
+            PrimitiveCall::Push { object, .. } => Some(object),
+            PrimitiveCall::Pick(o)
+            | PrimitiveCall::PlaceOn(o)
+            | PrimitiveCall::PrismaticJointOpen(o)
+            | PrimitiveCall::PrismaticJointClose(o)
+            | PrimitiveCall::RevoluteJointOpen(o)
+            | PrimitiveCall::RevoluteJointClose(o)
+            | PrimitiveCall::Press(o) => Some(o),
+        }
+    };
+}
+
 impl PrimitiveCall {
     /// The primitive's name.
     pub fn name(&self) -> &'static str {
@@ -92,32 +109,12 @@ impl PrimitiveCall {
 
     /// The object argument, if the primitive takes one.
     pub fn object(&self) -> Option<&str> {
-        match self {
-            PrimitiveCall::PlaceAt(_) => None,
-            PrimitiveCall::Push { object, .. } => Some(object),
-            PrimitiveCall::Pick(o)
-            | PrimitiveCall::PlaceOn(o)
-            | PrimitiveCall::PrismaticJointOpen(o)
-            | PrimitiveCall::PrismaticJointClose(o)
-            | PrimitiveCall::RevoluteJointOpen(o)
-            | PrimitiveCall::RevoluteJointClose(o)
-            | PrimitiveCall::Press(o) => Some(o),
-        }
+        object_arg!(self).map(String::as_str)
     }
 
     /// The object argument, to rewrite it.
     pub fn object_mut(&mut self) -> Option<&mut String> {
-        match self {
-            PrimitiveCall::PlaceAt(_) => None,
-            PrimitiveCall::Push { object, .. } => Some(object),
-            PrimitiveCall::Pick(o)
-            | PrimitiveCall::PlaceOn(o)
-            | PrimitiveCall::PrismaticJointOpen(o)
-            | PrimitiveCall::PrismaticJointClose(o)
-            | PrimitiveCall::RevoluteJointOpen(o)
-            | PrimitiveCall::RevoluteJointClose(o)
-            | PrimitiveCall::Press(o) => Some(o),
-        }
+        object_arg!(self)
     }
 }
 
@@ -140,8 +137,12 @@ pub fn validate(calls: &mut [PrimitiveCall], graph: &SceneGraph) -> Result<(), S
                 PrimitiveCall::Pick(_) => !part && kind.pickable(),
                 PrimitiveCall::PlaceOn(_) => !part,
                 PrimitiveCall::Push { .. } => !part && kind.pushable(),
-                PrimitiveCall::PrismaticJointOpen(_) | PrimitiveCall::PrismaticJointClose(_) => kind == ObjectKind::Drawer,
-                PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => kind == ObjectKind::Cupboard,
+                PrimitiveCall::PrismaticJointOpen(_) | PrimitiveCall::PrismaticJointClose(_) => {
+                    kind == ObjectKind::Drawer
+                }
+                PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => {
+                    kind == ObjectKind::Cupboard
+                }
                 PrimitiveCall::Press(_) => part && kind == ObjectKind::Catapult,
                 PrimitiveCall::PlaceAt(_) => true,
             };

@@ -39,9 +39,15 @@ impl Prompts {
     pub fn from_dir(dir: &Path) -> Result<Prompts, BrainError> {
         let read = |f: &str| {
             let p = dir.join(f);
-            std::fs::read_to_string(&p).map(|t| base(&t)).map_err(|e| BrainError::Prompts { path: p, message: e.to_string() })
+            std::fs::read_to_string(&p)
+                .map(|t| base(&t))
+                .map_err(|e| BrainError::Prompts { path: p, message: e.to_string() })
         };
-        Ok(Prompts { proposal: read(PROMPT_FILES[0])?, decomposition: read(PROMPT_FILES[1])?, inference: read(PROMPT_FILES[2])? })
+        Ok(Prompts {
+            proposal: read(PROMPT_FILES[0])?,
+            decomposition: read(PROMPT_FILES[1])?,
+            inference: read(PROMPT_FILES[2])?,
+        })
     }
 
     /// `base + '\n' + '```' + '\n' + 'scene graph:' + '\n' + graph + 'tasks:'`

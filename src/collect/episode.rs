@@ -35,7 +35,13 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig { sense_cameras: Camera::pair(320, 240), record_cameras: Camera::policy_pair(64), record: true, control_hz: 10.0, settle_s: SETTLE_S }
+        EpisodeConfig {
+            sense_cameras: Camera::pair(320, 240),
+            record_cameras: Camera::policy_pair(64),
+            record: true,
+            control_hz: 10.0,
+            settle_s: SETTLE_S,
+        }
     }
 }
 
@@ -103,12 +109,13 @@ impl FailureKind {
             ActError::NoPath { .. } => FailureKind::NoPath,
             ActError::GraspMissed { .. } => FailureKind::GraspMissed,
             ActError::GraspSlipped { .. } => FailureKind::GraspSlipped,
-            ActError::UnknownObject(_) | ActError::NoPoints(_) | ActError::WrongTarget { .. } => FailureKind::InvalidPlan,
+            ActError::UnknownObject(_) | ActError::NoPoints(_) | ActError::WrongTarget { .. } => {
+                FailureKind::InvalidPlan
+            }
             _ => FailureKind::Execution,
         }
     }
 }
-
 
 /// Why an episode did not succeed as far as its controller knows: a kind and its detail.
 #[derive(Clone, Debug, PartialEq)]
@@ -235,7 +242,14 @@ pub fn sense_graph(world: &World, cameras: &[Camera]) -> SceneGraph {
 
 /// Runs one episode of `task` from `seed` under `controller`. `Err` only for what stops a
 /// whole run; everything the task itself got wrong is in the result.
-pub fn run_episode(task: &SuiteTask, seed: u64, attempt: u64, controller: &mut dyn Controller, judge: Judge<'_>, cfg: &EpisodeConfig) -> Result<EpisodeResult, EpisodeError> {
+pub fn run_episode(
+    task: &SuiteTask,
+    seed: u64,
+    attempt: u64,
+    controller: &mut dyn Controller,
+    judge: Judge<'_>,
+    cfg: &EpisodeConfig,
+) -> Result<EpisodeResult, EpisodeError> {
     let spec = task.spec().ok_or_else(|| EpisodeError::NoScene(task.task.clone()))?;
     let mut world = reset_settled(spec, seed, cfg.settle_s)?;
     let arm = ArmModel::from_urdf(world.urdf()).map_err(EpisodeError::Arm)?;
@@ -262,9 +276,16 @@ pub fn run_episode(task: &SuiteTask, seed: u64, attempt: u64, controller: &mut d
         Ok(lines) => lines,
         Err(failure) => return Ok(EpisodeResult { meta, failure: Some(failure), steps: Vec::new(), control_steps: 0 }),
     };
-    let mut recorder = cfg.record.then(|| Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz));
+    let mut recorder =
+        cfg.record.then(|| Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz));
     let mut idle = ();
-    let mut body = Body { world: &mut world, observer: observer_of(&mut recorder, &mut idle), arm: &arm, first: &first, sense_cameras: &cfg.sense_cameras };
+    let mut body = Body {
+        world: &mut world,
+        observer: observer_of(&mut recorder, &mut idle),
+        arm: &arm,
+        first: &first,
+        sense_cameras: &cfg.sense_cameras,
+    };
     let acted = controller.act(&task.task, &mut body)?;
     world.run_for_observed(cfg.settle_s, observer_of(&mut recorder, &mut idle));
     let steps = recorder.map(Recorder::into_steps).unwrap_or_default();
@@ -305,7 +326,7 @@ fn observer_of<'a>(recorder: &'a mut Option<Recorder>, idle: &'a mut ()) -> &'a 
 
 /// Writes an episode's steps and metadata as one MCAP file (aside, then renamed into place).
 pub fn write_episode(path: &Path, cameras: &[Camera], steps: &[Step], meta: &EpisodeMeta) -> Result<(), DataError> {
-    let mut w = EpisodeWriter::create(path, cameras)?;
+    let mut w = EpisodeWriter::create(path, cameras, &crate::sim::robot::ARM_JOINTS)?;
     for s in steps {
         w.write_step(s)?;
     }

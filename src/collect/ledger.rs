@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{CollectError, FailureKind};
+use super::{CollectError, Failure, FailureKind};
 use crate::data::EpisodeMeta;
 
 /// One committed attempt.
@@ -43,40 +43,34 @@ pub struct LedgerEntry {
 }
 
 impl LedgerEntry {
-    /// A kept attempt.
+    /// A committed attempt: kept, with its episode file (relative to the output directory),
+    /// or failed, with why.
     #[allow(clippy::too_many_arguments)]
-    pub fn kept(task_index: usize, task: &str, attempt: u64, seed: u64, file: String, meta: &EpisodeMeta, steps: usize, wall_s: f64) -> LedgerEntry {
+    pub fn new(
+        task_index: usize,
+        task: &str,
+        attempt: u64,
+        seed: u64,
+        outcome: Result<String, &Failure>,
+        meta: &EpisodeMeta,
+        steps: usize,
+        wall_s: f64,
+    ) -> LedgerEntry {
+        let (file, failure, detail) = match outcome {
+            Ok(file) => (Some(file), None, String::new()),
+            Err(f) => (None, Some(f.kind), f.detail.chars().take(500).collect()),
+        };
         LedgerEntry {
             task_index,
             task: task.to_string(),
             attempt,
             seed,
-            kept: true,
-            failure: None,
-            detail: String::new(),
+            kept: file.is_some(),
+            failure,
+            detail,
             verdict: meta.verdict.clone(),
             truth_success: meta.truth_success,
-            file: Some(file),
-            steps,
-            wall_s,
-            resumed: false,
-        }
-    }
-
-    /// A failed attempt.
-    #[allow(clippy::too_many_arguments)]
-    pub fn failed(task_index: usize, task: &str, attempt: u64, seed: u64, kind: FailureKind, detail: &str, meta: &EpisodeMeta, steps: usize, wall_s: f64) -> LedgerEntry {
-        LedgerEntry {
-            task_index,
-            task: task.to_string(),
-            attempt,
-            seed,
-            kept: false,
-            failure: Some(kind),
-            detail: detail.chars().take(500).collect(),
-            verdict: meta.verdict.clone(),
-            truth_success: meta.truth_success,
-            file: None,
+            file,
             steps,
             wall_s,
             resumed: false,
@@ -110,11 +104,17 @@ impl Ledger {
             match serde_json::from_str::<LedgerEntry>(line) {
                 Ok(e) => entries.push(e),
                 Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {
-                    tracing::warn!("{}: its last line was cut by an interrupted run; that attempt is run again", path.display());
+                    tracing::warn!(
+                        "{}: its last line was cut by an interrupted run; that attempt is run again",
+                        path.display()
+                    );
                     damaged.push(path.to_path_buf());
                 }
                 Err(e) => {
-                    return Err(CollectError::Output { path: path.to_path_buf(), message: format!("line {}: {e}", i + 1) });
+                    return Err(CollectError::Output {
+                        path: path.to_path_buf(),
+                        message: format!("line {}: {e}", i + 1),
+                    });
                 }
             }
         }
@@ -125,7 +125,8 @@ impl Ledger {
     /// Appends one entry and syncs it to disk.
     pub fn append(&mut self, e: &LedgerEntry) -> Result<(), CollectError> {
         let io = |source| CollectError::Io { path: self.path.clone(), source };
-        let mut line = serde_json::to_string(e).map_err(|e| CollectError::Output { path: self.path.clone(), message: e.to_string() })?;
+        let mut line = serde_json::to_string(e)
+            .map_err(|e| CollectError::Output { path: self.path.clone(), message: e.to_string() })?;
         line.push('\n');
         self.file.write_all(line.as_bytes()).map_err(io)?;
         self.file.sync_data().map_err(io)
@@ -140,7 +141,10 @@ impl Ledger {
         };
         let mut text = String::new();
         for e in entries {
-            text.push_str(&serde_json::to_string(e).map_err(|e| CollectError::Output { path: self.path.clone(), message: e.to_string() })?);
+            text.push_str(
+                &serde_json::to_string(e)
+                    .map_err(|e| CollectError::Output { path: self.path.clone(), message: e.to_string() })?,
+            );
             text.push('\n');
         }
         {

@@ -34,7 +34,17 @@ impl Controller for Primitives<'_> {
                 return Ok(Err(Failure::new(kind, e.to_string())));
             }
         };
-        let lines = plan.steps.iter().map(|s| format!("{} | [{}]", s.description, s.calls.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; "))).collect();
+        let lines = plan
+            .steps
+            .iter()
+            .map(|s| {
+                format!(
+                    "{} | [{}]",
+                    s.description,
+                    s.calls.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; ")
+                )
+            })
+            .collect();
         self.plan = Some(plan);
         Ok(Ok(lines))
     }
@@ -46,7 +56,8 @@ impl Controller for Primitives<'_> {
         let mut held = None;
         for call in plan.calls() {
             if let Err(e) = execute(body.world, body.observer, body.arm, &before, call, &mut held) {
-                acted.failure = Some(Failure::new(FailureKind::of_act(&e), format!("{call}: {}", crate::error_chain(&e))));
+                acted.failure =
+                    Some(Failure::new(FailureKind::of_act(&e), format!("{call}: {}", crate::error_chain(&e))));
                 break;
             }
             before = body.sense();

@@ -31,7 +31,13 @@ impl Recorder {
             .iter()
             .map(|c| {
                 let f = render(&snapshot, c, world.segments());
-                CameraImage { camera: c.name.clone(), width: c.width as u32, height: c.height as u32, rgb: f.rgb, depth: f.depth }
+                CameraImage {
+                    camera: c.name.clone(),
+                    width: c.width as u32,
+                    height: c.height as u32,
+                    rgb: f.rgb,
+                    depth: f.depth,
+                }
             })
             .collect();
         let width = world.gripper_width();
@@ -65,7 +71,7 @@ impl Recorder {
 
 impl StepObserver for Recorder {
     fn after_step(&mut self, world: &World) {
-        if (world.steps() - self.start_step) % self.every == 0 {
+        if (world.steps() - self.start_step).is_multiple_of(self.every) {
             self.record(world);
         }
     }

@@ -51,7 +51,13 @@ pub struct Report {
 
 impl Report {
     /// Builds the report from each task's committed entries.
-    pub fn new(suite: &Suite, tasks: &[(usize, Vec<LedgerEntry>, Option<String>)], truncated: Vec<PathBuf>, resumed: u64, wall_s: f64) -> Report {
+    pub fn new(
+        suite: &Suite,
+        tasks: &[(usize, Vec<LedgerEntry>, Option<String>)],
+        truncated: Vec<PathBuf>,
+        resumed: u64,
+        wall_s: f64,
+    ) -> Report {
         let tasks = tasks
             .iter()
             .map(|(index, entries, stopped)| {
@@ -83,7 +89,11 @@ impl Report {
 
     /// The report as a Markdown table, with a totals line.
     pub fn table(&self) -> String {
-        let mut kinds: Vec<&str> = FailureKind::ALL.iter().map(|k| k.name()).filter(|k| self.tasks.iter().any(|t| t.failures.contains_key(*k))).collect();
+        let mut kinds: Vec<&str> = FailureKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .filter(|k| self.tasks.iter().any(|t| t.failures.contains_key(*k)))
+            .collect();
         kinds.dedup();
         let mut s = String::from("| task | attempts | kept | rate | truth agrees |");
         for k in &kinds {
@@ -96,8 +106,16 @@ impl Report {
         s.push_str("---:|\n");
         let (mut a, mut k, mut c, mut g, mut w) = (0, 0, 0, 0, 0.0);
         for t in &self.tasks {
-            let agree = if t.truth_checked == 0 { "-".to_string() } else { format!("{}/{}", t.truth_agrees, t.truth_checked) };
-            s.push_str(&format!("| {} | {} | {} | {:.1} % | {} |", t.task, t.attempts, t.successes, 100.0 * t.rate, agree));
+            let agree =
+                if t.truth_checked == 0 { "-".to_string() } else { format!("{}/{}", t.truth_agrees, t.truth_checked) };
+            s.push_str(&format!(
+                "| {} | {} | {} | {:.1} % | {} |",
+                t.task,
+                t.attempts,
+                t.successes,
+                100.0 * t.rate,
+                agree
+            ));
             for kind in &kinds {
                 s.push_str(&format!(" {} |", t.failures.get(*kind).copied().unwrap_or(0)));
             }
@@ -108,7 +126,11 @@ impl Report {
             g += t.truth_agrees;
             w += t.wall_s;
         }
-        let mean_rate = if self.tasks.is_empty() { 0.0 } else { self.tasks.iter().map(|t| t.rate).sum::<f64>() / self.tasks.len() as f64 };
+        let mean_rate = if self.tasks.is_empty() {
+            0.0
+        } else {
+            self.tasks.iter().map(|t| t.rate).sum::<f64>() / self.tasks.len() as f64
+        };
         let agree = if c == 0 { "-".to_string() } else { format!("{g}/{c}") };
         s.push_str(&format!("| **all** (mean rate over tasks) | {a} | {k} | {:.1} % | {agree} |", 100.0 * mean_rate));
         for _ in &kinds {

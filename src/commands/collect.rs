@@ -8,8 +8,8 @@ use anyhow::Context;
 use clap::Args;
 
 use crate::collect::{CollectConfig, EpisodeConfig, Judge, Shard, run_collect};
-use crate::tasks::Suite;
 use crate::sense::Camera;
+use crate::tasks::Suite;
 
 /// Arguments of `bbsea collect`.
 #[derive(Debug, Args)]
@@ -62,20 +62,31 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
         jobs: a.jobs.max(1),
         shard: a.shard.unwrap_or(Shard::ALL),
         seed_base: a.seed_base,
-        episode: EpisodeConfig { record_cameras: Camera::policy_pair(a.image_size), control_hz: a.control_hz, ..EpisodeConfig::default() },
+        episode: EpisodeConfig {
+            record_cameras: Camera::policy_pair(a.image_size),
+            control_hz: a.control_hz,
+            ..EpisodeConfig::default()
+        },
     };
     cfg.validate()?;
     let suite = Suite::from_file(&a.tasks)?;
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
     let bars = super::progress::StageBars::default();
-    let report = run_collect(&suite, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.collect(p)).with_context(|| format!("collect into {}", a.out.display()))?;
+    let report = run_collect(&suite, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.collect(p))
+        .with_context(|| format!("collect into {}", a.out.display()))?;
     bars.finish();
     for t in &report.truncated {
         eprintln!("truncated or unreadable, not counted: {}", t.display());
     }
     print!("{}", report.table());
-    let (kept, attempts): (usize, usize) = report.tasks.iter().fold((0, 0), |(k, n), t| (k + t.successes, n + t.attempts));
-    println!("{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s; report: {}", report.resumed, report.wall_s, a.out.display());
+    let (kept, attempts): (usize, usize) =
+        report.tasks.iter().fold((0, 0), |(k, n), t| (k + t.successes, n + t.attempts));
+    println!(
+        "{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s; report: {}",
+        report.resumed,
+        report.wall_s,
+        a.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -48,7 +48,8 @@ pub struct EvalArgs {
 /// Runs `bbsea eval`.
 pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.policy.is_some() || a.primitives, "give --policy CKPT, --primitives, or both");
-    let cfg = EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
+    let cfg =
+        EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
     cfg.validate()?;
     let suite = Suite::from_file(&a.tasks)?;
     let policy = a.policy.as_ref().map(|p| Policy::load(p)).transpose()?;
@@ -66,7 +67,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
     let bars = super::progress::StageBars::default();
-    let report = run_suite(&suite, &controllers, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.eval(&p)).with_context(|| a.tasks.display().to_string())?;
+    let report = run_suite(&suite, &controllers, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.eval(&p))
+        .with_context(|| a.tasks.display().to_string())?;
     bars.finish();
     print!("{}", report.to_markdown());
     report.write(&a.out)?;

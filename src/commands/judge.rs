@@ -27,7 +27,12 @@ pub struct JudgeArgs {
 /// Runs `bbsea judge`.
 pub fn run(a: &JudgeArgs) -> anyhow::Result<ExitCode> {
     let (_, _, before) = super::sensing::sense(&a.sense)?;
-    let after_args = super::sensing::SenseArgs { scene: Some(a.after.clone()), seed: a.sense.seed, width: a.sense.width, height: a.sense.height };
+    let after_args = super::sensing::SenseArgs {
+        scene: Some(a.after.clone()),
+        seed: a.sense.seed,
+        width: a.sense.width,
+        height: a.sense.height,
+    };
     let (_, _, after) = super::sensing::sense(&after_args)?;
     let brain = a.llm.brain()?;
     let graphs = [build_graph(&before), build_graph(&after)];

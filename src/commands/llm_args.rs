@@ -50,7 +50,8 @@ pub struct LlmArgs {
 impl LlmArgs {
     /// The brain these flags describe (the key from the environment).
     pub fn brain(&self) -> anyhow::Result<Brain> {
-        let api_key = std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
+        let api_key =
+            std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
         let server = OpenAiConfig {
             base_url: self.llm_url.clone(),
             api_key,
@@ -59,8 +60,19 @@ impl LlmArgs {
             max_concurrent: self.llm_concurrency,
             ..Default::default()
         };
-        let config = BrainConfig { model: self.model.clone(), temperature: self.temperature, max_tokens: Some(self.max_tokens), detail: self.detail };
-        let spec = BrainSpec { kind: self.llm, server, cassette: self.cassette.clone(), config, prompts: self.prompts.clone() };
+        let config = BrainConfig {
+            model: self.model.clone(),
+            temperature: self.temperature,
+            max_tokens: Some(self.max_tokens),
+            detail: self.detail,
+        };
+        let spec = BrainSpec {
+            kind: self.llm,
+            server,
+            cassette: self.cassette.clone(),
+            config,
+            prompts: self.prompts.clone(),
+        };
         Brain::build(spec).with_context(|| format!("the {:?} brain", self.llm).to_lowercase())
     }
 }

@@ -1,11 +1,11 @@
 //! The command line: one file per subcommand, each a clap `Args` struct and a `run`. Commands
 //! parse flags, read the environment, own progress bars and print; the library does the work.
 
-pub mod exit;
 mod collect;
 mod decompose;
 mod doctor;
 mod eval;
+pub mod exit;
 mod graph;
 mod inspect;
 mod judge;
@@ -21,7 +21,6 @@ mod train;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-
 
 /// bbsea: a robot arm that proposes, practises and distils its own manipulation skills.
 #[derive(Debug, Parser)]

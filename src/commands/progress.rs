@@ -4,7 +4,9 @@
 pub(crate) fn progress_bar(unit: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(0);
     let template = format!("{{spinner}} [{{elapsed_precise}}] {{bar:30}} {{pos}}/{{len}} {unit} {{msg}} (ETA {{eta}})");
-    bar.set_style(indicatif::ProgressStyle::with_template(&template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&template).unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     bar
 }
 
@@ -38,7 +40,12 @@ impl StageBars {
     /// Training: steps of the run.
     pub(crate) fn train(&self, p: &crate::policy::TrainProgress) {
         let val = p.val_loss.map(|v| format!(", val {v:.4}")).unwrap_or_default();
-        self.show("steps", p.steps as u64, p.step as u64, format!("epoch {}/{} loss {:.4}{val}", p.epoch, p.epochs, p.loss));
+        self.show(
+            "steps",
+            p.steps as u64,
+            p.step as u64,
+            format!("epoch {}/{} loss {:.4}{val}", p.epoch, p.epochs, p.loss),
+        );
     }
 
     /// Evaluation: tasks of all controllers; also a line on stderr per task when stderr is

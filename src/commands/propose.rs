@@ -71,7 +71,8 @@ pub fn run(a: &ProposeArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    std::fs::write(&a.out, serde_json::to_string_pretty(&file)? + "\n").with_context(|| format!("writing {}", a.out.display()))?;
+    std::fs::write(&a.out, serde_json::to_string_pretty(&file)? + "\n")
+        .with_context(|| format!("writing {}", a.out.display()))?;
     println!("wrote {}", a.out.display());
     if file.tasks.is_empty() {
         anyhow::bail!("the {} backend proposed no usable task", file.backend);

@@ -25,8 +25,14 @@ pub fn run(a: &RenderArgs) -> anyhow::Result<ExitCode> {
     for f in &frames {
         for (channel, img) in [("rgb", f.rgb.clone()), ("depth", depth_colours(f)), ("seg", segment_colours(f))] {
             let path = a.out.join(format!("{}_{channel}.png", f.camera.name));
-            image::save_buffer(&path, &img, f.camera.width as u32, f.camera.height as u32, image::ExtendedColorType::Rgb8)
-                .with_context(|| format!("writing {}", path.display()))?;
+            image::save_buffer(
+                &path,
+                &img,
+                f.camera.width as u32,
+                f.camera.height as u32,
+                image::ExtendedColorType::Rgb8,
+            )
+            .with_context(|| format!("writing {}", path.display()))?;
             println!("{}", path.display());
         }
     }

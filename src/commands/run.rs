@@ -52,7 +52,8 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let spec = crate::sim::SceneSpec::from_file_or_default(a.scene.as_deref())?;
     let mut cfg = PipelineConfig::new(spec.clone(), a.out.clone());
-    (cfg.seed, cfg.collect.demos_per_task, cfg.collect.max_attempts, cfg.collect.jobs) = (a.seed, a.demos_per_task, a.max_attempts, a.jobs);
+    (cfg.seed, cfg.collect.demos_per_task, cfg.collect.max_attempts, cfg.collect.jobs) =
+        (a.seed, a.demos_per_task, a.max_attempts, a.jobs);
     (cfg.train.epochs, cfg.eval.episodes) = (a.epochs, a.episodes);
     cfg.suite = if a.scene.is_none() { Some(Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?) } else { None };
     let brain = a.llm.brain()?;
@@ -61,7 +62,11 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let bars = super::progress::StageBars::default();
     let report = run_pipeline(&cfg, Judge { brain: &brain, rt: rt.handle() }, &|e| match e {
         Event::Sensed { graph_text } => println!("== scene graph (sensed by the front and top cameras)\n{graph_text}"),
-        Event::Proposed { proposal, plans } => print!("== tasks proposed by the {} brain\n{}", brain.backend_name(), proposal_text(proposal, plans, a.show)),
+        Event::Proposed { proposal, plans } => print!(
+            "== tasks proposed by the {} brain\n{}",
+            brain.backend_name(),
+            proposal_text(proposal, plans, a.show)
+        ),
         Event::Collecting(p) => bars.collect(p),
         Event::Collected(r) => {
             bars.finish();
@@ -71,15 +76,27 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         Event::Trained(p) => {
             bars.finish();
             let l = &p.state.train_loss;
-            println!("== loss {:.4} -> {:.4}, {:.0} samples/s", l.first().unwrap_or(&0.0), l.last().unwrap_or(&0.0), p.state.samples_per_s);
+            println!(
+                "== loss {:.4} -> {:.4}, {:.0} samples/s",
+                l.first().unwrap_or(&0.0),
+                l.last().unwrap_or(&0.0),
+                p.state.samples_per_s
+            );
         }
         Event::Evaluating(p) => bars.eval(&p),
     })?;
     bars.finish();
     match &report.eval {
         Some(e) => print!("{}", e.to_markdown()),
-        None => println!("== no ground-truth suite for this scene: evaluate with `bbsea eval --policy {} --tasks SUITE`", a.out.join("policy").display()),
+        None => println!(
+            "== no ground-truth suite for this scene: evaluate with `bbsea eval --policy {} --tasks SUITE`",
+            a.out.join("policy").display()
+        ),
     }
-    println!("== done in {:.1} s; {} holds the demonstrations, the policy and eval.md", t0.elapsed().as_secs_f64(), a.out.display());
+    println!(
+        "== done in {:.1} s; {} holds the demonstrations, the policy and eval.md",
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -60,7 +60,13 @@ pub fn run(a: &SceneArgs) -> anyhow::Result<ExitCode> {
 /// Prints the objects of a world with their simulated (ground-truth) poses.
 pub(crate) fn print_objects(world: &World) {
     let truth = world.ground_truth();
-    println!("scene '{}' (seed {}), {} objects, t = {:.2} s:", world.spec().name, world.seed(), truth.objects.len(), world.time());
+    println!(
+        "scene '{}' (seed {}), {} objects, t = {:.2} s:",
+        world.spec().name,
+        world.seed(),
+        truth.objects.len(),
+        world.time()
+    );
     for o in &truth.objects {
         let p = o.pose.translation.vector;
         let state = match (o.opening_m, o.arm_angle_rad) {
@@ -68,6 +74,14 @@ pub(crate) fn print_objects(world: &World) {
             (_, Some(a)) => format!(" arm {:.2} rad", a),
             _ => String::new(),
         };
-        println!("  - {:<22} {:<18} at [{:.3}, {:.3}, {:.3}]{}", o.name, format!("({:?})", o.kind), p.x, p.y, p.z, state);
+        println!(
+            "  - {:<22} {:<18} at [{:.3}, {:.3}, {:.3}]{}",
+            o.name,
+            format!("({:?})", o.kind),
+            p.x,
+            p.y,
+            p.z,
+            state
+        );
     }
 }

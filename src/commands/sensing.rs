@@ -26,7 +26,10 @@ pub struct SenseArgs {
 
 /// Loads, resets, settles and senses the scene.
 pub fn sense(a: &SenseArgs) -> anyhow::Result<(World, Vec<Frame>, Observation)> {
-    anyhow::ensure!(a.width >= 8 && a.height >= 8 && a.width <= 4096 && a.height <= 4096, "--width and --height must be in 8..=4096");
+    anyhow::ensure!(
+        a.width >= 8 && a.height >= 8 && a.width <= 4096 && a.height <= 4096,
+        "--width and --height must be in 8..=4096"
+    );
     let spec = crate::sim::SceneSpec::from_file_or_default(a.scene.as_deref())?;
     let world = crate::collect::reset_settled(&spec, a.seed, crate::collect::SETTLE_S)?;
     let (frames, obs) = observe(&world.snapshot(), &Camera::pair(a.width, a.height), world.segments());

@@ -33,7 +33,9 @@ fn read_bytes(path: &Path) -> Result<Vec<u8>, DataError> {
 
 fn mcap_error(path: &Path, e: mcap::McapError) -> DataError {
     match e {
-        mcap::McapError::BadFooter | mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => DataError::Truncated { path: path.to_path_buf() },
+        mcap::McapError::BadFooter | mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc => {
+            DataError::Truncated { path: path.to_path_buf() }
+        }
         e => DataError::Mcap { path: path.to_path_buf(), message: e.to_string() },
     }
 }
@@ -46,10 +48,20 @@ fn read_meta(path: &Path, buf: &[u8]) -> Result<(EpisodeMeta, mcap::Summary), Da
     if buf.len() < 8 || &buf[buf.len() - 8..] != mcap::MAGIC {
         return Err(DataError::Truncated { path: path.to_path_buf() });
     }
-    let summary = mcap::Summary::read(buf).map_err(|e| mcap_error(path, e))?.ok_or_else(|| not_episode(path, "no summary section"))?;
-    let index = summary.metadata_indexes.iter().find(|m| m.name == "bbsea.episode").ok_or_else(|| not_episode(path, "no 'bbsea.episode' metadata"))?;
+    let summary = mcap::Summary::read(buf)
+        .map_err(|e| mcap_error(path, e))?
+        .ok_or_else(|| not_episode(path, "no summary section"))?;
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "bbsea.episode")
+        .ok_or_else(|| not_episode(path, "no 'bbsea.episode' metadata"))?;
     let record = mcap::read::metadata(buf, index).map_err(|e| mcap_error(path, e))?;
-    let version: u32 = record.metadata.get("schema_version").and_then(|v| v.parse().ok()).ok_or_else(|| not_episode(path, "no schema_version"))?;
+    let version: u32 = record
+        .metadata
+        .get("schema_version")
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| not_episode(path, "no schema_version"))?;
     if version != SCHEMA_VERSION {
         return Err(not_episode(path, format!("schema version {version}, this build reads {SCHEMA_VERSION}")));
     }
@@ -86,16 +98,24 @@ pub fn read_episode(path: &Path) -> Result<Episode, DataError> {
         let m = m.map_err(|e| mcap_error(path, e))?;
         let topic = m.channel.topic.as_str();
         if topic == "/bbsea/step" {
-            let s: Step = serde_json::from_slice(&m.data).map_err(|e| not_episode(path, format!("step at {} ns: {e}", m.log_time)))?;
+            let s: Step = serde_json::from_slice(&m.data)
+                .map_err(|e| not_episode(path, format!("step at {} ns: {e}", m.log_time)))?;
             steps.push(s);
         } else if let Some(rest) = topic.strip_prefix("/camera/") {
             let Some((camera, what)) = rest.split_once('/') else { continue };
             if what != "rgb" && what != "depth" {
                 continue;
             }
-            let img = foxglove::schemas::RawImage::decode(m.data.as_ref()).map_err(|e| not_episode(path, format!("{topic}: {e}")))?;
+            let img = foxglove::schemas::RawImage::decode(m.data.as_ref())
+                .map_err(|e| not_episode(path, format!("{topic}: {e}")))?;
             let n = (img.width * img.height) as usize;
-            let mut ci = CameraImage { camera: camera.to_string(), width: img.width, height: img.height, rgb: Vec::new(), depth: Vec::new() };
+            let mut ci = CameraImage {
+                camera: camera.to_string(),
+                width: img.width,
+                height: img.height,
+                rgb: Vec::new(),
+                depth: Vec::new(),
+            };
             if what == "rgb" {
                 if img.encoding != "rgb8" || img.data.len() != 3 * n {
                     return Err(not_episode(path, format!("{topic}: expected rgb8 of {n} pixels")));

@@ -7,7 +7,9 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
-use foxglove::schemas::{CameraCalibration, FrameTransform, JointState, JointStates, Quaternion, RawImage, Timestamp, Vector3};
+use foxglove::schemas::{
+    CameraCalibration, FrameTransform, JointState, JointStates, Quaternion, RawImage, Timestamp, Vector3,
+};
 
 use super::episode::{EpisodeMeta, Step};
 use super::error::DataError;
@@ -40,6 +42,7 @@ pub struct EpisodeWriter {
     joints: u16,
     step: u16,
     sequence: u32,
+    joint_names: Vec<String>,
 }
 
 fn ts(t: f64) -> (u64, Timestamp) {
@@ -61,7 +64,8 @@ fn transform(t: f64, parent: &str, child: &str, p: &Pose) -> FrameTransform {
 
 impl EpisodeWriter {
     /// Opens `<path>.partial` and writes the schemas, channels and the cameras' calibrations.
-    pub fn create(path: &Path, cameras: &[Camera]) -> Result<EpisodeWriter, DataError> {
+    /// `joint_names` name the arm joints of each step's `q`, in order.
+    pub fn create(path: &Path, cameras: &[Camera], joint_names: &[&str]) -> Result<EpisodeWriter, DataError> {
         let partial = partial_path(path);
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| DataError::Io { path: dir.to_path_buf(), source: e })?;
@@ -75,10 +79,11 @@ impl EpisodeWriter {
             .chunk_size(Some(1 << 20))
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
-        let schema = |w: &mut mcap::Writer<BufWriter<File>>, s: Option<foxglove::Schema>| -> Result<u16, mcap::McapError> {
-            let s = s.ok_or(mcap::McapError::UnexpectedEof)?;
-            w.add_schema(&s.name, &s.encoding, &s.data)
-        };
+        let schema =
+            |w: &mut mcap::Writer<BufWriter<File>>, s: Option<foxglove::Schema>| -> Result<u16, mcap::McapError> {
+                let s = s.ok_or(mcap::McapError::UnexpectedEof)?;
+                w.add_schema(&s.name, &s.encoding, &s.data)
+            };
         let image_schema = schema(&mut w, RawImage::get_schema()).map_err(mcap_err)?;
         let calib_schema = schema(&mut w, CameraCalibration::get_schema()).map_err(mcap_err)?;
         let tf_schema = schema(&mut w, FrameTransform::get_schema()).map_err(mcap_err)?;
@@ -88,12 +93,27 @@ impl EpisodeWriter {
         let tf = w.add_channel(tf_schema, "/tf", "protobuf", &none).map_err(mcap_err)?;
         let joints = w.add_channel(joints_schema, "/joint_states", "protobuf", &none).map_err(mcap_err)?;
         let step = w.add_channel(step_schema, "/bbsea/step", "json", &none).map_err(mcap_err)?;
-        let mut out = EpisodeWriter { path: path.to_path_buf(), partial: partial.clone(), mcap: None, cameras: Vec::new(), tf, joints, step, sequence: 0 };
+        let mut out = EpisodeWriter {
+            path: path.to_path_buf(),
+            partial: partial.clone(),
+            mcap: None,
+            cameras: Vec::new(),
+            tf,
+            joints,
+            step,
+            sequence: 0,
+            joint_names: joint_names.iter().map(|n| n.to_string()).collect(),
+        };
         let mut calibrations = Vec::new();
         for c in cameras {
-            let rgb = w.add_channel(image_schema, &format!("/camera/{}/rgb", c.name), "protobuf", &none).map_err(mcap_err)?;
-            let depth = w.add_channel(image_schema, &format!("/camera/{}/depth", c.name), "protobuf", &none).map_err(mcap_err)?;
-            let calib = w.add_channel(calib_schema, &format!("/camera/{}/calibration", c.name), "protobuf", &none).map_err(mcap_err)?;
+            let rgb =
+                w.add_channel(image_schema, &format!("/camera/{}/rgb", c.name), "protobuf", &none).map_err(mcap_err)?;
+            let depth = w
+                .add_channel(image_schema, &format!("/camera/{}/depth", c.name), "protobuf", &none)
+                .map_err(mcap_err)?;
+            let calib = w
+                .add_channel(calib_schema, &format!("/camera/{}/calibration", c.name), "protobuf", &none)
+                .map_err(mcap_err)?;
             out.cameras.push(CameraChannels { name: c.name.clone(), rgb, depth });
             calibrations.push((calib, c.clone()));
         }
@@ -126,10 +146,18 @@ impl EpisodeWriter {
 
     fn put_bytes(&mut self, channel: u16, t: f64, data: &[u8]) -> Result<(), DataError> {
         let (ns, _) = ts(t);
-        let header = mcap::records::MessageHeader { channel_id: channel, sequence: self.sequence, log_time: ns, publish_time: ns };
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
         self.sequence += 1;
         let partial = self.partial.clone();
-        let w = self.mcap.as_mut().ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
+        let w = self
+            .mcap
+            .as_mut()
+            .ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
         w.write_to_known_channel(&header, data).map_err(|e| DataError::Mcap { path: partial, message: e.to_string() })
     }
 
@@ -138,7 +166,10 @@ impl EpisodeWriter {
         let t = step.t;
         for img in &step.images {
             let Some(ch) = self.cameras.iter().find(|c| c.name == img.camera) else {
-                return Err(DataError::NotAnEpisode { path: self.partial.clone(), reason: format!("camera '{}' was not declared", img.camera) });
+                return Err(DataError::NotAnEpisode {
+                    path: self.partial.clone(),
+                    reason: format!("camera '{}' was not declared", img.camera),
+                });
             };
             let (rgb_ch, depth_ch) = (ch.rgb, ch.depth);
             let frame_id = format!("camera_{}", img.camera);
@@ -156,19 +187,41 @@ impl EpisodeWriter {
             for d in &img.depth {
                 bytes.extend_from_slice(&d.to_le_bytes());
             }
-            let depth = RawImage { timestamp: Some(ts(t).1), frame_id, width: img.width, height: img.height, encoding: "32FC1".into(), step: 4 * img.width, data: bytes.into() };
+            let depth = RawImage {
+                timestamp: Some(ts(t).1),
+                frame_id,
+                width: img.width,
+                height: img.height,
+                encoding: "32FC1".into(),
+                step: 4 * img.width,
+                data: bytes.into(),
+            };
             self.put(depth_ch, t, &depth)?;
         }
         let (pose, _) = super::episode::pose_from_action(&step.tcp);
         self.put(self.tf, t, &transform(t, "world", "tcp", &pose))?;
-        let mut joints: Vec<JointState> = crate::sim::robot::ARM_JOINTS
+        let mut joints: Vec<JointState> = self
+            .joint_names
             .iter()
             .zip(step.q)
-            .map(|(name, q)| JointState { name: name.to_string(), position: Some(q), velocity: None, acceleration: None, effort: None })
+            .map(|(name, q)| JointState {
+                name: name.to_string(),
+                position: Some(q),
+                velocity: None,
+                acceleration: None,
+                effort: None,
+            })
             .collect();
-        joints.push(JointState { name: "finger_gap".into(), position: Some(step.gripper_width_m), velocity: None, acceleration: None, effort: None });
+        joints.push(JointState {
+            name: "finger_gap".into(),
+            position: Some(step.gripper_width_m),
+            velocity: None,
+            acceleration: None,
+            effort: None,
+        });
         self.put(self.joints, t, &JointStates { timestamp: Some(ts(t).1), joints })?;
-        let json = serde_json::to_vec(step).map_err(|e| DataError::Mcap { path: self.partial.clone(), message: e.to_string() })?;
+        let json = serde_json::to_vec(step)
+            .map_err(|e| DataError::Mcap { path: self.partial.clone(), message: e.to_string() })?;
         self.put_bytes(self.step, t, &json)
     }
 
@@ -176,16 +229,22 @@ impl EpisodeWriter {
     pub fn finish(mut self, meta: &EpisodeMeta) -> Result<PathBuf, DataError> {
         let partial = self.partial.clone();
         let mcap_err = |e: mcap::McapError| DataError::Mcap { path: partial.clone(), message: e.to_string() };
-        let json = serde_json::to_string(meta).map_err(|e| DataError::Mcap { path: partial.clone(), message: e.to_string() })?;
-        let mut w = self.mcap.take().ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
+        let json = serde_json::to_string(meta)
+            .map_err(|e| DataError::Mcap { path: partial.clone(), message: e.to_string() })?;
+        let mut w = self
+            .mcap
+            .take()
+            .ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
         let mut fields = BTreeMap::new();
         fields.insert("schema_version".to_string(), meta.schema_version.to_string());
         fields.insert("task".to_string(), meta.task.clone());
         fields.insert("seed".to_string(), meta.seed.to_string());
         fields.insert("json".to_string(), json);
-        w.write_metadata(&mcap::records::Metadata { name: "bbsea.episode".into(), metadata: fields }).map_err(mcap_err)?;
+        w.write_metadata(&mcap::records::Metadata { name: "bbsea.episode".into(), metadata: fields })
+            .map_err(mcap_err)?;
         w.finish().map_err(mcap_err)?;
-        let file = w.into_inner().into_inner().map_err(|e| DataError::Io { path: partial.clone(), source: e.into_error() })?;
+        let file =
+            w.into_inner().into_inner().map_err(|e| DataError::Io { path: partial.clone(), source: e.into_error() })?;
         file.sync_all().map_err(|e| DataError::Io { path: partial.clone(), source: e })?;
         drop(file);
         std::fs::rename(&partial, &self.path).map_err(|e| DataError::Io { path: self.path.clone(), source: e })?;

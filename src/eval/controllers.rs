@@ -20,6 +20,10 @@ impl Controller for PolicyController<'_> {
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let r = rollout(body.world, body.observer, body.arm, self.policy, task, self.max_steps)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
-        Ok(Acted { notes: vec![format!("distilled policy, {} control steps", r.steps)], control_steps: r.steps, ..Acted::default() })
+        Ok(Acted {
+            notes: vec![format!("distilled policy, {} control steps", r.steps)],
+            control_steps: r.steps,
+            ..Acted::default()
+        })
     }
 }

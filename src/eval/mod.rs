@@ -30,7 +30,7 @@ pub enum EvalError {
         /// The episode's reset seed.
         seed: u64,
         /// Why.
-        source: crate::collect::EpisodeError,
+        source: Box<crate::collect::EpisodeError>,
     },
     /// A recorded rollout could not be written.
     #[error("recording {}", path.display())]

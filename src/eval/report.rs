@@ -42,7 +42,8 @@ impl TaskResult {
     pub fn new(task: String, episodes: Vec<EpisodeOutcome>) -> TaskResult {
         let n = episodes.len().max(1) as f64;
         let success_rate = episodes.iter().filter(|e| e.success).count() as f64 / n;
-        let judge_agreement = episodes.iter().filter(|e| (e.judge == Answer::Yes.word()) == e.success).count() as f64 / n;
+        let judge_agreement =
+            episodes.iter().filter(|e| (e.judge == Answer::Yes.word()) == e.success).count() as f64 / n;
         TaskResult { task, episodes, success_rate, judge_agreement }
     }
 
@@ -101,7 +102,13 @@ impl EvalReport {
         let mut keys: Vec<&String> = suite.tasks.iter().flat_map(|t| t.paper.keys()).collect();
         keys.sort();
         keys.dedup();
-        let paper = keys.iter().map(|k| Reference { name: format!("paper {k}"), values: suite.tasks.iter().map(|t| t.paper.get(*k).copied()).collect() }).collect();
+        let paper = keys
+            .iter()
+            .map(|k| Reference {
+                name: format!("paper {k}"),
+                values: suite.tasks.iter().map(|t| t.paper.get(*k).copied()).collect(),
+            })
+            .collect();
         EvalReport { suite: suite.name.clone(), episodes: cfg.episodes, seed_base: cfg.seed_base, results, paper }
     }
 
@@ -124,7 +131,13 @@ impl EvalReport {
             s.push_str(&format!("| {} |", t.task));
             for c in &self.results {
                 let r = &c.tasks[i];
-                s.push_str(&format!(" {:.1} % ({}/{}) | {:.0} % |", 100.0 * r.success_rate, r.successes(), r.episodes.len(), 100.0 * r.judge_agreement));
+                s.push_str(&format!(
+                    " {:.1} % ({}/{}) | {:.0} % |",
+                    100.0 * r.success_rate,
+                    r.successes(),
+                    r.episodes.len(),
+                    100.0 * r.judge_agreement
+                ));
             }
             for r in &self.paper {
                 s.push_str(&match r.values.get(i).copied().flatten() {

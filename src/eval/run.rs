@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use super::EvalError;
 use super::controllers::PolicyController;
 use super::report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
-use super::EvalError;
 use crate::brain::Answer;
 use crate::collect::{Controller, EpisodeConfig, Judge, Primitives, episode_path, run_episode, write_episode};
 use crate::policy::Policy;
@@ -41,9 +41,16 @@ impl EvalController<'_> {
         match self {
             EvalController::Policy { policy, .. } => {
                 let c = &policy.net.config;
-                EpisodeConfig { record_cameras: Camera::policy_pair(c.image_size as usize), control_hz: c.control_hz, record, ..EpisodeConfig::default() }
+                EpisodeConfig {
+                    record_cameras: Camera::policy_pair(c.image_size as usize),
+                    control_hz: c.control_hz,
+                    record,
+                    ..EpisodeConfig::default()
+                }
             }
-            EvalController::Primitives => EpisodeConfig { record_cameras: Vec::new(), record: false, ..EpisodeConfig::default() },
+            EvalController::Primitives => {
+                EpisodeConfig { record_cameras: Vec::new(), record: false, ..EpisodeConfig::default() }
+            }
         }
     }
 }
@@ -77,11 +84,20 @@ impl EvalConfig {
 
 /// Refuses a zero-shot evaluation on tasks the policy was trained on, naming them.
 pub fn zero_shot_check(policy: &Policy, suite: &Suite) -> Result<(), EvalError> {
-    let seen: Vec<&str> = suite.tasks.iter().map(|t| t.task.as_str()).filter(|t| policy.tasks.iter().any(|x| x.eq_ignore_ascii_case(t))).collect();
+    let seen: Vec<&str> = suite
+        .tasks
+        .iter()
+        .map(|t| t.task.as_str())
+        .filter(|t| policy.tasks.iter().any(|x| x.eq_ignore_ascii_case(t)))
+        .collect();
     if seen.is_empty() {
         Ok(())
     } else {
-        Err(EvalError::Suite(format!("--zero-shot: the policy was trained on {} of these tasks: {}", seen.len(), seen.join("; "))))
+        Err(EvalError::Suite(format!(
+            "--zero-shot: the policy was trained on {} of these tasks: {}",
+            seen.len(),
+            seen.join("; ")
+        )))
     }
 }
 
@@ -99,11 +115,20 @@ pub struct EvalProgress<'a> {
 }
 
 /// Runs every task of `suite` under each controller, telling `on_task` before each task.
-pub fn run_suite(suite: &Suite, controllers: &[EvalController<'_>], judge: Judge<'_>, cfg: &EvalConfig, on_task: &dyn Fn(EvalProgress<'_>)) -> Result<EvalReport, EvalError> {
+pub fn run_suite(
+    suite: &Suite,
+    controllers: &[EvalController<'_>],
+    judge: Judge<'_>,
+    cfg: &EvalConfig,
+    on_task: &dyn Fn(EvalProgress<'_>),
+) -> Result<EvalReport, EvalError> {
     cfg.validate()?;
     for (i, t) in suite.tasks.iter().enumerate() {
         if t.success.is_none() {
-            return Err(EvalError::Suite(format!("field `tasks[{i}].success`: task '{}' has no success predicate to evaluate by", t.task)));
+            return Err(EvalError::Suite(format!(
+                "field `tasks[{i}].success`: task '{}' has no success predicate to evaluate by",
+                t.task
+            )));
         }
     }
     let mut results = Vec::new();
@@ -112,7 +137,12 @@ pub fn run_suite(suite: &Suite, controllers: &[EvalController<'_>], judge: Judge
         let mut tasks = Vec::new();
         for (index, task) in suite.tasks.iter().enumerate() {
             let done = results.len() * suite.tasks.len() + index;
-            on_task(EvalProgress { controller: c.name(), task: &task.task, done, total: controllers.len() * suite.tasks.len() });
+            on_task(EvalProgress {
+                controller: c.name(),
+                task: &task.task,
+                done,
+                total: controllers.len() * suite.tasks.len(),
+            });
             let mut episodes = Vec::new();
             for k in 0..cfg.episodes {
                 let seed = cfg.seed_base + k as u64;
@@ -129,14 +159,28 @@ pub fn run_suite(suite: &Suite, controllers: &[EvalController<'_>], judge: Judge
                         &mut primitives
                     }
                 };
-                let r = run_episode(task, seed, k as u64, controller, judge, &ecfg)
-                    .map_err(|source| EvalError::Episode { controller: c.name().into(), task: task.task.clone(), seed, source })?;
+                let r = run_episode(task, seed, k as u64, controller, judge, &ecfg).map_err(|source| {
+                    EvalError::Episode {
+                        controller: c.name().into(),
+                        task: task.task.clone(),
+                        seed,
+                        source: Box::new(source),
+                    }
+                })?;
                 if let (Some(dir), true) = (&cfg.record, ecfg.record) {
                     let path = episode_path(dir, index, &task.task, seed);
-                    write_episode(&path, &ecfg.record_cameras, &r.steps, &r.meta).map_err(|source| EvalError::Record { path, source })?;
+                    write_episode(&path, &ecfg.record_cameras, &r.steps, &r.meta)
+                        .map_err(|source| EvalError::Record { path, source })?;
                 }
-                let judge_word = if r.meta.verdict.is_empty() { Answer::No.word().to_string() } else { r.meta.verdict.clone() };
-                episodes.push(EpisodeOutcome { seed, success: r.meta.truth_success.unwrap_or(false), judge: judge_word, steps: r.control_steps, wall_s: t0.elapsed().as_secs_f64() });
+                let judge_word =
+                    if r.meta.verdict.is_empty() { Answer::No.word().to_string() } else { r.meta.verdict.clone() };
+                episodes.push(EpisodeOutcome {
+                    seed,
+                    success: r.meta.truth_success.unwrap_or(false),
+                    judge: judge_word,
+                    steps: r.control_steps,
+                    wall_s: t0.elapsed().as_secs_f64(),
+                });
             }
             tasks.push(TaskResult::new(task.task.clone(), episodes));
         }

@@ -101,7 +101,11 @@ pub fn build_graph(obs: &Observation) -> SceneGraph {
         n.bbox = b;
         n.position = b.center();
         if !n.is_part {
-            n.state = obs.states.iter().find(|(id, _)| *id == n.object).map(|(_, s): &(ObjectId, ObjectState)| s.words().to_string());
+            n.state = obs
+                .states
+                .iter()
+                .find(|(id, _)| *id == n.object)
+                .map(|(_, s): &(ObjectId, ObjectState)| s.words().to_string());
         }
     }
     complete_to_support(&mut nodes, obs.table_z);
@@ -132,7 +136,10 @@ fn complete_to_support(nodes: &mut [Node], table_z: Option<f64>) {
         let bottom = b.min[2];
         let near = |p: &[f32; 3]| {
             let (x, y) = (p[0] as f64, p[1] as f64);
-            x > b.min[0] - SUPPORT_MARGIN_M && x < b.max[0] + SUPPORT_MARGIN_M && y > b.min[1] - SUPPORT_MARGIN_M && y < b.max[1] + SUPPORT_MARGIN_M
+            x > b.min[0] - SUPPORT_MARGIN_M
+                && x < b.max[0] + SUPPORT_MARGIN_M
+                && y > b.min[1] - SUPPORT_MARGIN_M
+                && y < b.max[1] + SUPPORT_MARGIN_M
         };
         let mut support = table_z.filter(|z| *z < bottom);
         for (j, other) in nodes.iter().enumerate() {

@@ -53,7 +53,8 @@ fn hull_2d(points: &[[f32; 3]]) -> Vec<[f64; 2]> {
     let mut h: Vec<[f64; 2]> = Vec::with_capacity(2 * p.len());
     for pass in 0..2 {
         let start = h.len();
-        let iter: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &[f64; 2]>> =
+            if pass == 0 { Box::new(p.iter()) } else { Box::new(p.iter().rev()) };
         for &q in iter {
             while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
                 h.pop();
@@ -76,9 +77,8 @@ fn in_hull(h: &[[f64; 2]], x: f64, y: f64) -> bool {
 }
 
 fn box_gap(a: &Node, b: &Node) -> f64 {
-    let d: f64 = (0..3)
-        .map(|i| (a.bbox.min[i] - b.bbox.max[i]).max(b.bbox.min[i] - a.bbox.max[i]).max(0.0).powi(2))
-        .sum();
+    let d: f64 =
+        (0..3).map(|i| (a.bbox.min[i] - b.bbox.max[i]).max(b.bbox.min[i] - a.bbox.max[i]).max(0.0).powi(2)).sum();
     d.sqrt()
 }
 
@@ -105,13 +105,16 @@ pub fn relate(nodes: &[Node]) -> Vec<super::Edge> {
                 // Footprints overlap: a lower object may be seen only as a sliver (its top is
                 // hidden under a), so its hull cannot be trusted here.
                 let gap = a.bbox.min[2] - b.bbox.max[2];
-                let over = (0..2).all(|k| a.bbox.min[k] < b.bbox.max[k] + FOOTPRINT_SLACK_M && b.bbox.min[k] < a.bbox.max[k] + FOOTPRINT_SLACK_M)
-                    && (in_hull(&hulls[j], a.position[0], a.position[1])
+                let over = (0..2).all(|k| {
+                    a.bbox.min[k] < b.bbox.max[k] + FOOTPRINT_SLACK_M
+                        && b.bbox.min[k] < a.bbox.max[k] + FOOTPRINT_SLACK_M
+                }) && (in_hull(&hulls[j], a.position[0], a.position[1])
                         || hulls[j].len() < 3
                         || thin(&b.bbox)
                         // b's top hidden under a: its hull is only the faces seen from the side.
                         || (a.position[0] > b.bbox.min[0] && a.position[0] < b.bbox.max[0] && a.position[1] > b.bbox.min[1] && a.position[1] < b.bbox.max[1]));
-                (a.position[2] > b.bbox.max[2] && gap > -RESTING_GAP_M && gap < RESTING_GAP_M && over).then_some(Relation::OnTopOf)
+                (a.position[2] > b.bbox.max[2] && gap > -RESTING_GAP_M && gap < RESTING_GAP_M && over)
+                    .then_some(Relation::OnTopOf)
             };
             if let Some(relation) = relation {
                 edges.push(super::Edge { from: i, relation, to: j });

@@ -53,7 +53,12 @@ impl SceneGraph {
         }
         s.push_str("  [Edges]:\n");
         for e in &self.edges {
-            s.push_str(&format!("    - {} -> {} -> {}\n", self.nodes[e.from].name, e.relation.words(), self.nodes[e.to].name));
+            s.push_str(&format!(
+                "    - {} -> {} -> {}\n",
+                self.nodes[e.from].name,
+                e.relation.words(),
+                self.nodes[e.to].name
+            ));
         }
         s
     }

@@ -35,7 +35,8 @@ fn write_json<T: Serialize>(dir: &Path, name: &str, v: &T) -> Result<(), PolicyE
     let tmp = dir.join(format!(".{name}.tmp"));
     let text = serde_json::to_string_pretty(v).map_err(|e| PolicyError::Checkpoint(format!("{name}: {e}")))?;
     std::fs::write(&tmp, text).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", tmp.display())))?;
-    std::fs::rename(&tmp, dir.join(name)).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.join(name).display())))
+    std::fs::rename(&tmp, dir.join(name))
+        .map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.join(name).display())))
 }
 
 fn read_json<T: for<'de> Deserialize<'de>>(dir: &Path, name: &str) -> Result<T, PolicyError> {
@@ -78,8 +79,12 @@ impl Policy {
         let state: TrainState = read_json(dir, "train_state.json")?;
         let mut p = Policy::fresh(config, vocab, norm, tasks);
         p.state = state;
-        p.vs.load(dir.join("model.safetensors"))
-            .map_err(|e| PolicyError::Checkpoint(format!("{}: the weights do not fit its config.json (a checkpoint of another configuration?): {e}", dir.display())))?;
+        p.vs.load(dir.join("model.safetensors")).map_err(|e| {
+            PolicyError::Checkpoint(format!(
+                "{}: the weights do not fit its config.json (a checkpoint of another configuration?): {e}",
+                dir.display()
+            ))
+        })?;
         Ok(p)
     }
 
@@ -88,7 +93,8 @@ impl Policy {
         std::fs::create_dir_all(dir).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
         let tmp = dir.join(".model.safetensors.tmp.safetensors");
         self.vs.save(&tmp).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", tmp.display())))?;
-        std::fs::rename(&tmp, dir.join("model.safetensors")).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
+        std::fs::rename(&tmp, dir.join("model.safetensors"))
+            .map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
         write_json(dir, "config.json", &self.net.config)?;
         write_json(dir, "vocab.json", &self.net.text.vocab().to_vec())?;
         write_json(dir, "norm.json", &self.norm)?;

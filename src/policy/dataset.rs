@@ -83,13 +83,20 @@ fn episode_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), PolicyError> 
 fn stats(rows: &[[f32; 10]], dims: usize, floor: f32) -> (Vec<f32>, Vec<f32>) {
     let n = rows.len().max(1) as f64;
     let mean: Vec<f64> = (0..dims).map(|k| rows.iter().map(|r| r[k] as f64).sum::<f64>() / n).collect();
-    let std: Vec<f32> = (0..dims).map(|k| ((rows.iter().map(|r| (r[k] as f64 - mean[k]).powi(2)).sum::<f64>() / n).sqrt() as f32).max(floor)).collect();
+    let std: Vec<f32> = (0..dims)
+        .map(|k| ((rows.iter().map(|r| (r[k] as f64 - mean[k]).powi(2)).sum::<f64>() / n).sqrt() as f32).max(floor))
+        .collect();
     (mean.into_iter().map(|m| m as f32).collect(), std)
 }
 
 impl Dataset {
     /// Reads every episode under `dir` that matches `cfg`'s cameras and image size.
-    pub fn load(dir: &Path, cfg: &PolicyConfig, sel: &DataSelection, val_fraction: f64) -> Result<Dataset, PolicyError> {
+    pub fn load(
+        dir: &Path,
+        cfg: &PolicyConfig,
+        sel: &DataSelection,
+        val_fraction: f64,
+    ) -> Result<Dataset, PolicyError> {
         let mut files = Vec::new();
         episode_files(dir, &mut files)?;
         if files.is_empty() {
@@ -103,7 +110,12 @@ impl Dataset {
         }
         // Suite order: the index collect puts in front of a task's folder name.
         let order = |p: &Path| -> usize {
-            p.parent().and_then(|d| d.file_name()).and_then(|n| n.to_str()).and_then(|n| n.split('-').next()).and_then(|k| k.parse().ok()).unwrap_or(usize::MAX)
+            p.parent()
+                .and_then(|d| d.file_name())
+                .and_then(|n| n.to_str())
+                .and_then(|n| n.split('-').next())
+                .and_then(|k| k.parse().ok())
+                .unwrap_or(usize::MAX)
         };
         let mut ranked: Vec<(usize, String)> = metas.iter().map(|m| (order(&m.0), m.1.clone())).collect();
         ranked.sort();
@@ -139,14 +151,25 @@ impl Dataset {
             let mut bytes = Vec::with_capacity(e.steps.len() * cfg.cameras.len() * 4 * (s * s) as usize);
             for st in &e.steps {
                 for cam in &cfg.cameras {
-                    let img = st.images.iter().find(|i| &i.camera == cam).ok_or_else(|| PolicyError::Data(format!("{}: no '{cam}' camera", path.display())))?;
+                    let img = st
+                        .images
+                        .iter()
+                        .find(|i| &i.camera == cam)
+                        .ok_or_else(|| PolicyError::Data(format!("{}: no '{cam}' camera", path.display())))?;
                     if img.width as i64 != s || img.height as i64 != s {
-                        return Err(PolicyError::Data(format!("{}: {}×{} images, the policy takes {s}×{s}", path.display(), img.width, img.height)));
+                        return Err(PolicyError::Data(format!(
+                            "{}: {}×{} images, the policy takes {s}×{s}",
+                            path.display(),
+                            img.width,
+                            img.height
+                        )));
                     }
                     for c in 0..3 {
                         bytes.extend(img.rgb.iter().skip(c).step_by(3));
                     }
-                    bytes.extend(img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8));
+                    bytes.extend(
+                        img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8),
+                    );
                 }
             }
             let t = e.steps.len() as i64;
@@ -163,7 +186,7 @@ impl Dataset {
         let mut seen = vec![0usize; tasks.len()];
         for (i, d) in demos.iter().enumerate() {
             seen[d.task] += 1;
-            if per_task[d.task] >= 4 && seen[d.task] % every == 0 {
+            if per_task[d.task] >= 4 && seen[d.task].is_multiple_of(every) {
                 val.push(i);
             } else {
                 train[d.task].push(i);
@@ -174,7 +197,14 @@ impl Dataset {
         let (pm, ps) = stats(&rows_p, PROPRIO as usize, 0.02);
         let (am, as_) = stats(&rows_a, 9, 0.02);
         let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
-        Ok(Dataset { tasks, demos, train, val, norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_ }, max_steps })
+        Ok(Dataset {
+            tasks,
+            demos,
+            train,
+            val,
+            norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_ },
+            max_steps,
+        })
     }
 
     /// Training samples (steps of training episodes).
@@ -198,12 +228,22 @@ pub struct Batch {
 
 /// Normalised proprioception of a history of tool poses (oldest first).
 pub fn proprio_row(norm: &Norm, history: &[[f32; 10]]) -> Vec<f32> {
-    history.iter().flat_map(|r| (0..PROPRIO as usize).map(move |k| (r[k] - norm.proprio_mean[k]) / norm.proprio_std[k])).collect()
+    history
+        .iter()
+        .flat_map(|r| (0..PROPRIO as usize).map(move |k| (r[k] - norm.proprio_mean[k]) / norm.proprio_std[k]))
+        .collect()
 }
 
 /// Draws a batch: a task uniformly, then an episode and a step of it (`val`: from the
 /// validation episodes). `augment` crops at random and jitters colours.
-pub fn sample_batch(d: &Dataset, cfg: &PolicyConfig, rng: &mut impl Rng, batch: usize, val: bool, augment: bool) -> Option<Batch> {
+pub fn sample_batch(
+    d: &Dataset,
+    cfg: &PolicyConfig,
+    rng: &mut impl Rng,
+    batch: usize,
+    val: bool,
+    augment: bool,
+) -> Option<Batch> {
     let tasks_with: Vec<usize> = (0..d.tasks.len()).filter(|&t| !d.train[t].is_empty()).collect();
     if tasks_with.is_empty() || (val && d.val.is_empty()) {
         return None;
@@ -215,21 +255,27 @@ pub fn sample_batch(d: &Dataset, cfg: &PolicyConfig, rng: &mut impl Rng, batch: 
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
     for _ in 0..batch {
-        let di = if val { d.val[rng.random_range(0..d.val.len())] } else {
+        let di = if val {
+            d.val[rng.random_range(0..d.val.len())]
+        } else {
             let t = tasks_with[rng.random_range(0..tasks_with.len())];
             d.train[t][rng.random_range(0..d.train[t].len())]
         };
         let demo = &d.demos[di];
         let n = demo.tcp.len();
         let t = rng.random_range(0..n);
-        let (ox, oy) = if augment { (rng.random_range(0..=s - c), rng.random_range(0..=s - c)) } else { ((s - c) / 2, (s - c) / 2) };
+        let (ox, oy) = if augment {
+            (rng.random_range(0..=s - c), rng.random_range(0..=s - c))
+        } else {
+            ((s - c) / 2, (s - c) / 2)
+        };
         imgs.push(demo.images.get(t as i64).narrow(1, oy, c).narrow(2, ox, c));
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
         for k in 0..cfg.chunk as usize {
             let a = demo.actions[(t + k).min(n - 1)];
-            for j in 0..9 {
-                target.push((a[j] - d.norm.action_mean[j]) / d.norm.action_std[j]);
+            for (j, v) in a.iter().take(9).enumerate() {
+                target.push((v - d.norm.action_mean[j]) / d.norm.action_std[j]);
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }

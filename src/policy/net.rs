@@ -82,7 +82,11 @@ impl Encoder {
         let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
         let p = f.view([b, k, h * w]).softmax(-1, Kind::Float);
         let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, f.device())).repeat([h]);
-        let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, f.device())).repeat_interleave_self_int(w, None::<i64>, None::<i64>);
+        let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, f.device())).repeat_interleave_self_int(
+            w,
+            None::<i64>,
+            None::<i64>,
+        );
         let ex = (&p * xs.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
         let ey = (&p * ys.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
         Tensor::cat(&[ex, ey], 1)
@@ -105,7 +109,8 @@ pub struct PolicyNet {
 impl PolicyNet {
     /// A fresh network under `root`.
     pub fn new(root: &nn::Path, config: PolicyConfig, vocab: Vec<String>) -> PolicyNet {
-        let encoders = (0..config.cameras.len()).map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints)).collect();
+        let encoders =
+            (0..config.cameras.len()).map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints)).collect();
         let text = WordBag::new(root / "text", vocab, config.text_dim);
         let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
         let h = config.hidden;
@@ -118,7 +123,8 @@ impl PolicyNet {
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
     /// [B, chunk, 10] (9 regressed values, then the gripper's logit).
     pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str]) -> Tensor {
-        let mut feats: Vec<Tensor> = self.encoders.iter().enumerate().map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4))).collect();
+        let mut feats: Vec<Tensor> =
+            self.encoders.iter().enumerate().map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4))).collect();
         feats.push(proprio.shallow_clone());
         feats.push(self.text.encode(tasks));
         let x = Tensor::cat(&feats, 1);

@@ -40,9 +40,17 @@ pub fn observe_u8(world: &World, cameras: &[Camera], depth_max_m: f64) -> Tensor
 
 /// Runs the policy on `task` from the world's current state for at most `max_steps` control
 /// steps; `observer` sees every physics step.
-pub fn rollout(world: &mut World, observer: &mut dyn StepObserver, arm: &ArmModel, policy: &Policy, task: &str, max_steps: usize) -> Result<RolloutResult, PolicyError> {
+pub fn rollout(
+    world: &mut World,
+    observer: &mut dyn StepObserver,
+    arm: &ArmModel,
+    policy: &Policy,
+    task: &str,
+    max_steps: usize,
+) -> Result<RolloutResult, PolicyError> {
     let cfg = &policy.net.config;
-    let cameras: Vec<Camera> = Camera::policy_pair(cfg.image_size as usize).into_iter().filter(|c| cfg.cameras.contains(&c.name)).collect();
+    let cameras: Vec<Camera> =
+        Camera::policy_pair(cfg.image_size as usize).into_iter().filter(|c| cfg.cameras.contains(&c.name)).collect();
     if cameras.len() != cfg.cameras.len() {
         return Err(PolicyError::Checkpoint(format!("the policy's cameras {:?} are not all known here", cfg.cameras)));
     }
@@ -60,7 +68,11 @@ pub fn rollout(world: &mut World, observer: &mut dyn StepObserver, arm: &ArmMode
             }
             let (pose, grip) = pose_from_action(a);
             let from = world.arm_target_q();
-            let solved = if a.iter().all(|v| v.is_finite()) { solve_ik(arm, &pose, &[from, world.arm_q()], &params).ok().filter(|q| q.iter().all(|v| v.is_finite())) } else { None };
+            let solved = if a.iter().all(|v| v.is_finite()) {
+                solve_ik(arm, &pose, &[from, world.arm_q()], &params).ok().filter(|q| q.iter().all(|v| v.is_finite()))
+            } else {
+                None
+            };
             let to = match solved {
                 Some(q) => q,
                 None => {
@@ -71,7 +83,11 @@ pub fn rollout(world: &mut World, observer: &mut dyn StepObserver, arm: &ArmMode
             // The joint velocity limit of the controller: a far target is approached, not jumped to.
             let biggest = (0..6).map(|i| (to[i] - from[i]).abs()).fold(0.0, f64::max);
             let max_step = MAX_JOINT_SPEED / cfg.control_hz;
-            let to: [f64; 6] = if biggest > max_step { std::array::from_fn(|i| from[i] + (to[i] - from[i]) * max_step / biggest) } else { to };
+            let to: [f64; 6] = if biggest > max_step {
+                std::array::from_fn(|i| from[i] + (to[i] - from[i]) * max_step / biggest)
+            } else {
+                to
+            };
             world.set_gripper(if grip > 0.5 { GripperCommand::Close } else { GripperCommand::Open });
             let qd: [f64; 6] = std::array::from_fn(|i| (to[i] - from[i]) * cfg.control_hz);
             for j in 1..=per_step {

@@ -37,7 +37,16 @@ pub struct TrainConfig {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        TrainConfig { epochs: 20, batch: 64, lr: 1e-3, weight_decay: 1e-4, seed: 0, init: None, steps_per_epoch: None, val_fraction: 0.1 }
+        TrainConfig {
+            epochs: 20,
+            batch: 64,
+            lr: 1e-3,
+            weight_decay: 1e-4,
+            seed: 0,
+            init: None,
+            steps_per_epoch: None,
+            val_fraction: 0.1,
+        }
     }
 }
 
@@ -76,7 +85,12 @@ pub struct TrainProgress {
 /// The loss of a prediction [B, chunk, 10] against its target.
 pub fn loss(pred: &Tensor, target: &Tensor) -> Tensor {
     let reg = pred.narrow(2, 0, 9).mse_loss(&target.narrow(2, 0, 9), tch::Reduction::Mean);
-    let grip = pred.narrow(2, 9, 1).binary_cross_entropy_with_logits::<Tensor>(&target.narrow(2, 9, 1), None, None, tch::Reduction::Mean);
+    let grip = pred.narrow(2, 9, 1).binary_cross_entropy_with_logits::<Tensor>(
+        &target.narrow(2, 9, 1),
+        None,
+        None,
+        tch::Reduction::Mean,
+    );
     reg + grip
 }
 
@@ -91,7 +105,9 @@ fn copy_matching(to: &mut Policy, from: &Policy) -> usize {
             if let Some(s) = src.get(name).filter(|s| s.size() == t.size()) {
                 t.copy_(s);
                 n += 1;
-            } else if name.ends_with("words.weight") && let Some(s) = src.get(name) {
+            } else if name.ends_with("words.weight")
+                && let Some(s) = src.get(name)
+            {
                 for (i, w) in to.net.text.vocab().iter().enumerate() {
                     if let Ok(j) = from.net.text.vocab().binary_search(w) {
                         t.get(i as i64).copy_(&s.get(j as i64));
@@ -105,7 +121,13 @@ fn copy_matching(to: &mut Policy, from: &Policy) -> usize {
 }
 
 /// Trains on `data` into the checkpoint directory `out`, resuming a run found there.
-pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path, on_progress: &dyn Fn(&TrainProgress)) -> Result<Policy, PolicyError> {
+pub fn train(
+    data: &Dataset,
+    config: PolicyConfig,
+    cfg: &TrainConfig,
+    out: &Path,
+    on_progress: &dyn Fn(&TrainProgress),
+) -> Result<Policy, PolicyError> {
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&data.tasks);
     let mut policy = Policy::fresh(config.clone(), vocab, data.norm.clone(), data.tasks.clone());
@@ -113,10 +135,18 @@ pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path
     if out.join("train_state.json").exists() {
         let old = Policy::load(out)?;
         if old.tasks != data.tasks || old.net.config != config {
-            return Err(PolicyError::Checkpoint(format!("{}: holds a run on other tasks or another configuration; use another --out", out.display())));
+            return Err(PolicyError::Checkpoint(format!(
+                "{}: holds a run on other tasks or another configuration; use another --out",
+                out.display()
+            )));
         }
         if old.state.epochs != cfg.epochs {
-            return Err(PolicyError::Checkpoint(format!("{}: holds a run of {} epochs, this one asks {}", out.display(), old.state.epochs, cfg.epochs)));
+            return Err(PolicyError::Checkpoint(format!(
+                "{}: holds a run of {} epochs, this one asks {}",
+                out.display(),
+                old.state.epochs,
+                cfg.epochs
+            )));
         }
         tracing::info!("resuming {} after epoch {}", out.display(), old.state.epoch);
         start_epoch = old.state.epoch;
@@ -129,7 +159,10 @@ pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path
     } else if let Some(init) = &cfg.init {
         let from = Policy::load(init)?;
         if from.net.config != config {
-            return Err(PolicyError::Checkpoint(format!("{}: --init has another configuration than this run", init.display())));
+            return Err(PolicyError::Checkpoint(format!(
+                "{}: --init has another configuration than this run",
+                init.display()
+            )));
         }
         let n = copy_matching(&mut policy, &from);
         tracing::info!("initialised {n} tensors from {}", init.display());
@@ -144,7 +177,8 @@ pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path
     let total = per_epoch * cfg.epochs;
     let mut opt = nn::AdamW { wd: cfg.weight_decay, ..Default::default() }.build(&policy.vs, cfg.lr)?;
     for epoch in start_epoch..cfg.epochs {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let mut rng =
+            rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let t0 = Instant::now();
         let mut sum = 0.0;
         for k in 0..per_epoch {
@@ -156,7 +190,14 @@ pub fn train(data: &Dataset, config: PolicyConfig, cfg: &TrainConfig, out: &Path
             opt.backward_step_clip_norm(&l, 1.0);
             sum += l.double_value(&[]);
             if k % 10 == 0 || k + 1 == per_epoch {
-                on_progress(&TrainProgress { epoch: epoch + 1, epochs: cfg.epochs, step: step + 1, steps: total, loss: sum / (k + 1) as f64, val_loss: policy.state.val_loss.last().copied() });
+                on_progress(&TrainProgress {
+                    epoch: epoch + 1,
+                    epochs: cfg.epochs,
+                    step: step + 1,
+                    steps: total,
+                    loss: sum / (k + 1) as f64,
+                    val_loss: policy.state.val_loss.last().copied(),
+                });
             }
         }
         policy.state.samples_per_s = (per_epoch * cfg.batch) as f64 / t0.elapsed().as_secs_f64().max(1e-9);

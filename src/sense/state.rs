@@ -84,7 +84,8 @@ pub fn detect_states(clouds: &[PartCloud]) -> Vec<(ObjectId, ObjectState)> {
             out.push((id, if open { ObjectState::Open } else { ObjectState::Closed }));
         } else if let Some(base) = part(PartKind::Base) {
             let top = base.points.iter().map(|p| p[2] as f64).fold(f64::NEG_INFINITY, f64::max);
-            let arm_top = part(PartKind::Arm).map(|a| a.points.iter().map(|p| p[2] as f64).fold(f64::NEG_INFINITY, f64::max));
+            let arm_top =
+                part(PartKind::Arm).map(|a| a.points.iter().map(|p| p[2] as f64).fold(f64::NEG_INFINITY, f64::max));
             let raised = arm_top.is_some_and(|z| z - top > CATAPULT_RAISED_M);
             out.push((id, if raised { ObjectState::Triggered } else { ObjectState::NotTriggered }));
         }

@@ -120,8 +120,7 @@ pub fn check_layout(spec: &SceneSpec, placed: &[Placement]) -> Result<(), SimErr
         message,
     };
     let t = &spec.table;
-    let prints: Vec<[f64; 4]> =
-        spec.objects.iter().zip(placed).map(|(o, p)| footprint(o.kind, o.size(), p)).collect();
+    let prints: Vec<[f64; 4]> = spec.objects.iter().zip(placed).map(|(o, p)| footprint(o.kind, o.size(), p)).collect();
     for (i, o) in spec.objects.iter().enumerate() {
         let f = prints[i];
         if f[0] < t.x_range[0] || f[1] > t.x_range[1] || f[2] < t.y_range[0] || f[3] > t.y_range[1] {

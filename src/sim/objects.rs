@@ -264,12 +264,23 @@ fn cupboard_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
     let hx = -0.005 - HANDLE_STANDOFF_M;
     colliders.push(cuboid([0.015, 0.07, 0.015], at(hx, handle_y, hz), PartKind::Handle, grey));
     for py in [-0.028, 0.028] {
-        colliders.push(cuboid([HANDLE_STANDOFF_M, 0.012, 0.012], at(hx + 0.5 * HANDLE_STANDOFF_M, handle_y + py, hz), PartKind::Handle, grey));
+        colliders.push(cuboid(
+            [HANDLE_STANDOFF_M, 0.012, 0.012],
+            at(hx + 0.5 * HANDLE_STANDOFF_M, handle_y + py, hz),
+            PartKind::Handle,
+            grey,
+        ));
     }
     let door = BodyGeom { fixed: false, mass: 0.3, pose: at(hinge[0], hinge[1], 0.0), colliders };
     ObjectGeom {
         bodies: vec![housing, door],
-        joints: vec![JointGeom::Revolute { body1: 0, body2: 1, axis: [0.0, 0.0, -1.0], anchor: [hinge[0], hinge[1], 0.0], limits: [0.0, DOOR_MAX_RAD] }],
+        joints: vec![JointGeom::Revolute {
+            body1: 0,
+            body2: 1,
+            axis: [0.0, 0.0, -1.0],
+            anchor: [hinge[0], hinge[1], 0.0],
+            limits: [0.0, DOOR_MAX_RAD],
+        }],
     }
 }
 
@@ -314,12 +325,22 @@ fn drawer_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3]) -> ObjectGeom {
     let hz = 0.25 * sz;
     tray.push(cuboid([0.015, 0.11, 0.015], at(hx, 0.0, hz), PartKind::Handle, grey));
     for py in [-0.045, 0.045] {
-        tray.push(cuboid([HANDLE_STANDOFF_M, 0.012, 0.012], at(hx + 0.5 * HANDLE_STANDOFF_M, py, hz), PartKind::Handle, grey));
+        tray.push(cuboid(
+            [HANDLE_STANDOFF_M, 0.012, 0.012],
+            at(hx + 0.5 * HANDLE_STANDOFF_M, py, hz),
+            PartKind::Handle,
+            grey,
+        ));
     }
     let tray = BodyGeom { fixed: false, mass: 0.4, pose: at(0.5 * w - 0.002 - 0.0, 0.0, 0.0), colliders: tray };
     ObjectGeom {
         bodies: vec![housing, tray],
-        joints: vec![JointGeom::Prismatic { body1: 0, body2: 1, axis: [-1.0, 0.0, 0.0], limits: [0.0, DRAWER_TRAVEL_M] }],
+        joints: vec![JointGeom::Prismatic {
+            body1: 0,
+            body2: 1,
+            axis: [-1.0, 0.0, 0.0],
+            limits: [0.0, DRAWER_TRAVEL_M],
+        }],
     }
 }
 
@@ -363,7 +384,13 @@ fn catapult_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3], _mass: f64) -> ObjectGeo
     ObjectGeom {
         bodies: vec![base, arm, button],
         joints: vec![
-            JointGeom::Revolute { body1: 0, body2: 1, axis: [0.0, 1.0, 0.0], anchor: hinge, limits: [0.0, CATAPULT_ARM_MAX_RAD] },
+            JointGeom::Revolute {
+                body1: 0,
+                body2: 1,
+                axis: [0.0, 1.0, 0.0],
+                anchor: hinge,
+                limits: [0.0, CATAPULT_ARM_MAX_RAD],
+            },
             JointGeom::Prismatic { body1: 0, body2: 2, axis: [0.0, 0.0, -1.0], limits: [0.0, BUTTON_TRAVEL_M] },
         ],
     }
@@ -373,7 +400,9 @@ fn catapult_geom([sx, sy, sz]: [f64; 3], rgb: [f32; 3], _mass: f64) -> ObjectGeo
 /// space a drawer needs to open.
 pub fn local_footprint(kind: ObjectKind, [sx, sy, _]: [f64; 3]) -> ([f64; 2], [f64; 2]) {
     match kind {
-        ObjectKind::Drawer => ([-0.5 * sx - DRAWER_TRAVEL_M - HANDLE_STANDOFF_M - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
+        ObjectKind::Drawer => {
+            ([-0.5 * sx - DRAWER_TRAVEL_M - HANDLE_STANDOFF_M - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy])
+        }
         // The door sweeps a quarter circle in front of the cabinet.
         ObjectKind::Cupboard => ([-0.5 * sx - sy - 0.01, -0.5 * sy], [0.5 * sx, 0.5 * sy]),
         _ => ([-0.5 * sx, -0.5 * sy], [0.5 * sx, 0.5 * sy]),

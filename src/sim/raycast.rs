@@ -84,7 +84,10 @@ pub trait RayScene {
 /// profiling showed to be half the render time).
 enum PrimShape {
     /// Along local y, as rapier's cylinders are.
-    Cylinder { half_height: f32, radius: f32 },
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
     Other(SharedShape),
 }
 
@@ -92,7 +95,9 @@ impl PrimShape {
     /// The first hit of a local-frame ray within `max_t`: (t, local normal).
     fn cast(&self, ray: &PRay, max_t: f32) -> Option<(f32, Vector)> {
         match self {
-            PrimShape::Other(s) => s.cast_local_ray_and_get_normal(ray, max_t, true).map(|h| (h.time_of_impact, h.normal)),
+            PrimShape::Other(s) => {
+                s.cast_local_ray_and_get_normal(ray, max_t, true).map(|h| (h.time_of_impact, h.normal))
+            }
             PrimShape::Cylinder { half_height: h, radius: r } => cast_cylinder(ray, *h, *r, max_t),
         }
     }
@@ -192,7 +197,12 @@ impl SceneSnapshot {
             v1 = v1.max(v);
         }
         let clamp = |x: f64, hi: usize| x.clamp(0.0, hi as f64) as usize;
-        (clamp(u0.floor(), cam.width), clamp(u1.ceil() + 1.0, cam.width), clamp(v0.floor(), cam.height), clamp(v1.ceil() + 1.0, cam.height))
+        (
+            clamp(u0.floor(), cam.width),
+            clamp(u1.ceil() + 1.0, cam.width),
+            clamp(v0.floor(), cam.height),
+            clamp(v1.ceil() + 1.0, cam.height),
+        )
     }
 }
 
@@ -233,7 +243,11 @@ impl RayScene for SceneSnapshot {
             };
             let du = to_local(nalgebra::Vector3::new(1.0 / cam.fx, 0.0, 0.0));
             let dv = to_local(nalgebra::Vector3::new(0.0, 1.0 / cam.fy, 0.0));
-            let d00 = to_local(nalgebra::Vector3::new((u0 as f64 + 0.5 - cam.cx) / cam.fx, (v0 as f64 + 0.5 - cam.cy) / cam.fy, 1.0));
+            let d00 = to_local(nalgebra::Vector3::new(
+                (u0 as f64 + 0.5 - cam.cx) / cam.fx,
+                (v0 as f64 + 0.5 - cam.cy) / cam.fy,
+                1.0,
+            ));
             for v in v0..v1 {
                 let row = d00 + dv * (v - v0) as f32;
                 for u in u0..u1 {
@@ -279,7 +293,11 @@ mod tests {
             if o.x * o.x + o.z * o.z <= r * r && o.y.abs() <= h {
                 continue;
             }
-            let target = Vector::new(rng.random_range(-0.05..0.05), rng.random_range(-0.09..0.09), rng.random_range(-0.05..0.05));
+            let target = Vector::new(
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.09..0.09),
+                rng.random_range(-0.05..0.05),
+            );
             let ray = PRay::new(o, target - o);
             let end = match cast_cylinder(&ray, h, r, 10.0) {
                 Some((t, n)) => {

@@ -12,14 +12,8 @@ use crate::math::Pose;
 /// The built-in arm: a UR5e-like arm with a parallel-jaw gripper (assets/ur5e_gripper.urdf).
 pub const BUILTIN_URDF: &str = include_str!("../../assets/ur5e_gripper.urdf");
 /// The six arm joints, base to wrist.
-pub const ARM_JOINTS: [&str; 6] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-];
+pub const ARM_JOINTS: [&str; 6] =
+    ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"];
 /// The two finger joints (each 0 = closed to [`FINGER_OPEN_M`] = open).
 pub const FINGER_JOINTS: [&str; 2] = ["left_finger_joint", "right_finger_joint"];
 /// The link that carries the gripper; the tool centre point is fixed in it.
@@ -30,7 +24,7 @@ pub const TCP_OFFSET_M: f64 = 0.10;
 pub const FINGER_OPEN_M: f64 = 0.0425;
 /// The home configuration: gripper pointing down, 0.42 m above the table at x = 0.22, clear of
 /// the top camera's view of the workspace.
-pub const HOME: [f64; 6] = [0.0, -2.2, 1.9, -1.2708, -1.570_796_326_794_896_6, 0.0];
+pub const HOME: [f64; 6] = [0.0, -2.2, 1.9, -1.2708, -std::f64::consts::FRAC_PI_2, 0.0];
 
 /// Joint-space gains of the arm motors (acceleration-based: 1/s² and 1/s).
 const ARM_STIFFNESS: f32 = 6000.0;
@@ -98,11 +92,7 @@ pub(crate) fn insert_arm(
     );
     let missing = |name: &str| SimError::Urdf { what: what.into(), message: format!("no joint named `{name}`") };
     let find = |name: &str| -> Result<MultibodyJointHandle, SimError> {
-        joint_names
-            .iter()
-            .position(|n| n == name)
-            .and_then(|i| handles.joints[i].joint)
-            .ok_or_else(|| missing(name))
+        joint_names.iter().position(|n| n == name).and_then(|i| handles.joints[i].joint).ok_or_else(|| missing(name))
     };
     let mut joints = [MultibodyJointHandle::invalid(); 6];
     for (slot, name) in joints.iter_mut().zip(ARM_JOINTS) {
@@ -135,7 +125,16 @@ pub(crate) fn insert_arm(
     if let (Some(l), Some(r)) = (ids[0], ids[1])
         && let Some((mb, _)) = world.multibody_joints.get_mut(fingers[0])
     {
-        mb.add_dof_coupling(MultibodyDofCoupling { link1: l, dof1: 0, axis1: 0, link2: r, dof2: 0, axis2: 0, coeff: 1.0, offset: 0.0 });
+        mb.add_dof_coupling(MultibodyDofCoupling {
+            link1: l,
+            dof1: 0,
+            axis1: 0,
+            link2: r,
+            dof2: 0,
+            axis2: 0,
+            coeff: 1.0,
+            offset: 0.0,
+        });
     }
     let arm = ArmHandles { joints, fingers, gripper };
     set_configuration(world, &arm, home, FINGER_OPEN_M);

@@ -134,7 +134,10 @@ impl ObjectKind {
 
     /// Whether the object is fixed to the table (it never moves).
     pub fn is_fixed(self) -> bool {
-        matches!(self, ObjectKind::Sticker | ObjectKind::Line | ObjectKind::Drawer | ObjectKind::Catapult | ObjectKind::Cupboard)
+        matches!(
+            self,
+            ObjectKind::Sticker | ObjectKind::Line | ObjectKind::Drawer | ObjectKind::Catapult | ObjectKind::Cupboard
+        )
     }
 
     /// Whether other objects rest *inside* it rather than on its top.
@@ -317,8 +320,7 @@ impl SceneSpec {
 
     /// Reads and checks a scene file; every error names the file and the field.
     pub fn from_file(path: &Path) -> Result<SceneSpec, SimError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SimError::Io { path: path.to_path_buf(), source: e })?;
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Io { path: path.to_path_buf(), source: e })?;
         let mut spec = SceneSpec::from_json(&text).map_err(|e| e.in_file(path))?;
         if let Some(urdf) = &spec.robot.urdf
             && urdf.is_relative()
@@ -354,7 +356,10 @@ impl SceneSpec {
         for (i, o) in self.objects.iter().enumerate() {
             let f = |name: &str| format!("objects[{i}].{name}");
             if o.position.len() != 2 && o.position.len() != 3 {
-                return Err(err(f("position"), format!("expected [x, y] or [x, y, z], got {} numbers", o.position.len())));
+                return Err(err(
+                    f("position"),
+                    format!("expected [x, y] or [x, y, z], got {} numbers", o.position.len()),
+                ));
             }
             if o.position.iter().any(|v| !v.is_finite()) {
                 return Err(err(f("position"), "numbers must be finite".into()));
@@ -362,7 +367,7 @@ impl SceneSpec {
             if o.size().iter().any(|&s| !(s > 0.0 && s < 1.0)) {
                 return Err(err(f("size"), format!("each side must be in (0, 1) m, got {:?}", o.size())));
             }
-            if !(o.mass() > 0.0) {
+            if o.mass().is_nan() || o.mass() <= 0.0 {
                 return Err(err(f("mass"), format!("must be positive, got {}", o.mass())));
             }
             if let Some(s) = &o.state {
@@ -370,10 +375,16 @@ impl SceneSpec {
                     return Err(err(f("state.opening"), format!("must be in [0, 1], got {}", s.opening)));
                 }
                 if s.opening > 0.0 && !matches!(o.kind, ObjectKind::Drawer | ObjectKind::Cupboard) {
-                    return Err(err(f("state.opening"), format!("only a drawer or a cupboard opens, this is a {}", o.kind.noun())));
+                    return Err(err(
+                        f("state.opening"),
+                        format!("only a drawer or a cupboard opens, this is a {}", o.kind.noun()),
+                    ));
                 }
                 if s.triggered && o.kind != ObjectKind::Catapult {
-                    return Err(err(f("state.triggered"), format!("only a catapult triggers, this is a {}", o.kind.noun())));
+                    return Err(err(
+                        f("state.triggered"),
+                        format!("only a catapult triggers, this is a {}", o.kind.noun()),
+                    ));
                 }
             }
             if let Some(on) = &o.on {

@@ -113,7 +113,16 @@ impl World {
                 }
                 _ => (None, None),
             };
-            out.push(ObjectTruth { id: e.id, name: e.name.clone(), kind: e.kind, pose, aabb, opening_m, door_angle_rad, arm_angle_rad });
+            out.push(ObjectTruth {
+                id: e.id,
+                name: e.name.clone(),
+                kind: e.kind,
+                pose,
+                aabb,
+                opening_m,
+                door_angle_rad,
+                arm_angle_rad,
+            });
         }
         GroundTruth { objects: out, nodes, tcp: self.tcp_pose(), gripper_width_m: self.gripper_width() }
     }

@@ -151,7 +151,8 @@ impl World {
             SegmentLabel { id: ROBOT_SEGMENT, class: SegmentClass::Robot, node: String::new(), rgb: ROBOT_RGB },
         ];
         let t = &spec.table;
-        let (hx, hy, hz) = (0.5 * (t.x_range[1] - t.x_range[0]), 0.5 * (t.y_range[1] - t.y_range[0]), 0.5 * t.thickness);
+        let (hx, hy, hz) =
+            (0.5 * (t.x_range[1] - t.x_range[0]), 0.5 * (t.y_range[1] - t.y_range[0]), 0.5 * t.thickness);
         let table = physics.insert_body(RigidBodyBuilder::fixed().translation(vec([
             0.5 * (t.x_range[0] + t.x_range[1]),
             0.5 * (t.y_range[0] + t.y_range[1]),
@@ -207,7 +208,8 @@ impl World {
             if o.kind == ObjectKind::Catapult {
                 let button_rest_z = object_pose.transform_point(&geom.bodies[2].pose.translation.vector.into()).z;
                 let triggered = o.state.as_ref().map(|s| s.triggered).unwrap_or(false);
-                let mut latch = CatapultLatch { object: i, arm_joint: joints[0], button: bodies[2], button_rest_z, latched: true };
+                let mut latch =
+                    CatapultLatch { object: i, arm_joint: joints[0], button: bodies[2], button_rest_z, latched: true };
                 if triggered {
                     release(&mut physics, &mut latch);
                     // Start at the stop rather than swinging at reset.
@@ -257,7 +259,8 @@ impl World {
             if !latch.latched {
                 continue;
             }
-            let z = self.physics.bodies.get(latch.button).map(|b| b.translation().z as f64).unwrap_or(latch.button_rest_z);
+            let z =
+                self.physics.bodies.get(latch.button).map(|b| b.translation().z as f64).unwrap_or(latch.button_rest_z);
             if latch.button_rest_z - z > BUTTON_TRIGGER_M {
                 release(&mut self.physics, latch);
                 tracing::debug!(object = latch.object, "catapult released");
@@ -359,7 +362,8 @@ impl World {
             if rb.is_fixed() {
                 continue;
             }
-            *rb.activation_mut() = if allowed { RigidBodyActivation::active() } else { RigidBodyActivation::cannot_sleep() };
+            *rb.activation_mut() =
+                if allowed { RigidBodyActivation::active() } else { RigidBodyActivation::cannot_sleep() };
             rb.wake_up(true);
         }
     }
@@ -369,14 +373,19 @@ impl World {
     pub fn contact_report(&self) -> Vec<String> {
         let name = |h: ColliderHandle| {
             let id = self.physics.colliders.get(h).map(|c| c.user_data as u16).unwrap_or(0);
-            self.segments.iter().find(|s| s.id.0 == id).map(|s| format!("{}#{id}({:?})", s.node, s.class)).unwrap_or_default()
+            self.segments
+                .iter()
+                .find(|s| s.id.0 == id)
+                .map(|s| format!("{}#{id}({:?})", s.node, s.class))
+                .unwrap_or_default()
         };
         self.physics
             .narrow_phase
             .contact_pairs()
             .filter(|p| p.has_any_active_contact())
             .map(|p| {
-                let n: Vec<String> = p.manifolds().iter().flat_map(|m| m.points.iter().map(|q| format!("{:.4}", q.dist))).collect();
+                let n: Vec<String> =
+                    p.manifolds().iter().flat_map(|m| m.points.iter().map(|q| format!("{:.4}", q.dist))).collect();
                 format!("{} <-> {}: {n:?}", name(p.collider1), name(p.collider2))
             })
             .collect()
@@ -399,9 +408,17 @@ impl World {
         for (_, b) in self.physics.bodies.iter() {
             let p = b.position();
             let v = b.vels();
-            for f in [p.translation.x, p.translation.y, p.translation.z, p.rotation.x, p.rotation.y, p.rotation.z, p.rotation.w]
-                .into_iter()
-                .chain([v.linvel.x, v.linvel.y, v.linvel.z, v.angvel.x, v.angvel.y, v.angvel.z])
+            for f in [
+                p.translation.x,
+                p.translation.y,
+                p.translation.z,
+                p.rotation.x,
+                p.rotation.y,
+                p.rotation.z,
+                p.rotation.w,
+            ]
+            .into_iter()
+            .chain([v.linvel.x, v.linvel.y, v.linvel.z, v.angvel.x, v.angvel.y, v.angvel.z])
             {
                 out.extend_from_slice(&f.to_bits().to_le_bytes());
             }

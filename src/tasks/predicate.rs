@@ -135,7 +135,8 @@ impl Predicate {
             let o = get(t, object)?;
             let ok = matches!(
                 (o.kind, is.as_str()),
-                (ObjectKind::Drawer | ObjectKind::Cupboard, "open" | "closed") | (ObjectKind::Catapult, "triggered" | "not triggered")
+                (ObjectKind::Drawer | ObjectKind::Cupboard, "open" | "closed")
+                    | (ObjectKind::Catapult, "triggered" | "not triggered")
             );
             if !ok {
                 return Err(TaskError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() });
@@ -154,12 +155,21 @@ impl Predicate {
         Ok(match self {
             Predicate::Inside { object, container } => {
                 let (o, c) = (centre(get(after, object)?), &get(after, container)?.aabb);
-                o[0] > c.min[0] && o[0] < c.max[0] && o[1] > c.min[1] && o[1] < c.max[1] && o[2] < c.max[2] && o[2] > c.min[2]
+                o[0] > c.min[0]
+                    && o[0] < c.max[0]
+                    && o[1] > c.min[1]
+                    && o[1] < c.max[1]
+                    && o[2] < c.max[2]
+                    && o[2] > c.min[2]
             }
             Predicate::OnTop { object, support } => {
                 let (o, s) = (get(after, object)?, &get(after, support)?.aabb);
                 let c = centre(o);
-                c[0] > s.min[0] && c[0] < s.max[0] && c[1] > s.min[1] && c[1] < s.max[1] && (o.aabb.min[2] - s.max[2]).abs() < 0.02
+                c[0] > s.min[0]
+                    && c[0] < s.max[0]
+                    && c[1] > s.min[1]
+                    && c[1] < s.max[1]
+                    && (o.aabb.min[2] - s.max[2]).abs() < 0.02
             }
             Predicate::Side { object, side, of } => {
                 let (o, r) = (centre(get(after, object)?), &get(after, of)?.aabb);
@@ -202,14 +212,23 @@ impl Predicate {
                     ("closed", _, _) if o.door_angle_rad.is_some() => o.door_angle_rad.unwrap_or(1.0) < DOOR_CLOSED_RAD,
                     ("triggered", _, Some(a)) => a > 1.0,
                     ("not triggered", _, Some(a)) => a < 0.2,
-                    _ => return Err(TaskError::WrongState { object: object.clone(), kind: o.kind.noun(), state: is.clone() }),
+                    _ => {
+                        return Err(TaskError::WrongState {
+                            object: object.clone(),
+                            kind: o.kind.noun(),
+                            state: is.clone(),
+                        });
+                    }
                 }
             }
             Predicate::Launched { object, catapult } => {
                 let (o, c) = (get(after, object)?, get(after, catapult)?);
                 let triggered = c.arm_angle_rad.unwrap_or(0.0) > 1.0;
                 let (p, b) = (centre(o), &c.aabb);
-                let outside = p[0] < b.min[0] - 0.02 || p[0] > b.max[0] + 0.02 || p[1] < b.min[1] - 0.02 || p[1] > b.max[1] + 0.02;
+                let outside = p[0] < b.min[0] - 0.02
+                    || p[0] > b.max[0] + 0.02
+                    || p[1] < b.min[1] - 0.02
+                    || p[1] > b.max[1] + 0.02;
                 triggered && outside && o.aabb.min[2] < 0.01
             }
             Predicate::Near { object, to, within_m } => {

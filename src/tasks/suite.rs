@@ -66,12 +66,23 @@ impl Suite {
         let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
         let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(format!("not JSON: {e}")))?;
         if value.get("graph_text").is_some() {
-            let p: ProposedTasks = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
+            let p: ProposedTasks = serde_path_to_error::deserialize(&value)
+                .map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
             let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "tasks".into());
-            let tasks = p.tasks.into_iter().map(|task| SuiteTask { task, scene: SceneRef::Inline(Box::new(p.scene.clone())), success: None, paper: Default::default() }).collect();
+            let tasks = p
+                .tasks
+                .into_iter()
+                .map(|task| SuiteTask {
+                    task,
+                    scene: SceneRef::Inline(Box::new(p.scene.clone())),
+                    success: None,
+                    paper: Default::default(),
+                })
+                .collect();
             return Ok(Suite { name, tasks });
         }
-        let mut suite: Suite = serde_path_to_error::deserialize(&value).map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
+        let mut suite: Suite = serde_path_to_error::deserialize(&value)
+            .map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
         if suite.tasks.is_empty() {
             return Err(err("field `tasks`: the suite has no task".into()));
         }
@@ -83,7 +94,9 @@ impl Suite {
                 t.scene = SceneRef::Inline(Box::new(spec));
             }
             if let (Some(pred), SceneRef::Inline(spec)) = (&t.success, &t.scene) {
-                let truth = crate::sim::World::load(spec, 0).map_err(|e| err(format!("field `tasks[{i}].scene`: {e}")))?.ground_truth();
+                let truth = crate::sim::World::load(spec, 0)
+                    .map_err(|e| err(format!("field `tasks[{i}].scene`: {e}")))?
+                    .ground_truth();
                 pred.check_names(&truth).map_err(|e| err(format!("field `tasks[{i}].success`: {e}")))?;
             }
         }

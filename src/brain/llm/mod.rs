@@ -65,7 +65,13 @@ pub struct ChatRequest {
 impl ChatRequest {
     /// A one-message request.
     pub fn user(stage: Stage, model: &str, prompt: String, temperature: f64, max_tokens: Option<u32>) -> ChatRequest {
-        ChatRequest { stage, model: model.to_string(), messages: vec![Message { role: "user".into(), content: prompt }], temperature, max_tokens }
+        ChatRequest {
+            stage,
+            model: model.to_string(),
+            messages: vec![Message { role: "user".into(), content: prompt }],
+            temperature,
+            max_tokens,
+        }
     }
 
     /// A stable 64-bit FNV-1a hash of the model and the messages, as 16 hex digits.
@@ -98,7 +104,9 @@ impl ChatRequest {
 #[non_exhaustive]
 pub enum LlmError {
     /// The server refused the key (401 or 403).
-    #[error("{stage}: the server at {url} refused the API key (HTTP {status}); check BBSEA_LLM_API_KEY / OPENAI_API_KEY")]
+    #[error(
+        "{stage}: the server at {url} refused the API key (HTTP {status}); check BBSEA_LLM_API_KEY / OPENAI_API_KEY"
+    )]
     Unauthorized {
         /// The stage.
         stage: Stage,

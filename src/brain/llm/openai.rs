@@ -112,8 +112,12 @@ impl OpenAiClient {
         if !(base.starts_with("http://") || base.starts_with("https://")) {
             return Err(LlmError::Client(format!("the LLM URL must start with http:// or https://, got `{base}`")));
         }
-        let url = if base.ends_with("/v1") { format!("{base}/chat/completions") } else { format!("{base}/v1/chat/completions") };
-        if !(cfg.timeout_s > 0.0) || cfg.max_concurrent == 0 {
+        let url = if base.ends_with("/v1") {
+            format!("{base}/chat/completions")
+        } else {
+            format!("{base}/v1/chat/completions")
+        };
+        if cfg.timeout_s.is_nan() || cfg.timeout_s <= 0.0 || cfg.max_concurrent == 0 {
             return Err(LlmError::Client("timeout and concurrency must be positive".into()));
         }
         let http = reqwest::Client::builder()
@@ -133,14 +137,20 @@ impl OpenAiClient {
     /// Sends one request, retrying as configured, and returns the answer's text.
     pub async fn chat(&self, req: &ChatRequest) -> Result<String, LlmError> {
         let _slot = self.slots.acquire().await.map_err(|e| LlmError::Client(e.to_string()))?;
-        let body = Body { model: &req.model, messages: &req.messages, temperature: req.temperature, max_tokens: req.max_tokens };
+        let body = Body {
+            model: &req.model,
+            messages: &req.messages,
+            temperature: req.temperature,
+            max_tokens: req.max_tokens,
+        };
         let body = serde_json::to_vec(&body).map_err(|e| LlmError::Client(e.to_string()))?;
         let stage = req.stage;
         let url = self.url.clone();
         let attempts = self.cfg.max_retries + 1;
         let mut last = String::new();
         for attempt in 0..attempts {
-            let mut rb = self.http.post(&self.url).header(reqwest::header::CONTENT_TYPE, "application/json").body(body.clone());
+            let mut rb =
+                self.http.post(&self.url).header(reqwest::header::CONTENT_TYPE, "application/json").body(body.clone());
             if let Some(k) = &self.cfg.api_key {
                 rb = rb.bearer_auth(&k.0);
             }
@@ -163,7 +173,14 @@ impl OpenAiClient {
                         }
                     };
                     match status {
-                        200..=299 => return parse_completion(&text).map_err(|reason| LlmError::BadBody { stage, url, reason, body: snippet(&text) }),
+                        200..=299 => {
+                            return parse_completion(&text).map_err(|reason| LlmError::BadBody {
+                                stage,
+                                url,
+                                reason,
+                                body: snippet(&text),
+                            });
+                        }
                         401 | 403 => return Err(LlmError::Unauthorized { stage, url, status }),
                         429 | 500..=599 => {
                             last = format!("HTTP {status}: {}", snippet(&text));

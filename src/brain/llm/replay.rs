@@ -35,9 +35,13 @@ impl Cassette {
     /// Opens (and for recording, creates) a cassette directory.
     pub fn open(dir: &Path, create: bool) -> Result<Cassette, LlmError> {
         if create {
-            std::fs::create_dir_all(dir).map_err(|e| LlmError::Cassette { path: dir.to_path_buf(), message: e.to_string() })?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| LlmError::Cassette { path: dir.to_path_buf(), message: e.to_string() })?;
         } else if !dir.is_dir() {
-            return Err(LlmError::Cassette { path: dir.to_path_buf(), message: "no such directory (record one with --llm record)".into() });
+            return Err(LlmError::Cassette {
+                path: dir.to_path_buf(),
+                message: "no such directory (record one with --llm record)".into(),
+            });
         }
         Ok(Cassette { dir: dir.to_path_buf() })
     }
@@ -59,7 +63,8 @@ impl Cassette {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
             Err(e) => return Err(LlmError::Cassette { path, message: e.to_string() }),
         };
-        let ex: Exchange = serde_json::from_str(&text).map_err(|e| LlmError::Cassette { path: path.clone(), message: e.to_string() })?;
+        let ex: Exchange = serde_json::from_str(&text)
+            .map_err(|e| LlmError::Cassette { path: path.clone(), message: e.to_string() })?;
         Ok(Some(ex.response))
     }
 
@@ -74,9 +79,12 @@ impl Cassette {
             messages: req.messages.clone(),
             response: response.to_string(),
         };
-        let text = serde_json::to_string_pretty(&ex).map_err(|e| LlmError::Cassette { path: path.clone(), message: e.to_string() })?;
+        let text = serde_json::to_string_pretty(&ex)
+            .map_err(|e| LlmError::Cassette { path: path.clone(), message: e.to_string() })?;
         let tmp = path.with_extension("json.partial");
-        std::fs::write(&tmp, text + "\n").and_then(|_| std::fs::rename(&tmp, &path)).map_err(|e| LlmError::Cassette { path, message: e.to_string() })
+        std::fs::write(&tmp, text + "\n")
+            .and_then(|_| std::fs::rename(&tmp, &path))
+            .map_err(|e| LlmError::Cassette { path, message: e.to_string() })
     }
 
     /// The error for a request with no recording, after writing its prompt where a user can read it.
@@ -84,7 +92,10 @@ impl Cassette {
         let misses = self.dir.join("misses");
         let prompt = misses.join(format!("{}-{}.txt", req.stage.name(), req.key()));
         if let Err(e) = std::fs::create_dir_all(&misses).and_then(|_| std::fs::write(&prompt, req.prompt())) {
-            return LlmError::Cassette { path: prompt, message: format!("replay miss, and writing the prompt failed: {e}") };
+            return LlmError::Cassette {
+                path: prompt,
+                message: format!("replay miss, and writing the prompt failed: {e}"),
+            };
         }
         LlmError::CassetteMiss { stage: req.stage, key: req.key(), cassette: self.dir.clone(), prompt }
     }

@@ -100,7 +100,11 @@ pub enum Intent {
 }
 
 fn clean(task: &str) -> String {
-    let t: String = task.to_ascii_lowercase().chars().map(|c| if c.is_alphanumeric() || c == ' ' || c == '-' { c } else { ' ' }).collect();
+    let t: String = task
+        .to_ascii_lowercase()
+        .chars()
+        .map(|c| if c.is_alphanumeric() || c == ' ' || c == '-' { c } else { ' ' })
+        .collect();
     t.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
@@ -148,8 +152,10 @@ pub fn parse_intent(task: &str, g: &TextGraph) -> Option<Intent> {
     if t.starts_with("press the catapult button") {
         return Some(Intent::PressButton);
     }
-    if let Some(r) = t.strip_prefix("open the drawer and place ").or_else(|| t.strip_prefix("open the drawer and put ")) {
-        let obj = r.strip_suffix(" inside it").or_else(|| r.strip_suffix(" in it")).or_else(|| r.strip_suffix(" into it"))?;
+    if let Some(r) = t.strip_prefix("open the drawer and place ").or_else(|| t.strip_prefix("open the drawer and put "))
+    {
+        let obj =
+            r.strip_suffix(" inside it").or_else(|| r.strip_suffix(" in it")).or_else(|| r.strip_suffix(" into it"))?;
         return Some(Intent::OpenAndPlace(name(obj)?));
     }
     if let Some(r) = t.strip_prefix("pick up ") {
@@ -184,8 +190,28 @@ pub fn parse_intent(task: &str, g: &TextGraph) -> Option<Intent> {
     }
     for verb in ["move ", "place ", "put ", "stack "] {
         let Some(r) = t.strip_prefix(verb) else { continue };
-        if let Some((obj, to)) = split2(r, &[" to the left side of ", " to the right side of ", " to the left of ", " to the right of ", " to the front of ", " to the rear of ", " to the back of ", " behind "]) {
-            let d = if r.contains("left") { Dir::Left } else if r.contains("right") { Dir::Right } else if r.contains("front") { Dir::Front } else { Dir::Rear };
+        if let Some((obj, to)) = split2(
+            r,
+            &[
+                " to the left side of ",
+                " to the right side of ",
+                " to the left of ",
+                " to the right of ",
+                " to the front of ",
+                " to the rear of ",
+                " to the back of ",
+                " behind ",
+            ],
+        ) {
+            let d = if r.contains("left") {
+                Dir::Left
+            } else if r.contains("right") {
+                Dir::Right
+            } else if r.contains("front") {
+                Dir::Front
+            } else {
+                Dir::Rear
+            };
             let reference = to.strip_prefix("the ").unwrap_or(to);
             if matches!(reference, "table" | "robot") {
                 return Some(Intent::TableSide(name(obj)?, d));
@@ -251,7 +277,8 @@ pub fn propose(g: &TextGraph) -> Vec<String> {
         } else if drawer.is_some() {
             add(format!("open the drawer and place {pp} inside it"));
         }
-        for s in g.nodes.iter().filter(|s| matches!(s.kind, Kind::Plate | Kind::Flat | Kind::Block) && s.base != p.base) {
+        for s in g.nodes.iter().filter(|s| matches!(s.kind, Kind::Plate | Kind::Flat | Kind::Block) && s.base != p.base)
+        {
             add(format!("move {pp} onto the {}", s.base));
         }
         // A side the object is not on already (both when the graph has no positions).

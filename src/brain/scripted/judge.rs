@@ -37,22 +37,44 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
             let Some((a, b)) = pair(x) else { return unsure(format!("the {x} is not in both graphs")) };
             let (Some(ra), Some(rb)) = (a.range, b.range) else { return unsure("the graphs have no ranges".into()) };
             let lift = rb[2][0] - ra[2][0];
-            j(format!("The {x} is held above where it was: its z_range starts at least 0.05 higher."), format!("Its lowest z went from {:.2} to {:.2}.", ra[2][0], rb[2][0]), lift >= 0.05)
+            j(
+                format!("The {x} is held above where it was: its z_range starts at least 0.05 higher."),
+                format!("Its lowest z went from {:.2} to {:.2}.", ra[2][0], rb[2][0]),
+                lift >= 0.05,
+            )
         }
         Intent::Into(x, c) => {
             let ok = last.has(x, "inside", c);
-            j(format!("The {x} is inside the {c}."), format!("The last scene graph {} the edge {x} -> inside -> {c}.", if ok { "has" } else { "lacks" }), ok)
+            j(
+                format!("The {x} is inside the {c}."),
+                format!("The last scene graph {} the edge {x} -> inside -> {c}.", if ok { "has" } else { "lacks" }),
+                ok,
+            )
         }
         Intent::Onto(x, c) => {
             let ok = last.has(x, "on top of", c) || last.has(x, "inside", c);
-            j(format!("The {x} is on top of the {c}."), format!("The last scene graph {} the edge {x} -> on top of -> {c}.", if ok { "has" } else { "lacks" }), ok)
+            j(
+                format!("The {x} is on top of the {c}."),
+                format!("The last scene graph {} the edge {x} -> on top of -> {c}.", if ok { "has" } else { "lacks" }),
+                ok,
+            )
         }
         Intent::GatherInto(a, b, c) => {
             let ok = last.has(a, "inside", c) && last.has(b, "inside", c);
-            j(format!("Both the {a} and the {b} are inside the {c}."), format!("In the last graph: {a} inside: {}, {b} inside: {}.", last.has(a, "inside", c), last.has(b, "inside", c)), ok)
+            j(
+                format!("Both the {a} and the {b} are inside the {c}."),
+                format!(
+                    "In the last graph: {a} inside: {}, {b} inside: {}.",
+                    last.has(a, "inside", c),
+                    last.has(b, "inside", c)
+                ),
+                ok,
+            )
         }
         Intent::SideOf(x, d, r) => {
-            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else { return unsure("an object is missing".into()) };
+            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else {
+                return unsure("an object is missing".into());
+            };
             let (Some(or), Some(rr)) = (o.range, rf.range) else { return unsure("the graphs have no ranges".into()) };
             let ok = match d {
                 Dir::Left => or[1][1] < rr[1][0],
@@ -64,7 +86,11 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
                 Dir::Left | Dir::Right => or[0][1] > rr[0][0] - 0.1 && or[0][0] < rr[0][1] + 0.1,
                 Dir::Front | Dir::Rear => or[1][1] > rr[1][0] - 0.1 && or[1][0] < rr[1][1] + 0.1,
             };
-            j(format!("The {x}'s range lies wholly on the {d:?} side of the {r}'s range, and near it."), format!("Ranges of the {x}: {or:?}; of the {r}: {rr:?}."), ok && aligned)
+            j(
+                format!("The {x}'s range lies wholly on the {d:?} side of the {r}'s range, and near it."),
+                format!("Ranges of the {x}: {or:?}; of the {r}: {rr:?}."),
+                ok && aligned,
+            )
         }
         Intent::TableSide(x, d) => {
             let Some(p) = last.node(x).and_then(|n| n.pos) else { return unsure("no position".into()) };
@@ -90,35 +116,65 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
             )
         }
         Intent::PushToward(x, y) | Intent::MoveToward(x, y) => {
-            let (Some((a, b)), Some(t0), Some(t1)) = (pair(x), first.node(y), last.node(y)) else { return unsure("an object is missing".into()) };
-            let (Some(pa), Some(pb), Some(qa), Some(qb)) = (xy(a), xy(b), xy(t0), xy(t1)) else { return unsure("no positions".into()) };
+            let (Some((a, b)), Some(t0), Some(t1)) = (pair(x), first.node(y), last.node(y)) else {
+                return unsure("an object is missing".into());
+            };
+            let (Some(pa), Some(pb), Some(qa), Some(qb)) = (xy(a), xy(b), xy(t0), xy(t1)) else {
+                return unsure("no positions".into());
+            };
             let d0 = (pa[0] - qa[0]).hypot(pa[1] - qa[1]);
             let d1 = (pb[0] - qb[0]).hypot(pb[1] - qb[1]);
-            j(format!("The {x} is at least {MOVED_M} m closer to the {y}."), format!("Their distance went from {d0:.3} to {d1:.3} m."), d0 - d1 >= MOVED_M * 0.75)
+            j(
+                format!("The {x} is at least {MOVED_M} m closer to the {y}."),
+                format!("Their distance went from {d0:.3} to {d1:.3} m."),
+                d0 - d1 >= MOVED_M * 0.75,
+            )
         }
         Intent::OpenDrawer | Intent::CloseThenOpen | Intent::OpenAndPlace(_) => {
             let open = state(last, Kind::Drawer).as_deref() == Some("open");
             let placed = match intent {
-                Intent::OpenAndPlace(x) => last.nodes.iter().filter(|n| n.kind == Kind::Drawer).any(|d| last.has(x, "inside", &d.name)),
+                Intent::OpenAndPlace(x) => {
+                    last.nodes.iter().filter(|n| n.kind == Kind::Drawer).any(|d| last.has(x, "inside", &d.name))
+                }
                 _ => true,
             };
-            j("The drawer is open (and holds the object, if one was to go in).".into(), format!("The last graph says the drawer is {:?}; placed: {placed}.", state(last, Kind::Drawer)), open && placed)
+            j(
+                "The drawer is open (and holds the object, if one was to go in).".into(),
+                format!("The last graph says the drawer is {:?}; placed: {placed}.", state(last, Kind::Drawer)),
+                open && placed,
+            )
         }
         Intent::CloseDrawer | Intent::OpenThenClose => {
             let closed = state(last, Kind::Drawer).as_deref() == Some("closed");
-            j("The drawer is closed.".into(), format!("The last graph says the drawer is {:?}.", state(last, Kind::Drawer)), closed)
+            j(
+                "The drawer is closed.".into(),
+                format!("The last graph says the drawer is {:?}.", state(last, Kind::Drawer)),
+                closed,
+            )
         }
         Intent::OpenDoor | Intent::CloseThenOpenDoor => {
             let open = state(last, Kind::Cupboard).as_deref() == Some("open");
-            j("The cupboard is open.".into(), format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)), open)
+            j(
+                "The cupboard is open.".into(),
+                format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)),
+                open,
+            )
         }
         Intent::CloseDoor | Intent::OpenThenCloseDoor => {
             let closed = state(last, Kind::Cupboard).as_deref() == Some("closed");
-            j("The cupboard is closed.".into(), format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)), closed)
+            j(
+                "The cupboard is closed.".into(),
+                format!("The last graph says the cupboard is {:?}.", state(last, Kind::Cupboard)),
+                closed,
+            )
         }
         Intent::PressButton => {
             let t = state(last, Kind::Catapult).as_deref() == Some("triggered");
-            j("The catapult is triggered.".into(), format!("The last graph says the catapult is {:?}.", state(last, Kind::Catapult)), t)
+            j(
+                "The catapult is triggered.".into(),
+                format!("The last graph says the catapult is {:?}.", state(last, Kind::Catapult)),
+                t,
+            )
         }
         Intent::Launch(x) => {
             let t = state(last, Kind::Catapult).as_deref() == Some("triggered");
@@ -128,28 +184,54 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
                 Some((p, q)) => (p[0] - q[0]).hypot(p[1] - q[1]) > 0.1,
                 None => last.node(x).is_none(),
             };
-            j(format!("The catapult is triggered and the {x} has left it, landing away from where it started."), format!("Triggered: {t}; off the catapult: {off}; moved over 0.1 m: {moved}."), t && off && moved)
+            j(
+                format!("The catapult is triggered and the {x} has left it, landing away from where it started."),
+                format!("Triggered: {t}; off the catapult: {off}; moved over 0.1 m: {moved}."),
+                t && off && moved,
+            )
         }
         Intent::Align(x, r) => {
-            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else { return unsure("an object is missing".into()) };
+            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else {
+                return unsure("an object is missing".into());
+            };
             let (Some(rr), Some(p)) = (rf.range, o.pos) else { return unsure("no ranges".into()) };
             let rp = rf.pos.unwrap_or([0.0; 3]);
             let along_x = rr[0][1] - rr[0][0] >= rr[1][1] - rr[1][0];
             let off = if along_x { (p[1] - rp[1]).abs() } else { (p[0] - rp[0]).abs() };
-            j(format!("The {x} lies on the {r}'s long axis (within 0.03 m)."), format!("It is {off:.3} m off that axis."), off < 0.03)
+            j(
+                format!("The {x} lies on the {r}'s long axis (within 0.03 m)."),
+                format!("It is {off:.3} m off that axis."),
+                off < 0.03,
+            )
         }
         Intent::NextTo(x, r) => {
-            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else { return unsure("an object is missing".into()) };
+            let (Some(o), Some(rf)) = (last.node(x), last.node(r)) else {
+                return unsure("an object is missing".into());
+            };
             let (Some(or), Some(rr)) = (o.range, rf.range) else { return unsure("no ranges".into()) };
             let gap = (0..2).map(|k| (or[k][0] - rr[k][1]).max(rr[k][0] - or[k][1]).max(0.0)).fold(0.0f64, f64::max);
-            j(format!("The {x} is within {NEAR_TARGET_M} m of the {r} without being on it."), format!("The gap between their ranges is {gap:.3} m."), gap < NEAR_TARGET_M && !last.has(x, "on top of", r))
+            j(
+                format!("The {x} is within {NEAR_TARGET_M} m of the {r} without being on it."),
+                format!("The gap between their ranges is {gap:.3} m."),
+                gap < NEAR_TARGET_M && !last.has(x, "on top of", r),
+            )
         }
         Intent::StackAll(base) => {
             let inst: Vec<&TextNode> = last.instances(base);
             let mut sorted: Vec<&TextNode> = inst.clone();
             sorted.sort_by(|a, b| a.pos.map(|p| p[2]).unwrap_or(0.0).total_cmp(&b.pos.map(|p| p[2]).unwrap_or(0.0)));
             let ok = sorted.len() > 1 && sorted.windows(2).all(|w| last.has(&w[1].name, "on top of", &w[0].name));
-            j(format!("Every {base} stands on another, one tower."), format!("Edges between the {base}s in the last graph: {}.", last.edges.iter().filter(|(a, _, b)| a.starts_with(base.as_str()) && b.starts_with(base.as_str())).count()), ok)
+            j(
+                format!("Every {base} stands on another, one tower."),
+                format!(
+                    "Edges between the {base}s in the last graph: {}.",
+                    last.edges
+                        .iter()
+                        .filter(|(a, _, b)| a.starts_with(base.as_str()) && b.starts_with(base.as_str()))
+                        .count()
+                ),
+                ok,
+            )
         }
     }
 }

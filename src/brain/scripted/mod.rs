@@ -61,15 +61,24 @@ pub fn answer(req: &ChatRequest) -> String {
         Stage::Judge => {
             let task = task_of(prompt);
             let list = between(prompt, "scene graph list:\n", "success metric: ").unwrap_or("");
-            let graphs: Vec<scene::TextGraph> = list.split("  ----------\n").filter(|g| g.contains("[Nodes]")).map(scene::parse_graph).collect();
+            let graphs: Vec<scene::TextGraph> =
+                list.split("  ----------\n").filter(|g| g.contains("[Nodes]")).map(scene::parse_graph).collect();
             let (Some(first), Some(last)) = (graphs.first(), graphs.last()) else {
-                return "no scene graphs\nreasoning: the list is empty (scripted baseline)\nanswer:\n  not sure\n".into();
+                return "no scene graphs\nreasoning: the list is empty (scripted baseline)\nanswer:\n  not sure\n"
+                    .into();
             };
             let j = match intent::parse_intent(&task, first) {
                 Some(i) => judge::judge(&i, first, last),
-                None => judge::Judgement { metric: "unknown".into(), reasoning: format!("the scripted baseline does not understand \"{task}\""), answer: "not sure" },
+                None => judge::Judgement {
+                    metric: "unknown".into(),
+                    reasoning: format!("the scripted baseline does not understand \"{task}\""),
+                    answer: "not sure",
+                },
             };
-            format!("{}\nreasoning: {} (scripted baseline, not a language model)\nanswer:\n  {}\n", j.metric, j.reasoning, j.answer)
+            format!(
+                "{}\nreasoning: {} (scripted baseline, not a language model)\nanswer:\n  {}\n",
+                j.metric, j.reasoning, j.answer
+            )
         }
     }
 }

@@ -57,7 +57,12 @@ pub fn aligned_spot(obj: &TextNode, r: &TextNode) -> [f64; 3] {
 }
 
 fn handle(g: &TextGraph) -> String {
-    g.nodes.iter().find(|n| n.kind == Kind::Handle).or_else(|| g.nodes.iter().find(|n| n.kind == Kind::Drawer)).map(|n| n.name.clone()).unwrap_or_else(|| "drawer handle".into())
+    g.nodes
+        .iter()
+        .find(|n| n.kind == Kind::Handle)
+        .or_else(|| g.nodes.iter().find(|n| n.kind == Kind::Drawer))
+        .map(|n| n.name.clone())
+        .unwrap_or_else(|| "drawer handle".into())
 }
 
 fn button(g: &TextGraph) -> String {
@@ -68,13 +73,18 @@ fn of_kind(g: &TextGraph, k: Kind, fallback: &str) -> String {
     g.nodes.iter().find(|n| n.kind == k).map(|n| n.name.clone()).unwrap_or_else(|| fallback.into())
 }
 
+/// One step of a scripted plan: its description and its calls.
+pub type PlanStep = (String, Vec<PrimitiveCall>);
+
 /// The steps (description and calls) and a line of reasoning for an intent.
-pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<PrimitiveCall>)>)> {
+pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
     use PrimitiveCall as P;
     let node = |n: &str| g.node(n);
     let pick_place = |x: &str, t: &str| vec![P::Pick(x.into()), P::PlaceOn(t.into())];
     Some(match intent {
-        Intent::PickUp(x) => (format!("Pick grasps the {x} and lifts it."), vec![(format!("pick up the {x}"), vec![P::Pick(x.clone())])]),
+        Intent::PickUp(x) => {
+            (format!("Pick grasps the {x} and lifts it."), vec![(format!("pick up the {x}"), vec![P::Pick(x.clone())])])
+        }
         Intent::Into(x, c) | Intent::Onto(x, c) => (
             format!("Moving the {x} onto or into the {c} is a Pick of the {x} followed by a PlaceOn the {c}."),
             vec![(format!("move the {x} to the {c}"), pick_place(x, c))],
@@ -82,7 +92,9 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
         Intent::SideOf(x, d, r) => {
             let p = beside(node(x)?, *d, node(r)?);
             (
-                format!("The {d:?} side of the {r} is found from its range; the {x} goes {BESIDE_M} m beyond it, at {p:.2?}."),
+                format!(
+                    "The {d:?} side of the {r} is found from its range; the {x} goes {BESIDE_M} m beyond it, at {p:.2?}."
+                ),
                 vec![(format!("move the {x} beside the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
             )
         }
@@ -94,7 +106,12 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
                 Dir::Front => [0.65, o[1], h[2] + 0.005],
                 Dir::Rear => [0.32, o[1], h[2] + 0.005],
             };
-            (format!("The {d:?} side of the table is where y (or x) is far from the middle; the {x} goes to {p:.2?}."), vec![(format!("move the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+            (
+                format!(
+                    "The {d:?} side of the table is where y (or x) is far from the middle; the {x} goes to {p:.2?}."
+                ),
+                vec![(format!("move the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
+            )
         }
         Intent::Push(x, d) => (
             format!("Pushing towards the {d:?} is the direction {:?}; 0.1 m is a clear push.", d.vector()),
@@ -110,21 +127,42 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
             let step = room.clamp(0.03, 0.12);
             let dir = [dx / dist, dy / dist];
             if matches!(intent, Intent::PushToward(..)) {
-                (format!("The direction from the {x} to the {y} is {dir:.2?}."), vec![(format!("push the {x} towards the {y}"), vec![P::Push { object: x.clone(), direction: dir, distance: step }])])
+                (
+                    format!("The direction from the {x} to the {y} is {dir:.2?}."),
+                    vec![(
+                        format!("push the {x} towards the {y}"),
+                        vec![P::Push { object: x.clone(), direction: dir, distance: step }],
+                    )],
+                )
             } else {
                 let p = [pa[0] + dir[0] * step, pa[1] + dir[1] * step, ha[2] + 0.005];
-                (format!("Moving the {x} {step:.2} m towards the {y} puts it at {p:.2?}."), vec![(format!("move the {x} towards the {y}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+                (
+                    format!("Moving the {x} {step:.2} m towards the {y} puts it at {p:.2?}."),
+                    vec![(format!("move the {x} towards the {y}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
+                )
             }
         }
-        Intent::OpenDrawer => ("A drawer opens by pulling its handle.".into(), vec![("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))])]),
-        Intent::CloseDrawer => ("A drawer closes by pushing its handle.".into(), vec![("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))])]),
+        Intent::OpenDrawer => (
+            "A drawer opens by pulling its handle.".into(),
+            vec![("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))])],
+        ),
+        Intent::CloseDrawer => (
+            "A drawer closes by pushing its handle.".into(),
+            vec![("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))])],
+        ),
         Intent::OpenThenClose => (
             "Open the drawer by its handle, then close it.".into(),
-            vec![("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))]), ("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))])],
+            vec![
+                ("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))]),
+                ("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))]),
+            ],
         ),
         Intent::CloseThenOpen => (
             "Close the drawer by its handle, then open it.".into(),
-            vec![("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))]), ("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))])],
+            vec![
+                ("close the drawer".into(), vec![P::PrismaticJointClose(handle(g))]),
+                ("open the drawer".into(), vec![P::PrismaticJointOpen(handle(g))]),
+            ],
         ),
         Intent::OpenAndPlace(x) => (
             format!("The drawer is closed; open it first, then move the {x} into it."),
@@ -133,7 +171,10 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
                 (format!("move the {x} into the drawer"), pick_place(x, &of_kind(g, Kind::Drawer, "drawer"))),
             ],
         ),
-        Intent::PressButton => ("The catapult is triggered by pressing its button.".into(), vec![("press the button".into(), vec![P::Press(button(g))])]),
+        Intent::PressButton => (
+            "The catapult is triggered by pressing its button.".into(),
+            vec![("press the button".into(), vec![P::Press(button(g))])],
+        ),
         Intent::Launch(x) => (
             format!("To launch the {x}, put it on the catapult, then press the catapult button."),
             vec![
@@ -141,39 +182,75 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<(String, Vec<
                 ("press the catapult button".into(), vec![P::Press(button(g))]),
             ],
         ),
-        Intent::OpenDoor => ("A cupboard's door swings open about its hinge, pulled by its handle.".into(), vec![("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))])]),
-        Intent::CloseDoor => ("A cupboard's door swings shut about its hinge, pushed by its handle.".into(), vec![("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))])]),
+        Intent::OpenDoor => (
+            "A cupboard's door swings open about its hinge, pulled by its handle.".into(),
+            vec![(
+                "open the cupboard".into(),
+                vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+            )],
+        ),
+        Intent::CloseDoor => (
+            "A cupboard's door swings shut about its hinge, pushed by its handle.".into(),
+            vec![(
+                "close the cupboard".into(),
+                vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+            )],
+        ),
         Intent::CloseThenOpenDoor => (
             "Swing the cupboard's door shut by its handle, then open again.".into(),
             vec![
-                ("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
-                ("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+                (
+                    "close the cupboard".into(),
+                    vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+                ),
+                (
+                    "open the cupboard".into(),
+                    vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+                ),
             ],
         ),
         Intent::OpenThenCloseDoor => (
             "Swing the cupboard's door open by its handle, then shut.".into(),
             vec![
-                ("open the cupboard".into(), vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
-                ("close the cupboard".into(), vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))]),
+                (
+                    "open the cupboard".into(),
+                    vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+                ),
+                (
+                    "close the cupboard".into(),
+                    vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+                ),
             ],
         ),
         Intent::Align(x, r) => {
             let p = aligned_spot(node(x)?, node(r)?);
-            (format!("Aligned means in line with the {r}'s long axis; the {x} goes just past its end, at {p:.2?}."), vec![(format!("align the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+            (
+                format!("Aligned means in line with the {r}'s long axis; the {x} goes just past its end, at {p:.2?}."),
+                vec![(format!("align the {x}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
+            )
         }
         Intent::NextTo(x, r) => {
             let (o, rn) = (node(x)?, node(r)?);
             let right = beside(o, Dir::Right, rn);
             let p = if right[1] < 0.45 { right } else { beside(o, Dir::Left, rn) };
-            (format!("Next to the {r} is just beside it, at {p:.2?}."), vec![(format!("move the {x} next to the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])])
+            (
+                format!("Next to the {r} is just beside it, at {p:.2?}."),
+                vec![(format!("move the {x} next to the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
+            )
         }
         Intent::GatherInto(a, b, c) => (
             format!("Both the {a} and the {b} go into the {c}, one after the other."),
-            vec![(format!("move the {a} into the {c}"), pick_place(a, c)), (format!("move the {b} into the {c}"), pick_place(b, c))],
+            vec![
+                (format!("move the {a} into the {c}"), pick_place(a, c)),
+                (format!("move the {b} into the {c}"), pick_place(b, c)),
+            ],
         ),
         Intent::StackAll(base) => {
             let inst = g.instances(base);
-            let steps = inst.windows(2).map(|w| (format!("stack the {} on the {}", w[1].name, w[0].name), pick_place(&w[1].name, &w[0].name))).collect();
+            let steps = inst
+                .windows(2)
+                .map(|w| (format!("stack the {} on the {}", w[1].name, w[0].name), pick_place(&w[1].name, &w[0].name)))
+                .collect();
             (format!("Stack from the bottom up: each {base} goes on the previous one."), steps)
         }
     })

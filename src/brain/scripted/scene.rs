@@ -126,7 +126,11 @@ fn field<'a>(s: &'a str, name: &str) -> Option<&'a str> {
 
 /// The kind a node name denotes.
 pub fn kind_of(base: &str) -> Kind {
-    NOUNS.iter().find(|(n, _)| base.ends_with(n)).map(|(_, k)| *k).unwrap_or(if base.ends_with("line") { Kind::Flat } else { Kind::Other })
+    NOUNS.iter().find(|(n, _)| base.ends_with(n)).map(|(_, k)| *k).unwrap_or(if base.ends_with("line") {
+        Kind::Flat
+    } else {
+        Kind::Other
+    })
 }
 
 /// The name without a trailing instance number.
@@ -167,7 +171,9 @@ pub fn parse_graph(text: &str) -> TextGraph {
         let pos = field(rest, "position:").map(numbers).and_then(|v| (v.len() == 3).then(|| [v[0], v[1], v[2]]));
         let r = ["x_range:", "y_range:", "z_range:"].map(|f| field(rest, f).map(numbers));
         let range = match r {
-            [Some(x), Some(y), Some(z)] if x.len() == 2 && y.len() == 2 && z.len() == 2 => Some([[x[0], x[1]], [y[0], y[1]], [z[0], z[1]]]),
+            [Some(x), Some(y), Some(z)] if x.len() == 2 && y.len() == 2 && z.len() == 2 => {
+                Some([[x[0], x[1]], [y[0], y[1]], [z[0], z[1]]])
+            }
             _ => None,
         };
         let base = base_name(&name);
