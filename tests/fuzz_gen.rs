@@ -76,6 +76,7 @@ pub fn graph() -> SceneGraph {
         position: [0.5, 0.0, 0.02],
         bbox: Aabb { min: [0.48, -0.02, 0.0], max: [0.52, 0.02, 0.04] },
         points: vec![],
+        parts: Vec::new(),
     };
     SceneGraph {
         nodes: vec![

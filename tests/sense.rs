@@ -155,6 +155,7 @@ fn node(name: &str, state: Option<&str>, min: [f64; 3], max: [f64; 3]) -> Node {
         position: bbox.center(),
         bbox,
         points: vec![],
+        parts: Vec::new(),
     }
 }
 

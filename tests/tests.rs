@@ -13,3 +13,4 @@ mod primitives;
 mod scenes;
 mod sense;
 mod sim;
+mod truth;

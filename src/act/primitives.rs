@@ -32,7 +32,7 @@ use super::rrt::{RrtParams, rrt_connect};
 use super::{ActError, ArmModel, IkParams, solve_ik};
 use crate::brain::PrimitiveCall;
 use crate::graph::{Node, SceneGraph};
-use crate::sim::{GripperCommand, StepObserver, World};
+use crate::sim::{GripperCommand, ObjectKind, PartKind, StepObserver, World};
 
 /// Transit height of the tool centre point, metres.
 const TRANSIT_Z: f64 = 0.28;
@@ -201,7 +201,8 @@ pub fn execute(
         PrimitiveCall::PlaceAt(p) => {
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
-            release_at(m.world, m.obs, arm, &scene, &h, [p[0], p[1], z])?;
+            let yaw = yaw_now(m.world);
+            release_at(m.world, m.obs, arm, &scene, &h, [p[0], p[1], z], yaw)?;
             *held = None;
             Ok(())
         }
@@ -271,17 +272,59 @@ fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
     })
 }
 
-/// Releases the held object just above the target's upward surface (an open drawer: its tray).
+/// Releases the held object just above the target's upward surface (an open drawer: its tray;
+/// a catapult: its cup, turned so the object's faces are parallel to the cup's walls).
 fn place_on(m: &mut Motion<'_>, g: &SceneGraph, h: &Held, n: &Node) -> Result<(), ActError> {
-    let (c, top) = match drawer_opening(g, n) {
-        Some(inside) => inside.ok_or_else(|| ActError::WrongTarget {
-            primitive: "PlaceOn",
-            object: format!("{} (it is closed)", n.name),
-        })?,
-        None => top_surface(n),
+    let wrong = |why: &str| ActError::WrongTarget { primitive: "PlaceOn", object: format!("{} ({why})", n.name) };
+    let mut yaw = yaw_now(m.world);
+    let (c, top) = if n.kind == ObjectKind::Catapult && !n.is_part {
+        if n.state.as_deref() == Some("triggered") {
+            return Err(wrong("it is triggered: its arm is up"));
+        }
+        let cup = catapult_cup(n).ok_or_else(|| wrong("its arm is not seen"))?;
+        yaw = nearest_yaw(yaw, cup.axis_yaw);
+        (cup.centre, cup.rim_z)
+    } else {
+        match drawer_opening(g, n) {
+            Some(inside) => inside.ok_or_else(|| wrong("it is closed"))?,
+            None => top_surface(n),
+        }
     };
     let z = top + 0.01 + h.tcp_above_bottom_m;
-    release_at(m.world, m.obs, m.arm, m.scene, h, [c[0], c[1], z])
+    release_at(m.world, m.obs, m.arm, m.scene, h, [c[0], c[1], z], yaw)
+}
+
+/// A latched catapult's cup, from the sensed points of its arm.
+struct Cup {
+    /// The cup's centre on the table plane.
+    centre: [f64; 2],
+    /// The top of its walls.
+    rim_z: f64,
+    /// The direction of the arm's long axis (the walls stand across it), radians.
+    axis_yaw: f64,
+}
+
+/// The cup at the arm's free end: its two walls are the arm's highest points, and their
+/// centroid is the cup's centre.
+fn catapult_cup(n: &Node) -> Option<Cup> {
+    let arm: Vec<&[f32; 3]> = n.part_points(PartKind::Arm).collect();
+    if arm.len() < 20 {
+        return None;
+    }
+    let rim_z = arm.iter().map(|p| p[2] as f64).fold(f64::NEG_INFINITY, f64::max);
+    let walls: Vec<&&[f32; 3]> = arm.iter().filter(|p| p[2] as f64 > rim_z - 0.004).collect();
+    let k = walls.len() as f64;
+    let centre = walls.iter().fold([0.0, 0.0], |c, p| [c[0] + p[0] as f64 / k, c[1] + p[1] as f64 / k]);
+    let plan: Vec<[f64; 2]> = arm.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
+    let (_, axis_yaw) = principal_axis(&plan);
+    Some(Cup { centre, rim_z, axis_yaw })
+}
+
+/// Of the yaws that square the held object with an axis (`axis + k·90°`), the one nearest `now`.
+fn nearest_yaw(now: f64, axis: f64) -> f64 {
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let k = ((now - axis) / quarter).round();
+    axis + k * quarter
 }
 
 /// Pushes the node `distance` metres along `direction` with the closed fingers.
@@ -330,8 +373,8 @@ fn release_at(
     scene: &CollisionModel,
     held: &Held,
     p: [f64; 3],
+    yaw: f64,
 ) -> Result<(), ActError> {
-    let yaw = yaw_now(world);
     transit(world, obs, arm, scene, [p[0], p[1]], yaw)?;
     let width = world.gripper_width();
     if width < EMPTY_GRIP_M {

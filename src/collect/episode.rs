@@ -12,7 +12,7 @@ use crate::brain::{Answer, Brain, BrainError};
 use crate::data::{DataError, EpisodeMeta, EpisodeWriter, SCHEMA_VERSION, Step};
 use crate::graph::{SceneGraph, build_graph};
 use crate::sense::{Camera, observe};
-use crate::sim::{SceneSpec, SimError, StepObserver, World};
+use crate::sim::{GroundTruth, SceneSpec, SimError, StepObserver, World};
 use crate::tasks::{SuiteTask, TaskError};
 
 /// Seconds a freshly reset scene settles before it is sensed, and the scene after a controller.
@@ -226,6 +226,10 @@ pub struct EpisodeResult {
     pub steps: Vec<Step>,
     /// Control steps the controller took.
     pub control_steps: usize,
+    /// The ground truth after the reset and settle, before the controller acted.
+    pub truth_before: GroundTruth,
+    /// The ground truth at the end (after the final settle; the same as before when nothing ran).
+    pub truth_after: GroundTruth,
 }
 
 /// Loads the scene with the layout of `seed` and lets it settle for `settle_s`.
@@ -274,7 +278,21 @@ pub fn run_episode(
     };
     meta.plan = match controller.plan(&task.task, &first)? {
         Ok(lines) => lines,
-        Err(failure) => return Ok(EpisodeResult { meta, failure: Some(failure), steps: Vec::new(), control_steps: 0 }),
+        Err(failure) => {
+            // Nothing moved: the truth of the task is the predicate on the untouched scene.
+            let truth_after = truth_before.clone();
+            if let Some(p) = &task.success {
+                meta.truth_success = Some(p.holds(&truth_before, &truth_after)?);
+            }
+            return Ok(EpisodeResult {
+                meta,
+                failure: Some(failure),
+                steps: Vec::new(),
+                control_steps: 0,
+                truth_before,
+                truth_after,
+            });
+        }
     };
     let mut recorder =
         cfg.record.then(|| Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz));
@@ -296,7 +314,7 @@ pub fn run_episode(
     }
     let control_steps = acted.control_steps;
     if let Some(f) = acted.failure {
-        return Ok(EpisodeResult { meta, failure: Some(f), steps, control_steps });
+        return Ok(EpisodeResult { meta, failure: Some(f), steps, control_steps, truth_before, truth_after });
     }
     let mut graphs = vec![first];
     graphs.extend(acted.graphs);
@@ -314,7 +332,7 @@ pub fn run_episode(
         Answer::No => Some(Failure::new(FailureKind::JudgeNo, verdict.reasoning)),
         Answer::NotSure => Some(Failure::new(FailureKind::JudgeNotSure, verdict.reasoning)),
     };
-    Ok(EpisodeResult { meta, failure, steps, control_steps })
+    Ok(EpisodeResult { meta, failure, steps, control_steps, truth_before, truth_after })
 }
 
 fn observer_of<'a>(recorder: &'a mut Option<Recorder>, idle: &'a mut ()) -> &'a mut dyn StepObserver {

@@ -79,10 +79,10 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
     for t in &report.truncated {
         eprintln!("truncated or unreadable, not counted: {}", t.display());
     }
-    print!("{}", report.table());
+    out!("{}", report.table());
     let (kept, attempts): (usize, usize) =
         report.tasks.iter().fold((0, 0), |(k, n), t| (k + t.successes, n + t.attempts));
-    println!(
+    outln!(
         "{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s; report: {}",
         report.resumed,
         report.wall_s,

@@ -29,7 +29,7 @@ pub fn run(a: &DecomposeArgs) -> anyhow::Result<ExitCode> {
         Ok(plan) => {
             for (i, s) in plan.steps.iter().enumerate() {
                 let calls: Vec<String> = s.calls.iter().map(|c| c.to_string()).collect();
-                println!(" - {}. {} | [{}]", i + 1, s.description, calls.join("; "));
+                outln!(" - {}. {} | [{}]", i + 1, s.description, calls.join("; "));
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -11,6 +11,15 @@ use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
 use crate::policy::Policy;
 use crate::tasks::Suite;
 
+/// A null baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Baseline {
+    /// The arm holds its home pose.
+    Idle,
+    /// Random reachable tool targets and gripper commands.
+    Random,
+}
+
 /// Arguments of `bbsea eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -32,7 +41,12 @@ pub struct EvalArgs {
     /// Also run the data-collection policy (the brain's plans by the primitives) on the same seeds.
     #[arg(long)]
     pub primitives: bool,
-    /// Control steps per policy episode (default: 1.5× the longest training episode).
+    /// Also run a null baseline on the same seeds: `idle` (the arm holds its home pose) or
+    /// `random` (random reachable tool targets and gripper commands); repeatable.
+    #[arg(long, value_enum)]
+    pub baseline: Vec<Baseline>,
+    /// Control steps per policy or baseline episode (default: 1.5× the policy's longest
+    /// training episode, or 100 without a policy).
     #[arg(long)]
     pub max_steps: Option<usize>,
     /// Also write every policy rollout as an MCAP episode under `OUT/rollouts/`.
@@ -47,7 +61,10 @@ pub struct EvalArgs {
 
 /// Runs `bbsea eval`.
 pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(a.policy.is_some() || a.primitives, "give --policy CKPT, --primitives, or both");
+    anyhow::ensure!(
+        a.policy.is_some() || a.primitives || !a.baseline.is_empty(),
+        "give --policy CKPT, --primitives or --baseline (or several)"
+    );
     let cfg =
         EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
     cfg.validate()?;
@@ -56,13 +73,20 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     if let (true, Some(p)) = (a.zero_shot, &policy) {
         zero_shot_check(p, &suite)?;
     }
+    let horizon = policy.as_ref().map_or(100, |p| (p.state.max_steps as f64 * 1.5).ceil() as usize);
+    let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
     if let Some(p) = &policy {
-        let max_steps = a.max_steps.unwrap_or((p.state.max_steps as f64 * 1.5).ceil() as usize).max(10);
         controllers.push(EvalController::Policy { policy: p, max_steps });
     }
     if a.primitives {
         controllers.push(EvalController::Primitives);
+    }
+    for b in &a.baseline {
+        controllers.push(match b {
+            Baseline::Idle => EvalController::Idle { max_steps },
+            Baseline::Random => EvalController::Random { max_steps },
+        });
     }
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
@@ -70,8 +94,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let report = run_suite(&suite, &controllers, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.eval(&p))
         .with_context(|| a.tasks.display().to_string())?;
     bars.finish();
-    print!("{}", report.to_markdown());
+    out!("{}", report.to_markdown());
     report.write(&a.out)?;
-    println!("written: {}/eval.md, eval.json", a.out.display());
+    outln!("written: {}/eval.md, eval.json", a.out.display());
     Ok(ExitCode::SUCCESS)
 }

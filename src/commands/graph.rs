@@ -24,9 +24,9 @@ pub fn run(a: &GraphArgs) -> anyhow::Result<ExitCode> {
     let (_, _, obs) = super::sensing::sense(&a.sense)?;
     let graph = build_graph(&obs);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&graph)?);
+        outln!("{}", serde_json::to_string_pretty(&graph)?);
     } else {
-        print!("{}", graph.to_text(a.detail));
+        out!("{}", graph.to_text(a.detail));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -53,7 +53,7 @@ pub fn run(a: &InspectArgs) -> anyhow::Result<ExitCode> {
                 yes += usize::from(s.meta.verdict == "yes");
                 *tasks.entry(s.meta.task.clone()).or_insert(0) += 1;
                 if a.json {
-                    println!("{}", serde_json::to_string(&s)?);
+                    outln!("{}", serde_json::to_string(&s)?);
                 }
             }
             Err(e) => {
@@ -63,11 +63,11 @@ pub fn run(a: &InspectArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if !a.json {
-        println!("| task | episodes |\n|---|---:|");
+        outln!("| task | episodes |\n|---|---:|");
         for (t, n) in &tasks {
-            println!("| {t} | {n} |");
+            outln!("| {t} | {n} |");
         }
-        println!(
+        outln!(
             "{good} episodes, {} tasks, {frames} frames, {yes} judged yes, {:.1} MB{}",
             tasks.len(),
             bytes as f64 / 1e6,

@@ -37,9 +37,9 @@ pub fn run(a: &JudgeArgs) -> anyhow::Result<ExitCode> {
     let brain = a.llm.brain()?;
     let graphs = [build_graph(&before), build_graph(&after)];
     let v = super::llm_args::runtime()?.block_on(brain.judge(&a.task, &graphs)).context("success inference")?;
-    println!("answer: {:?}\nsuccess metric: {}\nreasoning: {}", v.answer, v.success_metric, v.reasoning);
+    outln!("answer: {:?}\nsuccess metric: {}\nreasoning: {}", v.answer, v.success_metric, v.reasoning);
     if let Some(raw) = &v.raw {
-        println!("(unreadable answer kept)\n{raw}");
+        outln!("(unreadable answer kept)\n{raw}");
     }
     Ok(ExitCode::SUCCESS)
 }

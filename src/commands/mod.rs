@@ -1,6 +1,11 @@
 //! The command line: one file per subcommand, each a clap `Args` struct and a `run`. Commands
 //! parse flags, read the environment, own progress bars and print; the library does the work.
 
+#[macro_use]
+mod output;
+
+pub use output::is_broken_pipe;
+
 mod collect;
 mod decompose;
 mod doctor;

@@ -61,19 +61,19 @@ pub fn run(a: &ProposeArgs) -> anyhow::Result<ExitCode> {
         tasks: proposal.tasks.tasks.clone(),
         rejected: proposal.tasks.rejected.clone(),
     };
-    println!("{} tasks for scene '{}' ({} backend):", file.tasks.len(), file.scene.name, file.backend);
+    outln!("{} tasks for scene '{}' ({} backend):", file.tasks.len(), file.scene.name, file.backend);
     for t in &file.tasks {
-        println!("  - {t}");
+        outln!("  - {t}");
     }
     for (t, why) in &file.rejected {
-        println!("  rejected: {t} ({why})");
+        outln!("  rejected: {t} ({why})");
     }
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     std::fs::write(&a.out, serde_json::to_string_pretty(&file)? + "\n")
         .with_context(|| format!("writing {}", a.out.display()))?;
-    println!("wrote {}", a.out.display());
+    outln!("wrote {}", a.out.display());
     if file.tasks.is_empty() {
         anyhow::bail!("the {} backend proposed no usable task", file.backend);
     }

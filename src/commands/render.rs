@@ -33,7 +33,7 @@ pub fn run(a: &RenderArgs) -> anyhow::Result<ExitCode> {
                 image::ExtendedColorType::Rgb8,
             )
             .with_context(|| format!("writing {}", path.display()))?;
-            println!("{}", path.display());
+            outln!("{}", path.display());
         }
     }
     Ok(ExitCode::SUCCESS)

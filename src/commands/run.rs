@@ -58,11 +58,13 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     cfg.suite = if a.scene.is_none() { Some(Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?) } else { None };
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
-    println!("== scene '{}', seed {}: {} objects", spec.name, a.seed, spec.objects.len());
+    outln!("== scene '{}', seed {}: {} objects", spec.name, a.seed, spec.objects.len());
     let bars = super::progress::StageBars::default();
     let report = run_pipeline(&cfg, Judge { brain: &brain, rt: rt.handle() }, &|e| match e {
-        Event::Sensed { graph_text } => println!("== scene graph (sensed by the front and top cameras)\n{graph_text}"),
-        Event::Proposed { proposal, plans } => print!(
+        Event::Sensed { graph_text } => {
+            outln_lossy!("== scene graph (sensed by the front and top cameras)\n{graph_text}")
+        }
+        Event::Proposed { proposal, plans } => out_lossy!(
             "== tasks proposed by the {} brain\n{}",
             brain.backend_name(),
             proposal_text(proposal, plans, a.show)
@@ -70,31 +72,22 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         Event::Collecting(p) => bars.collect(p),
         Event::Collected(r) => {
             bars.finish();
-            print!("{}", r.table());
+            out_lossy!("{}", r.table());
         }
         Event::Training(p) => bars.train(p),
         Event::Trained(p) => {
             bars.finish();
-            let l = &p.state.train_loss;
-            println!(
-                "== loss {:.4} -> {:.4}, {:.0} samples/s",
-                l.first().unwrap_or(&0.0),
-                l.last().unwrap_or(&0.0),
-                p.state.samples_per_s
-            );
+            outln_lossy!("== {}", p.state.summary());
         }
         Event::Evaluating(p) => bars.eval(&p),
     })?;
     bars.finish();
     match &report.eval {
-        Some(e) => print!("{}", e.to_markdown()),
-        None => println!(
-            "== no ground-truth suite for this scene: evaluate with `bbsea eval --policy {} --tasks SUITE`",
-            a.out.join("policy").display()
-        ),
+        Some(e) => out!("{}", e.to_markdown()),
+        None => outln!("== no ground-truth suite for this scene: run `bbsea eval --policy {}/policy`", a.out.display()),
     }
-    println!(
-        "== done in {:.1} s; {} holds the demonstrations, the policy and eval.md",
+    outln!(
+        "== done in {:.1} s; {} holds the demos, the policy and eval.md",
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );

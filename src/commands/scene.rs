@@ -43,24 +43,24 @@ pub fn run(a: &SceneArgs) -> anyhow::Result<ExitCode> {
             for f in files {
                 let spec = crate::sim::SceneSpec::from_file(f)?;
                 World::load(&spec, 0).with_context(|| format!("building scene {}", f.display()))?;
-                println!("{}: ok ({} objects)", f.display(), spec.objects.len());
+                outln!("{}: ok ({} objects)", f.display(), spec.objects.len());
             }
         }
-        SceneAction::PrintDefault => print!("{}", crate::sim::DEFAULT_SCENE_JSON),
+        SceneAction::PrintDefault => out!("{}", crate::sim::DEFAULT_SCENE_JSON),
         SceneAction::Show { scene, seed } => {
             let spec = crate::sim::SceneSpec::from_file_or_default(scene.as_deref())?;
             let mut world = World::load(&spec, *seed)?;
             world.run_for(1.0);
-            print_objects(&world);
+            print_objects(&world)?;
         }
     }
     Ok(ExitCode::SUCCESS)
 }
 
 /// Prints the objects of a world with their simulated (ground-truth) poses.
-pub(crate) fn print_objects(world: &World) {
+pub(crate) fn print_objects(world: &World) -> std::io::Result<()> {
     let truth = world.ground_truth();
-    println!(
+    outln!(
         "scene '{}' (seed {}), {} objects, t = {:.2} s:",
         world.spec().name,
         world.seed(),
@@ -74,14 +74,7 @@ pub(crate) fn print_objects(world: &World) {
             (_, Some(a)) => format!(" arm {:.2} rad", a),
             _ => String::new(),
         };
-        println!(
-            "  - {:<22} {:<18} at [{:.3}, {:.3}, {:.3}]{}",
-            o.name,
-            format!("({:?})", o.kind),
-            p.x,
-            p.y,
-            p.z,
-            state
-        );
+        outln!("  - {:<22} {:<18} at [{:.3}, {:.3}, {:.3}]{}", o.name, format!("({:?})", o.kind), p.x, p.y, p.z, state);
     }
+    Ok(())
 }

@@ -62,7 +62,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
     let t0 = std::time::Instant::now();
     let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;
-    println!(
+    outln!(
         "{} episodes of {} tasks ({} training samples, {} validation episodes) read in {:.1} s",
         data.demos.len(),
         data.tasks.len(),
@@ -76,8 +76,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let s = &policy.state;
     for (i, l) in s.train_loss.iter().enumerate() {
         let val = s.val_loss.get(i).map(|v| format!("  val {v:.4}")).unwrap_or_default();
-        println!("epoch {:>3}: loss {l:.4}{val}", i + 1);
+        outln!("epoch {:>3}: loss {l:.4}{val}", i + 1);
     }
-    println!("checkpoint: {} ({:.0} samples/s in the last epoch)", a.out.display(), s.samples_per_s);
+    outln!("checkpoint: {} ({:.0} samples/s in the last epoch)", a.out.display(), s.samples_per_s);
     Ok(ExitCode::SUCCESS)
 }

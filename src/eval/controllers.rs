@@ -1,8 +1,12 @@
-//! The controllers evaluation runs besides the data-collection policy: the distilled policy.
+//! The controllers evaluation runs besides the data-collection policy: the distilled policy and
+//! the null baselines (idle, random) that show what a predicate gives away for free.
 
+use crate::act::motion::top_down;
+use crate::act::{IkParams, solve_ik};
 use crate::collect::{Acted, Body, Controller, EpisodeError, Failure};
 use crate::graph::SceneGraph;
 use crate::policy::{Policy, rollout};
+use crate::sim::{GripperCommand, PHYSICS_DT};
 
 /// The distilled policy, closed-loop for at most `max_steps` control steps.
 pub struct PolicyController<'a> {
@@ -25,5 +29,88 @@ impl Controller for PolicyController<'_> {
             control_steps: r.steps,
             ..Acted::default()
         })
+    }
+}
+
+/// The null baseline: the arm holds its home pose for the horizon.
+pub struct Idle {
+    /// The horizon, control steps.
+    pub max_steps: usize,
+    /// The control rate, Hz.
+    pub control_hz: f64,
+}
+
+impl Controller for Idle {
+    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        Ok(Ok(Vec::new()))
+    }
+
+    fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        body.world.run_for_observed(self.max_steps as f64 / self.control_hz, body.observer);
+        Ok(Acted {
+            notes: vec![format!("idle baseline, {} control steps", self.max_steps)],
+            control_steps: self.max_steps,
+            ..Acted::default()
+        })
+    }
+}
+
+/// The random baseline: every second a new random tool target over the table (top-down, random
+/// yaw and height) and a random gripper command, approached at the policy's joint-speed limit.
+pub struct RandomBaseline {
+    /// The horizon, control steps.
+    pub max_steps: usize,
+    /// The control rate, Hz.
+    pub control_hz: f64,
+    /// The episode's seed.
+    pub seed: u64,
+}
+
+/// The random baseline's tool targets are drawn in this box, metres (x, y, z).
+const RANDOM_REACH: [[f64; 2]; 3] = [[0.30, 0.75], [-0.40, 0.40], [0.02, 0.30]];
+/// The fastest a joint is driven by the random baseline, rad/s (the rollout's limit).
+const RANDOM_JOINT_SPEED: f64 = 3.0;
+
+impl Controller for RandomBaseline {
+    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        Ok(Ok(Vec::new()))
+    }
+
+    fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ 0x5eed_0f7a_2d01);
+        let per_step = (1.0 / (self.control_hz * PHYSICS_DT)).round().max(1.0) as usize;
+        let every = self.control_hz.round().max(1.0) as usize;
+        let mut goal = body.world.arm_target_q();
+        let mut unreachable = 0;
+        for k in 0..self.max_steps {
+            if k % every == 0 {
+                let p = RANDOM_REACH.map(|[lo, hi]| rng.random_range(lo..hi));
+                let yaw = rng.random_range(-std::f64::consts::FRAC_PI_2..std::f64::consts::FRAC_PI_2);
+                let seeds = [body.world.arm_target_q(), body.world.arm_q()];
+                match solve_ik(body.arm, &top_down(p, yaw), &seeds, &IkParams::default()) {
+                    Ok(q) => goal = q,
+                    Err(_) => unreachable += 1,
+                }
+                body.world.set_gripper(if rng.random_bool(0.5) { GripperCommand::Close } else { GripperCommand::Open });
+            }
+            let from = body.world.arm_target_q();
+            let biggest = (0..6).map(|i| (goal[i] - from[i]).abs()).fold(0.0, f64::max);
+            let max_step = RANDOM_JOINT_SPEED / self.control_hz;
+            let scale = if biggest > max_step { max_step / biggest } else { 1.0 };
+            let to: [f64; 6] = std::array::from_fn(|i| from[i] + (goal[i] - from[i]) * scale);
+            let qd: [f64; 6] = std::array::from_fn(|i| (to[i] - from[i]) * self.control_hz);
+            for j in 1..=per_step {
+                let f = j as f64 / per_step as f64;
+                body.world.set_arm_target(std::array::from_fn(|i| from[i] + f * (to[i] - from[i])), qd);
+                body.world.step_observed(body.observer);
+            }
+            body.world.set_arm_target(to, [0.0; 6]);
+        }
+        let note = format!(
+            "random baseline, {} control steps, {unreachable} unreachable targets redrawn later",
+            self.max_steps
+        );
+        Ok(Acted { notes: vec![note], control_steps: self.max_steps, ..Acted::default() })
     }
 }

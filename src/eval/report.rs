@@ -18,6 +18,8 @@ pub struct EpisodeOutcome {
     pub success: bool,
     /// The judge's answer (`no` when it was not asked: the controller failed).
     pub judge: String,
+    /// Whether the judge was asked (a plan or a primitive that failed ends the episode unjudged).
+    pub judged: bool,
     /// Control steps (policy) or 0.
     pub steps: usize,
     /// Wall time, seconds.

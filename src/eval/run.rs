@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use super::EvalError;
-use super::controllers::PolicyController;
+use super::controllers::{Idle, PolicyController, RandomBaseline};
 use super::report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 use crate::brain::Answer;
 use crate::collect::{Controller, EpisodeConfig, Judge, Primitives, episode_path, run_episode, write_episode};
@@ -24,6 +24,16 @@ pub enum EvalController<'a> {
     },
     /// The data-collection policy: the brain's plan executed by the primitives.
     Primitives,
+    /// The arm holds its home pose for this many control steps.
+    Idle {
+        /// The horizon, control steps.
+        max_steps: usize,
+    },
+    /// Random reachable tool targets and gripper commands for this many control steps.
+    Random {
+        /// The horizon, control steps.
+        max_steps: usize,
+    },
 }
 
 impl EvalController<'_> {
@@ -32,6 +42,8 @@ impl EvalController<'_> {
         match self {
             EvalController::Policy { .. } => "distilled policy",
             EvalController::Primitives => "data-collection policy",
+            EvalController::Idle { .. } => "idle baseline",
+            EvalController::Random { .. } => "random baseline",
         }
     }
 
@@ -48,8 +60,21 @@ impl EvalController<'_> {
                     ..EpisodeConfig::default()
                 }
             }
-            EvalController::Primitives => {
-                EpisodeConfig { record_cameras: Vec::new(), record: false, ..EpisodeConfig::default() }
+            _ => EpisodeConfig { record_cameras: Vec::new(), record: false, ..EpisodeConfig::default() },
+        }
+    }
+
+    /// The controller of one episode.
+    fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64) -> Box<dyn Controller + 'a> {
+        let control_hz = EpisodeConfig::default().control_hz;
+        match self {
+            EvalController::Policy { policy, max_steps } => {
+                Box::new(PolicyController { policy, max_steps: *max_steps })
+            }
+            EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt)),
+            EvalController::Idle { max_steps } => Box::new(Idle { max_steps: *max_steps, control_hz }),
+            EvalController::Random { max_steps } => {
+                Box::new(RandomBaseline { max_steps: *max_steps, control_hz, seed })
             }
         }
     }
@@ -147,19 +172,8 @@ pub fn run_suite(
             for k in 0..cfg.episodes {
                 let seed = cfg.seed_base + k as u64;
                 let t0 = Instant::now();
-                let mut primitives;
-                let mut policy;
-                let controller: &mut dyn Controller = match c {
-                    EvalController::Policy { policy: p, max_steps } => {
-                        policy = PolicyController { policy: p, max_steps: *max_steps };
-                        &mut policy
-                    }
-                    EvalController::Primitives => {
-                        primitives = Primitives::new(judge.brain, judge.rt);
-                        &mut primitives
-                    }
-                };
-                let r = run_episode(task, seed, k as u64, controller, judge, &ecfg).map_err(|source| {
+                let mut controller = c.controller(judge, seed);
+                let r = run_episode(task, seed, k as u64, controller.as_mut(), judge, &ecfg).map_err(|source| {
                     EvalError::Episode {
                         controller: c.name().into(),
                         task: task.task.clone(),
@@ -178,6 +192,7 @@ pub fn run_suite(
                     seed,
                     success: r.meta.truth_success.unwrap_or(false),
                     judge: judge_word,
+                    judged: !r.meta.verdict.is_empty(),
                     steps: r.control_steps,
                     wall_s: t0.elapsed().as_secs_f64(),
                 });

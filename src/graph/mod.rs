@@ -36,6 +36,17 @@ pub struct Node {
     /// The sensed points (world frame), kept for the relations and for the body's sampler.
     #[serde(skip)]
     pub points: Vec<[f32; 3]>,
+    /// Which part each run of `points` was seen as (segmentation is per part): the catapult's
+    /// arm apart from its base, for instance.
+    #[serde(skip)]
+    pub parts: Vec<(PartKind, std::ops::Range<usize>)>,
+}
+
+impl Node {
+    /// The points seen as part `kind`.
+    pub fn part_points(&self, kind: PartKind) -> impl Iterator<Item = &[f32; 3]> {
+        self.parts.iter().filter(move |(k, _)| *k == kind).flat_map(|(_, r)| self.points[r.clone()].iter())
+    }
 }
 
 /// A directed spatial relation between two nodes.
@@ -74,7 +85,11 @@ pub fn build_graph(obs: &Observation) -> SceneGraph {
             continue;
         }
         match nodes.iter_mut().find(|(id, _, n)| *id == part.object && n.name == part.node) {
-            Some((_, _, n)) => n.points.extend_from_slice(&part.points),
+            Some((_, _, n)) => {
+                let start = n.points.len();
+                n.points.extend_from_slice(&part.points);
+                n.parts.push((part.part, start..n.points.len()));
+            }
             None => nodes.push((
                 part.object,
                 part_rank(part.part),
@@ -87,6 +102,7 @@ pub fn build_graph(obs: &Observation) -> SceneGraph {
                     position: [0.0; 3],
                     bbox: Aabb::EMPTY,
                     points: part.points.clone(),
+                    parts: vec![(part.part, 0..part.points.len())],
                 },
             )),
         }

@@ -31,6 +31,14 @@ pub struct TrainState {
     pub samples_per_s: f64,
 }
 
+impl TrainState {
+    /// One line: the loss of the first and last epochs and the last epoch's throughput.
+    pub fn summary(&self) -> String {
+        let (first, last) = (self.train_loss.first().unwrap_or(&0.0), self.train_loss.last().unwrap_or(&0.0));
+        format!("loss {first:.4} -> {last:.4}, {:.0} samples/s", self.samples_per_s)
+    }
+}
+
 fn write_json<T: Serialize>(dir: &Path, name: &str, v: &T) -> Result<(), PolicyError> {
     let tmp = dir.join(format!(".{name}.tmp"));
     let text = serde_json::to_string_pretty(v).map_err(|e| PolicyError::Checkpoint(format!("{name}: {e}")))?;

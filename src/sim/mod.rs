@@ -26,5 +26,6 @@ pub use robot::GripperCommand;
 pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
 pub use world::{
-    ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepObserver, TABLE_SEGMENT, World,
+    CatapultFiring, ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepObserver,
+    TABLE_SEGMENT, World,
 };

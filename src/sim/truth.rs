@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::objects::{self, PartKind};
 use super::spec::ObjectKind;
-use super::world::{ObjectId, World};
+use super::world::{CatapultFiring, ObjectId, World};
 use crate::math::{Aabb, Pose};
 
 /// The true state of one object.
@@ -21,12 +21,16 @@ pub struct ObjectTruth {
     pub pose: Pose,
     /// The world box around all its colliders.
     pub aabb: Aabb,
+    /// The world box of each of its parts (a drawer's housing and tray, a catapult's arm).
+    pub parts: Vec<(PartKind, Aabb)>,
     /// Drawer: how far the tray is out, metres.
     pub opening_m: Option<f64>,
     /// Cupboard: how far its door is swung open, radians.
     pub door_angle_rad: Option<f64>,
     /// Catapult: the arm's angle from its latched rest, radians.
     pub arm_angle_rad: Option<f64>,
+    /// Catapult: its release in this run, if its button released it (with what its arm held).
+    pub firing: Option<CatapultFiring>,
 }
 
 /// The true box of one scene-graph node (an object, or a named part such as a drawer handle).
@@ -51,6 +55,15 @@ pub struct GroundTruth {
     pub tcp: Pose,
     /// The distance between the finger pads, metres.
     pub gripper_width_m: f64,
+    /// The world's physics step count when this was read.
+    pub step: u64,
+}
+
+impl ObjectTruth {
+    /// The box of one of its parts, if it has that part.
+    pub fn part(&self, kind: PartKind) -> Option<&Aabb> {
+        self.parts.iter().find(|(k, _)| *k == kind).map(|(_, b)| b)
+    }
 }
 
 impl GroundTruth {
@@ -67,6 +80,7 @@ impl World {
         let mut nodes: Vec<NodeTruth> = Vec::new();
         for e in &self.objects {
             let mut aabb = Aabb::EMPTY;
+            let mut parts: Vec<(PartKind, Aabb)> = Vec::new();
             for (bi, &h) in e.bodies.iter().enumerate() {
                 let Some(body) = self.physics.bodies.get(h) else { continue };
                 for (ci, &ch) in body.colliders().iter().enumerate() {
@@ -76,6 +90,15 @@ impl World {
                     aabb.grow(lo.map(|v| v as f64));
                     aabb.grow(hi.map(|v| v as f64));
                     let part = e.geom.bodies[bi].colliders.get(ci).map(|g| g.part).unwrap_or(PartKind::Body);
+                    let slot = match parts.iter_mut().find(|(k, _)| *k == part) {
+                        Some(slot) => slot,
+                        None => {
+                            parts.push((part, Aabb::EMPTY));
+                            parts.last_mut().expect("just pushed")
+                        }
+                    };
+                    slot.1.grow(lo.map(|v| v as f64));
+                    slot.1.grow(hi.map(|v| v as f64));
                     let node = part.node_name(&e.name);
                     let entry = match nodes.iter_mut().find(|n| n.object == e.id && n.node == node) {
                         Some(n) => n,
@@ -119,11 +142,19 @@ impl World {
                 kind: e.kind,
                 pose,
                 aabb,
+                parts,
                 opening_m,
                 door_angle_rad,
                 arm_angle_rad,
+                firing: self.catapults.iter().find(|l| l.object == e.id.0 as usize).and_then(|l| l.fired.clone()),
             });
         }
-        GroundTruth { objects: out, nodes, tcp: self.tcp_pose(), gripper_width_m: self.gripper_width() }
+        GroundTruth {
+            objects: out,
+            nodes,
+            tcp: self.tcp_pose(),
+            gripper_width_m: self.gripper_width(),
+            step: self.steps(),
+        }
     }
 }

@@ -78,12 +78,25 @@ pub(crate) struct ObjectEntry {
     pub geom: ObjectGeom,
 }
 
-struct CatapultLatch {
-    object: usize,
+pub(crate) struct CatapultLatch {
+    pub(crate) object: usize,
     arm_joint: ImpulseJointHandle,
+    arm: RigidBodyHandle,
     button: RigidBodyHandle,
     button_rest_z: f64,
     latched: bool,
+    /// What the arm carried when it was released during this run (none if it started released).
+    pub(crate) fired: Option<CatapultFiring>,
+}
+
+/// The moment a catapult was released, by ground truth: the physics step, and the objects then
+/// resting on its arm (in contact with it, above it) with their centres.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct CatapultFiring {
+    /// The world's step count at the release.
+    pub step: u64,
+    /// Objects resting on the arm then: their id and their centre, metres.
+    pub on_arm: Vec<(ObjectId, [f64; 3])>,
 }
 
 /// A running scene. Holds the rapier sets (state); `reset(seed)` rebuilds it from the spec.
@@ -95,7 +108,7 @@ pub struct World {
     targets: ArmTargets,
     pub(crate) objects: Vec<ObjectEntry>,
     pub(crate) segments: Vec<SegmentLabel>,
-    catapults: Vec<CatapultLatch>,
+    pub(crate) catapults: Vec<CatapultLatch>,
     steps: u64,
     seed: u64,
 }
@@ -208,8 +221,15 @@ impl World {
             if o.kind == ObjectKind::Catapult {
                 let button_rest_z = object_pose.transform_point(&geom.bodies[2].pose.translation.vector.into()).z;
                 let triggered = o.state.as_ref().map(|s| s.triggered).unwrap_or(false);
-                let mut latch =
-                    CatapultLatch { object: i, arm_joint: joints[0], button: bodies[2], button_rest_z, latched: true };
+                let mut latch = CatapultLatch {
+                    object: i,
+                    arm_joint: joints[0],
+                    arm: bodies[1],
+                    button: bodies[2],
+                    button_rest_z,
+                    latched: true,
+                    fired: None,
+                };
                 if triggered {
                     release(&mut physics, &mut latch);
                     // Start at the stop rather than swinging at reset.
@@ -255,13 +275,17 @@ impl World {
         self.physics.step();
         self.steps += 1;
         observer.after_step(self);
-        for latch in &mut self.catapults {
+        for k in 0..self.catapults.len() {
+            let latch = &self.catapults[k];
             if !latch.latched {
                 continue;
             }
             let z =
                 self.physics.bodies.get(latch.button).map(|b| b.translation().z as f64).unwrap_or(latch.button_rest_z);
             if latch.button_rest_z - z > BUTTON_TRIGGER_M {
+                let on_arm = self.resting_on(latch.arm);
+                let latch = &mut self.catapults[k];
+                latch.fired = Some(CatapultFiring { step: self.steps, on_arm });
                 release(&mut self.physics, latch);
                 tracing::debug!(object = latch.object, "catapult released");
             }
@@ -558,6 +582,34 @@ fn release(physics: &mut PhysicsWorld, latch: &mut CatapultLatch) {
 
 /// Ground-truth readers of the world, for `eval/` and tests only (never for `sense/`).
 impl World {
+    /// The objects resting on a body: in active contact with it, their centre above its highest
+    /// point (so a block leaning on its side is not on it), with their centres.
+    fn resting_on(&self, body: RigidBodyHandle) -> Vec<(ObjectId, [f64; 3])> {
+        let Some(b) = self.physics.bodies.get(body) else { return Vec::new() };
+        let top = b
+            .colliders()
+            .iter()
+            .filter_map(|&c| self.physics.colliders.get(c))
+            .map(|c| c.compute_aabb().maxs.z as f64)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let mut out: Vec<(ObjectId, [f64; 3])> = Vec::new();
+        for &c in b.colliders() {
+            for pair in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
+                let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
+                let Some(parent) = self.physics.colliders.get(other).and_then(|c| c.parent()) else { continue };
+                let Some(e) = self.objects.iter().find(|e| e.bodies.contains(&parent) && !e.bodies.contains(&body))
+                else {
+                    continue;
+                };
+                let centre: [f64; 3] = self.body_pose(e.bodies[0]).translation.vector.into();
+                if centre[2] > top && !out.iter().any(|(id, _)| *id == e.id) {
+                    out.push((e.id, centre));
+                }
+            }
+        }
+        out
+    }
+
     pub(crate) fn body_pose(&self, h: RigidBodyHandle) -> Pose {
         self.physics.bodies.get(h).map(|b| to_pose(b.position())).unwrap_or_else(Pose::identity)
     }

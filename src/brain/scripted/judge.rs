@@ -1,4 +1,5 @@
-//! Success by geometric rules over the first and last scene graphs of the list.
+//! Success by geometric rules over the scene graphs of the list: mostly the first and the last;
+//! a launch also reads the graph before the press.
 
 use super::intent::{Dir, Intent};
 use super::scene::{Kind, TextGraph, TextNode};
@@ -26,8 +27,22 @@ fn xy(n: &TextNode) -> Option<[f64; 2]> {
     n.pos.map(|p| [p[0], p[1]])
 }
 
-/// Judges the intent from the first and the last graph.
-pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement {
+/// Whether the graph's boxes put `x` on `support` without an edge saying so: its centre over
+/// the support's footprint and its bottom off the table.
+fn sits_on(g: &TextGraph, x: &str, support: &str) -> bool {
+    let (Some(o), Some(s)) = (g.node(x), g.node(support)) else { return false };
+    let (Some(p), Some(r), Some(sr)) = (o.pos, o.range, s.range) else { return false };
+    (sr[0][0]..=sr[0][1]).contains(&p[0]) && (sr[1][0]..=sr[1][1]).contains(&p[1]) && r[2][0] >= 0.015
+}
+
+/// How far a launched object must land from where it sat on the catapult, metres.
+const LAUNCHED_M: f64 = 0.15;
+
+/// Judges the intent from the graphs in time order (at least one).
+pub fn judge(intent: &Intent, graphs: &[TextGraph]) -> Judgement {
+    let (Some(first), Some(last)) = (graphs.first(), graphs.last()) else {
+        return Judgement { metric: "cannot be measured".into(), reasoning: "no graphs".into(), answer: "not sure" };
+    };
     let unsure = |why: String| Judgement { metric: "cannot be measured".into(), reasoning: why, answer: "not sure" };
     let pair = |name: &str| -> Option<(&TextNode, &TextNode)> { Some((first.node(name)?, last.node(name)?)) };
     let state = |g: &TextGraph, k: Kind| g.nodes.iter().find(|n| n.kind == k).and_then(|n| n.state.clone());
@@ -177,17 +192,33 @@ pub fn judge(intent: &Intent, first: &TextGraph, last: &TextGraph) -> Judgement 
             )
         }
         Intent::Launch(x) => {
-            let t = state(last, Kind::Catapult).as_deref() == Some("triggered");
-            let cat = last.nodes.iter().find(|n| n.kind == Kind::Catapult).map(|n| n.name.clone()).unwrap_or_default();
-            let off = !last.has(x, "on top of", &cat) && !last.has(x, "inside", &cat);
-            let moved = match pair(x).and_then(|(a, b)| Some((xy(a)?, xy(b)?))) {
-                Some((p, q)) => (p[0] - q[0]).hypot(p[1] - q[1]) > 0.1,
-                None => last.node(x).is_none(),
+            let metric = format!(
+                "The {x} sat on the catapult before its button was pressed, the catapult is triggered, and the {x} \
+                 landed at least {LAUNCHED_M} m from where it sat."
+            );
+            let cat = |g: &TextGraph| g.nodes.iter().find(|n| n.kind == Kind::Catapult).map(|n| n.name.clone());
+            let Some(cat) = cat(last) else { return unsure("no catapult in the last graph".into()) };
+            // The graph before the press: the last one in which the catapult is still latched.
+            let loaded = graphs
+                .iter()
+                .rev()
+                .find(|g| state(g, Kind::Catapult).as_deref() == Some("not triggered"))
+                .filter(|g| g.has(x, "on top of", &cat) || g.has(x, "inside", &cat) || sits_on(g, x, &cat));
+            let triggered = state(last, Kind::Catapult).as_deref() == Some("triggered");
+            let Some(loaded) = loaded else {
+                return j(metric, format!("No graph before the press shows the {x} on the {cat}."), false);
             };
+            let (Some(p), Some(q)) = (loaded.node(x).and_then(xy), last.node(x).and_then(xy)) else {
+                return unsure(format!("the {x} is not in the last graph"));
+            };
+            let d = (p[0] - q[0]).hypot(p[1] - q[1]);
             j(
-                format!("The catapult is triggered and the {x} has left it, landing away from where it started."),
-                format!("Triggered: {t}; off the catapult: {off}; moved over 0.1 m: {moved}."),
-                t && off && moved,
+                metric,
+                format!(
+                    "The {x} sat on the {cat} at ({:.2}, {:.2}); triggered: {triggered}; it is now {d:.2} m from there.",
+                    p[0], p[1]
+                ),
+                triggered && d >= LAUNCHED_M,
             )
         }
         Intent::Align(x, r) => {

@@ -63,12 +63,12 @@ pub fn answer(req: &ChatRequest) -> String {
             let list = between(prompt, "scene graph list:\n", "success metric: ").unwrap_or("");
             let graphs: Vec<scene::TextGraph> =
                 list.split("  ----------\n").filter(|g| g.contains("[Nodes]")).map(scene::parse_graph).collect();
-            let (Some(first), Some(last)) = (graphs.first(), graphs.last()) else {
+            let Some(first) = graphs.first() else {
                 return "no scene graphs\nreasoning: the list is empty (scripted baseline)\nanswer:\n  not sure\n"
                     .into();
             };
             let j = match intent::parse_intent(&task, first) {
-                Some(i) => judge::judge(&i, first, last),
+                Some(i) => judge::judge(&i, &graphs),
                 None => judge::Judgement {
                     metric: "unknown".into(),
                     reasoning: format!("the scripted baseline does not understand \"{task}\""),

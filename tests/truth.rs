@@ -1,0 +1,285 @@
+//! Ground truth you can trust: every predicate on both sides of its thresholds (constructed
+//! states), a real catapult launch, and null baselines that no shipped task gives away.
+
+use bbsea::brain::{Backend, Brain, BrainConfig, PrimitiveCall as P};
+use bbsea::collect::{Acted, Body, Controller, EpisodeConfig, EpisodeError, Failure, Judge, Primitives, run_episode};
+use bbsea::eval::{EvalConfig, EvalController, run_suite};
+use bbsea::graph::SceneGraph;
+use bbsea::sim::{CatapultFiring, GroundTruth};
+use bbsea::tasks::{Predicate, SceneRef, Suite, SuiteTask};
+
+use crate::util::{repo, scene, world};
+
+/// The settled ground truth of a scene.
+fn truth(json: &str) -> GroundTruth {
+    let mut w = world(json);
+    w.run_for(0.5);
+    w.ground_truth()
+}
+
+/// Moves an object's ground truth so that its box is centred at `c` (a constructed state).
+fn put(t: &mut GroundTruth, name: &str, c: [f64; 3]) {
+    let o = t.objects.iter_mut().find(|o| o.name == name).expect("object");
+    let now = o.aabb.center();
+    let d = [c[0] - now[0], c[1] - now[1], c[2] - now[2]];
+    for (k, dk) in d.into_iter().enumerate() {
+        o.aabb.min[k] += dk;
+        o.aabb.max[k] += dk;
+    }
+    o.pose.translation.vector += nalgebra::Vector3::new(d[0], d[1], d[2]);
+}
+
+fn pred(json: &str) -> Predicate {
+    serde_json::from_str(json).expect("predicate")
+}
+
+fn holds(p: &Predicate, before: &GroundTruth, after: &GroundTruth) -> bool {
+    p.holds(before, after).expect("evaluates")
+}
+
+const STICK_AND_BLOCK: &str = r#"{ "name": "s", "objects": [
+    { "kind": "stick", "color": "yellow", "position": [0.50, 0.0] },
+    { "kind": "block", "color": "red", "position": [0.40, -0.25] } ] }"#;
+
+#[test]
+fn aligned_needs_the_block_on_the_table_beside_the_stick_on_its_axis() {
+    let t0 = truth(STICK_AND_BLOCK);
+    let p = pred(r#"{ "aligned": { "object": "red block", "with": "stick", "within_m": 0.03 } }"#);
+    let at = |c: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "red block", c);
+        holds(&p, &t0, &t)
+    };
+    assert!(at([0.66, 0.0, 0.02]), "on the axis past the stick's end");
+    assert!(at([0.66, 0.025, 0.02]), "2.5 cm off the axis");
+    assert!(!at([0.66, 0.04, 0.02]), "4 cm off the axis");
+    assert!(!at([0.50, 0.0, 0.045]), "lying on the stick");
+    assert!(!at([0.90, 0.0, 0.02]), "on the axis but 30 cm past the end");
+    assert!(!at([0.66, 0.0, 0.10]), "over the axis, in the air");
+    assert!(!holds(&p, &t0, &t0), "where it starts");
+}
+
+#[test]
+fn on_top_of_a_round_plate_means_within_its_rim() {
+    let t0 = truth(
+        r#"{ "name": "p", "objects": [
+        { "kind": "plate", "color": "yellow", "position": [0.50, 0.0] },
+        { "kind": "block", "color": "red", "position": [0.40, -0.25] } ] }"#,
+    );
+    let p = pred(r#"{ "on_top": { "object": "red block", "support": "plate" } }"#);
+    let top = t0.object("plate").expect("plate").aabb.max[2];
+    let at = |c: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "red block", c);
+        holds(&p, &t0, &t)
+    };
+    assert!(at([0.50, 0.0, top + 0.02]), "on the plate's middle");
+    assert!(at([0.56, 0.0, top + 0.02]), "6 cm out, inside the 9 cm rim");
+    assert!(!at([0.575, 0.075, 0.02]), "beside the plate on the table, inside its square box's corner");
+    assert!(!at([0.575, 0.075, top + 0.02]), "at plate height in the box's corner, outside the rim");
+    assert!(!at([0.50, 0.0, top + 0.035]), "1.5 cm above the plate");
+    assert!(!holds(&p, &t0, &t0), "where it starts");
+}
+
+#[test]
+fn inside_a_drawer_means_in_its_tray_not_on_or_in_front_of_the_cabinet() {
+    let t0 = truth(
+        r#"{ "name": "d", "objects": [
+        { "kind": "drawer", "color": "brown", "position": [0.70, 0.20], "state": { "opening": 1.0 } },
+        { "kind": "block", "color": "red", "position": [0.40, -0.25] } ] }"#,
+    );
+    let p = pred(r#"{ "inside": { "object": "red block", "container": "drawer" } }"#);
+    let d = t0.object("drawer").expect("drawer");
+    let tray = *d.part(bbsea::sim::PartKind::Tray).expect("a tray");
+    let housing = *d.part(bbsea::sim::PartKind::Housing).expect("a housing");
+    let at = |c: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "red block", c);
+        holds(&p, &t0, &t)
+    };
+    let tc = tray.center();
+    assert!(at([tc[0], tc[1], tray.min[2] + 0.03]), "in the open tray");
+    let hc = housing.center();
+    assert!(!at([hc[0], hc[1], housing.max[2] + 0.02]), "on the cabinet's top");
+    assert!(!at([tray.min[0] - 0.03, tc[1], 0.02]), "on the table in front of the open tray");
+    assert!(!at([tc[0], tc[1], tray.max[2] + 0.02]), "above the tray's rim (held over it)");
+    assert!(!holds(&p, &t0, &t0), "where it starts");
+}
+
+#[test]
+fn a_side_needs_the_object_on_the_table_and_near_the_reference() {
+    let t0 = truth(STICK_AND_BLOCK);
+    let p = pred(r#"{ "side": { "object": "red block", "side": "left", "of": "stick" } }"#);
+    let at = |c: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "red block", c);
+        holds(&p, &t0, &t)
+    };
+    assert!(at([0.50, -0.10, 0.02]), "10 cm to the left");
+    assert!(at([0.50, -0.25, 0.02]), "23.75 cm from the stick's box");
+    assert!(!at([0.50, -0.28, 0.02]), "26.75 cm from it: not near");
+    assert!(!at([0.50, -0.10, 0.15]), "to the left but held in the air");
+    assert!(!at([0.50, 0.10, 0.02]), "to the right");
+}
+
+#[test]
+fn moved_and_moved_towards_need_the_object_back_on_the_table() {
+    let t0 = truth(STICK_AND_BLOCK);
+    let moved = pred(r#"{ "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } }"#);
+    let towards = pred(r#"{ "moved_towards": { "object": "red block", "target": "stick", "at_least_m": 0.05 } }"#);
+    let b = t0.object("red block").expect("block").aabb.center();
+    let after = |c: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "red block", c);
+        t
+    };
+    let pushed = after([b[0], b[1] + 0.08, 0.02]);
+    assert!(holds(&moved, &t0, &pushed) && holds(&towards, &t0, &pushed), "pushed 8 cm right, towards the stick");
+    let nudged = after([b[0], b[1] + 0.04, 0.02]);
+    assert!(!holds(&moved, &t0, &nudged) && !holds(&towards, &t0, &nudged), "4 cm is under 5 cm");
+    let lifted = after([b[0], b[1] + 0.08, 0.12]);
+    assert!(!holds(&moved, &t0, &lifted) && !holds(&towards, &t0, &lifted), "held 10 cm up");
+}
+
+#[test]
+fn launched_needs_a_release_during_the_episode_with_the_object_on_the_arm_and_a_throw() {
+    let t0 = truth(
+        r#"{ "name": "c", "objects": [
+        { "kind": "catapult", "color": "blue", "position": [0.55, 0.15] },
+        { "kind": "block", "color": "green", "position": [0.40, -0.20] } ] }"#,
+    );
+    let p = pred(r#"{ "launched": { "object": "green block", "catapult": "catapult" } }"#);
+    let block = t0.object("green block").expect("block").id;
+    let in_cup = [0.49, 0.15, 0.05];
+    let fired = |on_arm: bool, landed: [f64; 3]| {
+        let mut t = t0.clone();
+        put(&mut t, "green block", landed);
+        let cat = t.objects.iter_mut().find(|o| o.name == "catapult").expect("catapult");
+        cat.arm_angle_rad = Some(1.9);
+        cat.firing = Some(CatapultFiring { step: 500, on_arm: if on_arm { vec![(block, in_cup)] } else { vec![] } });
+        t
+    };
+    assert!(holds(&p, &t0, &fired(true, [0.80, 0.15, 0.02])), "thrown 31 cm");
+    assert!(holds(&p, &t0, &fired(true, [0.64, 0.15, 0.02])), "thrown 15 cm");
+    assert!(!holds(&p, &t0, &fired(true, [0.60, 0.15, 0.02])), "fell 11 cm");
+    assert!(!holds(&p, &t0, &fired(false, [0.80, 0.15, 0.02])), "not on the arm when it fired");
+    assert!(!holds(&p, &t0, &fired(true, [0.99, 0.15, -0.30])), "fell off the table's edge");
+    let already = fired(true, [0.80, 0.15, 0.02]);
+    assert!(!holds(&p, &already, &already), "released before the episode");
+    assert!(!holds(&p, &t0, &t0), "never released");
+}
+
+fn scripted() -> Brain {
+    Brain::new(Backend::Scripted, BrainConfig::default())
+}
+
+fn table3_task(name: &str) -> SuiteTask {
+    let suite = Suite::from_file(&repo().join("suites/table3.json")).expect("suite");
+    suite.tasks.into_iter().find(|t| t.task == name).expect("task")
+}
+
+#[test]
+fn every_kept_launch_threw_the_block_out_of_the_cup() {
+    let task = table3_task("launch the green block using the catapult");
+    let brain = scripted();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    let mut kept = 0;
+    for seed in 0..8 {
+        let r = run_episode(&task, seed, seed, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+        if r.failure.is_some() {
+            continue;
+        }
+        kept += 1;
+        let cat0 = r.truth_before.object("catapult").unwrap();
+        let cat = r.truth_after.object("catapult").unwrap();
+        let block = r.truth_after.object("green block").unwrap();
+        assert!(cat0.firing.is_none(), "seed {seed}: latched at the start");
+        let f = cat.firing.as_ref().unwrap_or_else(|| panic!("seed {seed}: kept, but the catapult never fired"));
+        let (_, at) =
+            f.on_arm.iter().find(|(id, _)| *id == block.id).unwrap_or_else(|| panic!("seed {seed}: not on the arm"));
+        // In the cup: the arm's free end, at the catapult's -x end (the hinge is at +x).
+        let local = cat0.pose.inverse_transform_point(&nalgebra::Point3::new(at[0], at[1], at[2]));
+        assert!(
+            local.x < -0.03 && local.y.abs() < 0.03,
+            "seed {seed}: in the cup, at {local:?} in the catapult's frame"
+        );
+        let p = block.pose.translation.vector;
+        let d = (p.x - at[0]).hypot(p.y - at[1]);
+        assert!(d >= 0.15 && block.aabb.min[2] > -0.01, "seed {seed}: landed {d:.2} m away at {p:?}");
+        assert_eq!(r.meta.truth_success, Some(true), "seed {seed}: the predicate agrees");
+    }
+    assert!(kept >= 5, "{kept} of 8 kept");
+}
+
+/// A fixed list of calls through the primitives (a plan no brain gave).
+struct Calls(Vec<P>);
+
+impl Controller for Calls {
+    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        Ok(Ok(self.0.iter().map(|c| c.to_string()).collect()))
+    }
+
+    fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        let mut acted = Acted::default();
+        let (mut graph, mut held) = (body.first.clone(), None);
+        for c in &self.0 {
+            bbsea::act::primitives::execute(body.world, body.observer, body.arm, &graph, c, &mut held)
+                .unwrap_or_else(|e| panic!("{c}: {e}"));
+            graph = body.sense();
+            acted.graphs.push(graph.clone());
+        }
+        Ok(acted)
+    }
+}
+
+#[test]
+fn a_block_dropped_beside_the_catapult_and_the_button_pressed_is_not_launched() {
+    let spec = scene(
+        r#"{ "name": "c", "objects": [
+        { "kind": "catapult", "color": "blue", "position": [0.55, 0.15] },
+        { "kind": "block", "color": "green", "position": [0.45, -0.15] } ] }"#,
+    );
+    let task = SuiteTask {
+        task: "launch the green block using the catapult".into(),
+        scene: SceneRef::Inline(Box::new(spec)),
+        success: Some(pred(r#"{ "launched": { "object": "green block", "catapult": "catapult" } }"#)),
+        paper: Default::default(),
+    };
+    let brain = scripted();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let mut calls =
+        Calls(vec![P::Pick("green block".into()), P::PlaceAt([0.55, 0.05, 0.02]), P::Press("catapult button".into())]);
+    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    let r = run_episode(&task, 0, 0, &mut calls, judge, &cfg).unwrap();
+    let cat = r.truth_after.object("catapult").unwrap();
+    assert!(cat.arm_angle_rad.unwrap() > 1.0, "the catapult fired");
+    assert_eq!(r.meta.truth_success, Some(false), "not launched by the predicate");
+    assert_ne!(r.meta.verdict, "yes", "not launched by the scripted judge: {}", r.meta.reasoning);
+}
+
+#[test]
+fn a_do_nothing_episode_succeeds_on_no_task_of_any_shipped_suite() {
+    let brain = scripted();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EvalConfig { episodes: 3, seed_base: 0, record: None };
+    let (mut checked, mut given_away) = (0, Vec::new());
+    for entry in std::fs::read_dir(repo().join("suites")).unwrap() {
+        let path = entry.unwrap().path();
+        let mut suite = Suite::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        suite.tasks.retain(|t| t.success.is_some());
+        checked += suite.tasks.len();
+        let report = run_suite(&suite, &[EvalController::Idle { max_steps: 10 }], judge, &cfg, &|_| {}).unwrap();
+        for t in &report.results[0].tasks {
+            let wins: Vec<u64> = t.episodes.iter().filter(|e| e.success).map(|e| e.seed).collect();
+            if !wins.is_empty() {
+                given_away.push(format!("{}: '{}' (seeds {wins:?})", path.display(), t.task));
+            }
+        }
+    }
+    assert!(given_away.is_empty(), "hold without the arm moving:\n{}", given_away.join("\n"));
+    assert!(checked >= 60, "{checked} tasks checked");
+}
