@@ -283,3 +283,222 @@ fn a_do_nothing_episode_succeeds_on_no_task_of_any_shipped_suite() {
     assert!(given_away.is_empty(), "hold without the arm moving:\n{}", given_away.join("\n"));
     assert!(checked >= 60, "{checked} tasks checked");
 }
+
+/// `t0` with the named objects' boxes centred at the given points, in order (instances that
+/// share a name take the points in scene-file order).
+fn placed(t0: &GroundTruth, moves: &[(&str, [f64; 3])]) -> GroundTruth {
+    let mut t = t0.clone();
+    let mut used = vec![false; t.objects.len()];
+    for (name, c) in moves {
+        let i = (0..t.objects.len()).find(|&i| !used[i] && t.objects[i].name == *name).expect("an instance left");
+        used[i] = true;
+        let o = &mut t.objects[i];
+        let now = o.aabb.center();
+        let d = [c[0] - now[0], c[1] - now[1], c[2] - now[2]];
+        for (k, dk) in d.into_iter().enumerate() {
+            o.aabb.min[k] += dk;
+            o.aabb.max[k] += dk;
+        }
+        o.pose.translation.vector += nalgebra::Vector3::new(d[0], d[1], d[2]);
+    }
+    t
+}
+
+const MANY_BLOCKS: &str = r#"{ "name": "m", "objects": [
+    { "kind": "block", "color": "red", "position": [0.40, -0.30] },
+    { "kind": "block", "color": "red", "position": [0.50, -0.10] },
+    { "kind": "block", "color": "red", "position": [0.40, 0.10] },
+    { "kind": "block", "color": "green", "position": [0.60, 0.30] },
+    { "kind": "block", "color": "blue", "position": [0.30, 0.30] },
+    { "kind": "stick", "color": "yellow", "position": [0.65, -0.25] } ] }"#;
+
+#[test]
+fn stacks_need_each_block_on_the_one_below_and_colours_count_distinct() {
+    let t0 = truth(MANY_BLOCKS);
+    let red = "red block";
+    let stacked = pred(r#"{ "stacked": { "objects": ["red block"] } }"#);
+    let three = pred(r#"{ "colour_stack": { "count": 3 } }"#);
+    let on_red = pred(r#"{ "all_on": { "objects": ["green block"], "support": ["red block"] } }"#);
+    let tower = placed(&t0, &[(red, [0.5, 0.0, 0.02]), (red, [0.5, 0.0, 0.06]), (red, [0.505, 0.0, 0.10])]);
+    assert!(holds(&stacked, &t0, &tower), "three red blocks in one tower");
+    let two_and_one = placed(&t0, &[(red, [0.5, 0.0, 0.02]), (red, [0.5, 0.0, 0.06]), (red, [0.4, 0.2, 0.02])]);
+    assert!(!holds(&stacked, &t0, &two_and_one), "one red block left beside the tower");
+    let leaning = placed(&t0, &[(red, [0.5, 0.0, 0.02]), (red, [0.5, 0.0, 0.06]), (red, [0.53, 0.0, 0.10])]);
+    assert!(!holds(&stacked, &t0, &leaning), "the top one's centre past the one below");
+    assert!(!holds(&stacked, &t0, &t0) && !holds(&three, &t0, &t0) && !holds(&on_red, &t0, &t0));
+    let mixed =
+        placed(&t0, &[(red, [0.5, 0.0, 0.02]), ("green block", [0.5, 0.0, 0.06]), ("blue block", [0.5, 0.0, 0.10])]);
+    assert!(holds(&three, &t0, &mixed) && holds(&on_red, &t0, &mixed), "red, green, blue in one tower");
+    assert!(!holds(&three, &t0, &tower), "three of one colour");
+    let two = placed(&t0, &[(red, [0.5, 0.0, 0.02]), ("green block", [0.5, 0.0, 0.06])]);
+    assert!(!holds(&three, &t0, &two), "two colours only");
+}
+
+#[test]
+fn lines_gatherings_triangles_corners_and_sides_of_many_blocks() {
+    let t0 = truth(MANY_BLOCKS);
+    let red = "red block";
+    let line = pred(r#"{ "collinear": { "objects": ["red block"], "within_m": 0.03, "max_gap_m": 0.10 } }"#);
+    let diagonal = pred(
+        r#"{ "collinear": { "objects": ["red block"], "within_m": 0.03, "max_gap_m": 0.12, "direction": [1, -1] } }"#,
+    );
+    let gathered = pred(r#"{ "gathered": { "objects": ["red block"], "within_m": 0.15 } }"#);
+    let tri = pred(r#"{ "triangle": { "objects": ["red block"], "max_side_m": 0.20 } }"#);
+    let corner = pred(r#"{ "in_corner": { "objects": ["red block"], "within_m": 0.25 } }"#);
+    let left_of =
+        pred(r#"{ "all_side": { "objects": ["red block"], "side": "left", "of": ["green block", "blue block"] } }"#);
+    let row = placed(&t0, &[(red, [0.5, -0.09, 0.02]), (red, [0.5, -0.02, 0.02]), (red, [0.51, 0.05, 0.02])]);
+    assert!(holds(&line, &t0, &row) && holds(&gathered, &t0, &row), "a row of three, 7 cm apart");
+    assert!(!holds(&diagonal, &t0, &row), "a row along y is not the front-left to back-right diagonal");
+    let diag = placed(&t0, &[(red, [0.58, -0.10, 0.02]), (red, [0.52, -0.04, 0.02]), (red, [0.46, 0.02, 0.02])]);
+    assert!(holds(&diagonal, &t0, &diag), "along (1, -1)");
+    let bent = placed(&t0, &[(red, [0.5, -0.1, 0.02]), (red, [0.55, -0.02, 0.02]), (red, [0.5, 0.06, 0.02])]);
+    assert!(!holds(&line, &t0, &bent), "the middle one 5 cm off");
+    let gappy = placed(&t0, &[(red, [0.5, -0.2, 0.02]), (red, [0.5, -0.02, 0.02]), (red, [0.5, 0.06, 0.02])]);
+    assert!(!holds(&line, &t0, &gappy) && !holds(&gathered, &t0, &gappy), "an 18 cm gap");
+    assert!(
+        holds(&tri, &t0, &bent)
+            || holds(
+                &tri,
+                &t0,
+                &placed(&t0, &[(red, [0.5, -0.05, 0.02]), (red, [0.5, 0.05, 0.02]), (red, [0.59, 0.0, 0.02])])
+            )
+    );
+    assert!(!holds(&tri, &t0, &row), "a row is no triangle");
+    assert!(!holds(&tri, &t0, &t0), "the blocks as reset: 40 cm apart");
+    let near_corner =
+        placed(&t0, &[(red, [0.80, -0.50, 0.02]), (red, [0.85, -0.45, 0.02]), (red, [0.82, -0.42, 0.02])]);
+    assert!(holds(&corner, &t0, &near_corner), "by the front-left corner (0.95, -0.6)");
+    assert!(!holds(&corner, &t0, &t0));
+    assert!(holds(&left_of, &t0, &t0), "as reset, every red block is left of the green and the blue");
+    let one_right = placed(&t0, &[(red, [0.40, 0.35, 0.02])]);
+    assert!(!holds(&left_of, &t0, &one_right), "one red block past the green one");
+    let changed = Predicate::Changed(Box::new(left_of.clone()));
+    assert!(!holds(&changed, &t0, &t0), "already so at the start: `changed` refuses it");
+    assert!(holds(&changed, &one_right, &t0), "made so during the episode");
+    let any_left = pred(
+        r#"{ "instances_moved": { "objects": "red block", "direction": [0, -1], "at_least_m": 0.05, "all": false } }"#,
+    );
+    let all_left = pred(
+        r#"{ "instances_moved": { "objects": "red block", "direction": [0, -1], "at_least_m": 0.05, "all": true } }"#,
+    );
+    let one_moved = placed(&t0, &[(red, [0.40, -0.37, 0.02])]);
+    assert!(holds(&any_left, &t0, &one_moved) && !holds(&all_left, &t0, &one_moved), "one of three moved 7 cm left");
+    let all_moved = placed(&t0, &[(red, [0.40, -0.37, 0.02]), (red, [0.50, -0.17, 0.02]), (red, [0.40, 0.03, 0.02])]);
+    assert!(holds(&all_left, &t0, &all_moved));
+    assert!(!holds(&any_left, &t0, &t0));
+}
+
+/// Objects moved to new centres.
+type Moves<'a> = Vec<(&'a str, [f64; 3])>;
+
+#[test]
+fn pairs_distances_swaps_and_lifts() {
+    let t0 = truth(MANY_BLOCKS);
+    let g = "green block";
+    let b = t0.object(g).unwrap().aabb.center();
+    let s = t0.object("stick").unwrap().aabb.center();
+    let r = t0.object("blue block").unwrap().aabb.center();
+    let cases: Vec<(&str, Moves, bool)> = vec![
+        (
+            r#"{ "further_from": { "object": "green block", "from": "stick", "at_least_m": 0.05 } }"#,
+            vec![(g, [b[0] + 0.1, b[1] + 0.1, 0.02])],
+            true,
+        ),
+        (
+            r#"{ "further_from": { "object": "green block", "from": "stick", "at_least_m": 0.05 } }"#,
+            vec![(g, [b[0] - 0.03, b[1], 0.02])],
+            false,
+        ),
+        (
+            r#"{ "displaced": { "object": "green block", "at_least_m": 0.05 } }"#,
+            vec![(g, [b[0] - 0.06, b[1], 0.02])],
+            true,
+        ),
+        (
+            r#"{ "displaced": { "object": "green block", "at_least_m": 0.05 } }"#,
+            vec![(g, [b[0] - 0.06, b[1], 0.12])],
+            false,
+        ),
+        (
+            r#"{ "to_start_of": { "object": "green block", "of": "stick", "within_m": 0.05 } }"#,
+            vec![("stick", [0.3, 0.0, 0.0125]), (g, [s[0] + 0.03, s[1], 0.02])],
+            true,
+        ),
+        (
+            r#"{ "to_start_of": { "object": "green block", "of": "stick", "within_m": 0.05 } }"#,
+            vec![(g, [s[0] + 0.08, s[1], 0.02])],
+            false,
+        ),
+        (
+            r#"{ "swapped": { "object": "green block", "and": "blue block", "within_m": 0.06 } }"#,
+            vec![(g, r), ("blue block", b)],
+            true,
+        ),
+        (r#"{ "swapped": { "object": "green block", "and": "blue block", "within_m": 0.06 } }"#, vec![(g, r)], false),
+        (
+            r#"{ "closer": { "object": "blue block", "than": "green block", "to": "stick" } }"#,
+            vec![("blue block", [s[0] - 0.1, s[1], 0.02])],
+            true,
+        ),
+        (r#"{ "closer": { "object": "blue block", "than": "green block", "to": "stick" } }"#, vec![], false),
+        (r#"{ "lifted": { "object": "green block", "at_least_m": 0.05 } }"#, vec![(g, [b[0], b[1], 0.09])], true),
+        (r#"{ "lifted": { "object": "green block", "at_least_m": 0.05 } }"#, vec![(g, [b[0], b[1], 0.06])], false),
+        (
+            r#"{ "next_to": { "object": "green block", "to": "stick", "within_m": 0.08 } }"#,
+            vec![(g, [s[0] - 0.15, s[1], 0.02])],
+            true,
+        ),
+        (
+            r#"{ "next_to": { "object": "green block", "to": "stick", "within_m": 0.08 } }"#,
+            vec![(g, [s[0], s[1], 0.045])],
+            false,
+        ),
+        (
+            r#"{ "same_coordinate": { "object": "green block", "and": "stick", "axis": "y", "within_m": 0.03 } }"#,
+            vec![(g, [0.3, s[1] + 0.02, 0.02])],
+            true,
+        ),
+        (
+            r#"{ "same_coordinate": { "object": "green block", "and": "stick", "axis": "y", "within_m": 0.03 } }"#,
+            vec![(g, [0.3, s[1] + 0.05, 0.02])],
+            false,
+        ),
+    ];
+    for (json, moves, expect) in cases {
+        assert_eq!(holds(&pred(json), &t0, &placed(&t0, &moves)), expect, "{json} after {moves:?}");
+    }
+}
+
+#[test]
+fn blocks_and_lines_ends_on_and_both_sides() {
+    let t0 = truth(
+        r#"{ "name": "l", "objects": [
+        { "kind": "line", "color": "blue", "position": [0.60, 0.0], "yaw_deg": 90 },
+        { "kind": "block", "color": "blue", "position": [0.40, -0.20] },
+        { "kind": "block", "color": "red", "position": [0.40, 0.20] } ] }"#,
+    );
+    let (b, r) = ("blue block", "red block");
+    let ends = pred(
+        r#"{ "line_ends": { "object": "blue block", "and": "red block", "line": "blue line", "within_m": 0.05 } }"#,
+    );
+    let on = pred(
+        r#"{ "side_by_side_on": { "object": "blue block", "and": "red block", "line": "blue line", "within_m": 0.08 } }"#,
+    );
+    let sides = pred(
+        r#"{ "both_sides": { "object": "blue block", "and": "red block", "line": "blue line", "within_m": 0.15 } }"#,
+    );
+    // The line runs along y from (0.6, -0.15) to (0.6, 0.15).
+    let at_ends = placed(&t0, &[(b, [0.6, -0.17, 0.02]), (r, [0.6, 0.16, 0.02])]);
+    assert!(
+        holds(&ends, &t0, &at_ends)
+            && !holds(&ends, &t0, &placed(&t0, &[(b, [0.6, -0.17, 0.02]), (r, [0.6, 0.05, 0.02])]))
+    );
+    let on_it = placed(&t0, &[(b, [0.6, -0.03, 0.022]), (r, [0.6, 0.03, 0.022])]);
+    assert!(holds(&on, &t0, &on_it), "both on the line, 6 cm apart");
+    assert!(!holds(&on, &t0, &placed(&t0, &[(b, [0.6, -0.03, 0.022]), (r, [0.64, 0.03, 0.02])])), "one beside it");
+    let across = placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.66, 0.02, 0.02])]);
+    assert!(holds(&sides, &t0, &across), "one each side");
+    assert!(!holds(&sides, &t0, &placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.50, 0.02, 0.02])])), "both on one side");
+    assert!(!holds(&ends, &t0, &t0) && !holds(&on, &t0, &t0) && !holds(&sides, &t0, &t0));
+}

@@ -209,12 +209,12 @@ pub fn execute(
         PrimitiveCall::Push { object, direction, distance } => push(&mut m, node(g, object)?, *direction, *distance),
         PrimitiveCall::PrismaticJointOpen(name) | PrimitiveCall::PrismaticJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::PrismaticJointOpen(_));
-            drawer(m.world, m.obs, arm, &scene, g, name, opening)
+            drawer(&mut m, g, name, opening)
         }
         PrimitiveCall::Press(name) => press(&mut m, node(g, name)?),
         PrimitiveCall::RevoluteJointOpen(name) | PrimitiveCall::RevoluteJointClose(name) => {
             let opening = matches!(call, PrimitiveCall::RevoluteJointOpen(_));
-            door(m.world, m.obs, arm, &scene, g, name, opening).map_err(|e| match e {
+            door(&mut m, g, name, opening).map_err(|e| match e {
                 ActError::WrongTarget { object, .. } => ActError::WrongTarget { primitive: call.name(), object },
                 e => e,
             })
@@ -436,15 +436,8 @@ fn handle_bar(handle: &Node, out: [f64; 2]) -> [f64; 3] {
 }
 
 /// Grasps a drawer's handle bar and slides it along the pull axis, out or in.
-fn drawer(
-    world: &mut World,
-    obs: &mut dyn StepObserver,
-    arm: &ArmModel,
-    scene: &CollisionModel,
-    g: &SceneGraph,
-    handle_name: &str,
-    opening: bool,
-) -> Result<(), ActError> {
+fn drawer(m: &mut Motion<'_>, g: &SceneGraph, handle_name: &str, opening: bool) -> Result<(), ActError> {
+    let (world, obs, arm, scene) = (&mut *m.world, &mut *m.obs, m.arm, m.scene);
     let handle = node(g, handle_name)?;
     let body = g
         .nodes
@@ -553,15 +546,8 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
 }
 
 /// Grasps a cupboard door's handle and swings it about the estimated hinge, open or shut.
-fn door(
-    world: &mut World,
-    obs: &mut dyn StepObserver,
-    arm: &ArmModel,
-    scene: &CollisionModel,
-    g: &SceneGraph,
-    name: &str,
-    opening: bool,
-) -> Result<(), ActError> {
+fn door(m: &mut Motion<'_>, g: &SceneGraph, name: &str, opening: bool) -> Result<(), ActError> {
+    let (world, obs, arm, scene) = (&mut *m.world, &mut *m.obs, m.arm, m.scene);
     let target = node(g, name)?;
     if g.nodes.iter().any(|n| n.object == target.object && n.is_part && n.name.ends_with("button")) {
         return Err(ActError::WrongTarget {

@@ -200,8 +200,10 @@ pub struct Acted {
 /// What acts in an episode: the brain's plan through the primitives, a policy, a baseline.
 pub trait Controller {
     /// Prepares the task from the first sensed graph, before anything moves: the plan's lines
-    /// for the metadata, or why the episode ends here.
-    fn plan(&mut self, task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError>;
+    /// for the metadata, or why the episode ends here. By default there is nothing to plan.
+    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        Ok(Ok(Vec::new()))
+    }
     /// Acts in the world.
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError>;
 }

@@ -3,8 +3,7 @@
 
 use crate::act::motion::top_down;
 use crate::act::{IkParams, solve_ik};
-use crate::collect::{Acted, Body, Controller, EpisodeError, Failure};
-use crate::graph::SceneGraph;
+use crate::collect::{Acted, Body, Controller, EpisodeError};
 use crate::policy::{Policy, rollout};
 use crate::sim::{GripperCommand, PHYSICS_DT};
 
@@ -17,10 +16,6 @@ pub struct PolicyController<'a> {
 }
 
 impl Controller for PolicyController<'_> {
-    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
-        Ok(Ok(Vec::new()))
-    }
-
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let r = rollout(body.world, body.observer, body.arm, self.policy, task, self.max_steps)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
@@ -41,10 +36,6 @@ pub struct Idle {
 }
 
 impl Controller for Idle {
-    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
-        Ok(Ok(Vec::new()))
-    }
-
     fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         body.world.run_for_observed(self.max_steps as f64 / self.control_hz, body.observer);
         Ok(Acted {
@@ -72,10 +63,6 @@ const RANDOM_REACH: [[f64; 2]; 3] = [[0.30, 0.75], [-0.40, 0.40], [0.02, 0.30]];
 const RANDOM_JOINT_SPEED: f64 = 3.0;
 
 impl Controller for RandomBaseline {
-    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
-        Ok(Ok(Vec::new()))
-    }
-
     fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ 0x5eed_0f7a_2d01);

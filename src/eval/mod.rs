@@ -3,11 +3,13 @@
 //! success by each task's ground-truth predicate, the brain's judge beside it; the report as
 //! JSON and as a table like the paper's.
 
+mod audit;
 mod controllers;
 mod report;
 mod run;
 
-pub use controllers::PolicyController;
+pub use audit::{Audit, Confusion, TaskAudit, audit};
+pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 pub use run::{EvalConfig, EvalController, EvalProgress, run_suite, zero_shot_check};
 

@@ -4,7 +4,7 @@
 use serde::Serialize;
 
 use super::objects::{self, PartKind};
-use super::spec::ObjectKind;
+use super::spec::{Color, ObjectKind};
 use super::world::{CatapultFiring, ObjectId, World};
 use crate::math::{Aabb, Pose};
 
@@ -17,6 +17,8 @@ pub struct ObjectTruth {
     pub name: String,
     /// Its kind.
     pub kind: ObjectKind,
+    /// Its colour.
+    pub color: Color,
     /// Its main body's pose (the cabinet's for a drawer, the base's for a catapult).
     pub pose: Pose,
     /// The world box around all its colliders.
@@ -57,6 +59,8 @@ pub struct GroundTruth {
     pub gripper_width_m: f64,
     /// The world's physics step count when this was read.
     pub step: u64,
+    /// The table top's extent along x and y, metres.
+    pub table: [[f64; 2]; 2],
 }
 
 impl ObjectTruth {
@@ -67,6 +71,11 @@ impl ObjectTruth {
 }
 
 impl GroundTruth {
+    /// Every object with this name (instances share it), in scene-file order.
+    pub fn objects_named<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a ObjectTruth> {
+        self.objects.iter().filter(move |o| o.name == name)
+    }
+
     /// The object with this name (the first, if several share it).
     pub fn object(&self, name: &str) -> Option<&ObjectTruth> {
         self.objects.iter().find(|o| o.name == name)
@@ -140,6 +149,7 @@ impl World {
                 id: e.id,
                 name: e.name.clone(),
                 kind: e.kind,
+                color: self.spec().objects[e.id.0 as usize].color,
                 pose,
                 aabb,
                 parts,
@@ -155,6 +165,7 @@ impl World {
             tcp: self.tcp_pose(),
             gripper_width_m: self.gripper_width(),
             step: self.steps(),
+            table: [self.spec().table.x_range, self.spec().table.y_range],
         }
     }
 }

@@ -2,6 +2,7 @@
 //! collection checks the judge against and evaluation scores controllers with; it depends on
 //! neither of them.
 
+mod arrangement;
 mod predicate;
 mod suite;
 

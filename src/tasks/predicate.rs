@@ -4,7 +4,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::TaskError;
-use crate::math::Aabb;
+use super::arrangement::{
+    RESTS_ON_M, along_line, box_distance, centre, ends_of, line_of, off_line, on_table, one_stack, planar, rests_on,
+    tallest_distinct_stack, triangle,
+};
 use crate::sim::{GroundTruth, ObjectKind, ObjectTruth, PartKind};
 
 /// A ground-truth success condition.
@@ -93,6 +96,196 @@ pub enum Predicate {
         /// Metres.
         within_m: f64,
     },
+    /// The object ends at least `at_least_m` farther (on the table plane) from the reference
+    /// than it started, on the table.
+    FurtherFrom {
+        /// What moved.
+        object: String,
+        /// Away from what.
+        from: String,
+        /// Metres.
+        at_least_m: f64,
+    },
+    /// The two centres share the coordinate `x` or `y` within `within_m`, both on the table.
+    SameCoordinate {
+        /// One object.
+        object: String,
+        /// The other.
+        and: String,
+        /// `x` or `y`.
+        axis: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// The object rests on the table within `within_m` of where the other's centre was at the
+    /// start ("move the stick to the position of the red block").
+    ToStartOf {
+        /// What moved.
+        object: String,
+        /// Whose start it went to.
+        of: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// Every object with these names (all their instances) forms one stack: the lowest on the
+    /// table, each resting on the one below (centre over its box, bottom within 1 cm of its top).
+    Stacked {
+        /// Object names.
+        objects: Vec<String>,
+    },
+    /// At least `count` blocks of pairwise different colours form one stack.
+    ColourStack {
+        /// How many.
+        count: usize,
+    },
+    /// Every object with these names rests on the table in one line: each centre within
+    /// `within_m` of their principal axis, neighbours along it at most `max_gap_m` apart, and
+    /// with `direction` the line within 20° of it.
+    Collinear {
+        /// Object names.
+        objects: Vec<String>,
+        /// Metres.
+        within_m: f64,
+        /// Metres.
+        max_gap_m: f64,
+        /// The line's direction on the table plane, if it matters (either sense).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        direction: Option<[f64; 2]>,
+    },
+    /// Every object with these names rests on the table, each pair of centres within
+    /// `within_m`.
+    Gathered {
+        /// Object names.
+        objects: Vec<String>,
+        /// Metres.
+        within_m: f64,
+    },
+    /// Every object with these names rests on the table in a triangle: the three farthest
+    /// apart 6 cm to `max_side_m` from each other and not in a line, the others on or inside it.
+    Triangle {
+        /// Object names.
+        objects: Vec<String>,
+        /// Metres.
+        max_side_m: f64,
+    },
+    /// Of the objects with this name, at least one (`all: false`) or every one moved at least
+    /// `at_least_m` along `direction` and rests on the table.
+    InstancesMoved {
+        /// The name its instances share.
+        objects: String,
+        /// The direction, on the table plane.
+        direction: [f64; 2],
+        /// Metres.
+        at_least_m: f64,
+        /// Every instance, or at least one.
+        all: bool,
+    },
+    /// Every object with these names rests on the table within `within_m` of the same corner
+    /// of the table top.
+    InCorner {
+        /// Object names.
+        objects: Vec<String>,
+        /// Metres.
+        within_m: f64,
+    },
+    /// Every object with the names `objects` rests on the table beyond every object named in
+    /// `of` on that side (its centre past their boxes).
+    AllSide {
+        /// Object names.
+        objects: Vec<String>,
+        /// `left`, `right`, `front` or `behind`.
+        side: String,
+        /// Reference names.
+        of: Vec<String>,
+    },
+    /// Every object with the names `objects` rests on some object named in `support`.
+    AllOn {
+        /// Object names.
+        objects: Vec<String>,
+        /// Support names.
+        support: Vec<String>,
+    },
+    /// The two objects rest on the table, each within `within_m` of a different end of the
+    /// line object.
+    LineEnds {
+        /// One object.
+        object: String,
+        /// The other.
+        and: String,
+        /// The line.
+        line: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// Both objects rest on the line object (centres over its box), at most `within_m` apart.
+    SideBySideOn {
+        /// One object.
+        object: String,
+        /// The other.
+        and: String,
+        /// The line.
+        line: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// The two objects rest on the table on opposite sides of the line object's long axis,
+    /// each 2 cm to `within_m` from it and beside the line's span.
+    BothSides {
+        /// One object.
+        object: String,
+        /// The other.
+        and: String,
+        /// The line.
+        line: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// The object rests on the table closer (centres, on the table plane) to `to` than `than` is.
+    Closer {
+        /// What moved.
+        object: String,
+        /// The object it must beat.
+        than: String,
+        /// The reference.
+        to: String,
+    },
+    /// The object's bottom is at least `at_least_m` above the table (held up).
+    Lifted {
+        /// What is held.
+        object: String,
+        /// Metres.
+        at_least_m: f64,
+    },
+    /// Each object rests on the table within `within_m` of where the other's centre was at the
+    /// start.
+    Swapped {
+        /// One object.
+        object: String,
+        /// The other.
+        and: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// The object's centre moved at least `at_least_m` on the table plane and it rests on the
+    /// table.
+    Displaced {
+        /// What moved.
+        object: String,
+        /// Metres.
+        at_least_m: f64,
+    },
+    /// The object rests on the table outside the reference's box, at most `within_m` from it.
+    NextTo {
+        /// What moved.
+        object: String,
+        /// The reference.
+        to: String,
+        /// Metres.
+        within_m: f64,
+    },
+    /// The inner predicate holds at the end and did not at the start (a task already done at
+    /// reset does not count).
+    Changed(Box<Predicate>),
     /// Every one holds.
     All(Vec<Predicate>),
 }
@@ -101,26 +294,6 @@ fn get<'a>(t: &'a GroundTruth, name: &str) -> Result<&'a ObjectTruth, TaskError>
     t.object(name).ok_or_else(|| TaskError::UnknownObject(name.to_string()))
 }
 
-fn centre(o: &ObjectTruth) -> [f64; 3] {
-    o.aabb.center()
-}
-
-/// Resting on the table: its bottom within [`ON_TABLE_M`] of the table plane (z = 0).
-fn on_table(o: &ObjectTruth) -> bool {
-    o.aabb.min[2] < ON_TABLE_M
-}
-
-/// The distance on the table plane from a point to a box (0 over it).
-fn box_distance(p: [f64; 3], b: &Aabb) -> f64 {
-    let dx = (b.min[0] - p[0]).max(p[0] - b.max[0]).max(0.0);
-    let dy = (b.min[1] - p[1]).max(p[1] - b.max[1]).max(0.0);
-    dx.hypot(dy)
-}
-
-/// An object rests on the table when its bottom is within this of the table plane, metres.
-const ON_TABLE_M: f64 = 0.01;
-/// An object rests on a support when its bottom is within this of the support's top, metres.
-const RESTS_ON_M: f64 = 0.01;
 /// An object on a side of a reference is at most this far from the reference's box, metres.
 const SIDE_NEAR_M: f64 = 0.25;
 /// An object aligned with a reference is at most this far from the reference's box, metres.
@@ -137,30 +310,64 @@ const DOOR_OPEN_RAD: f64 = 0.35;
 const DOOR_CLOSED_RAD: f64 = 0.1;
 
 impl Predicate {
+    /// The object names it refers to, nested predicates included.
+    fn names(&self) -> Vec<&str> {
+        fn one<'a>(v: &[&'a String]) -> Vec<&'a str> {
+            v.iter().map(|s| s.as_str()).collect()
+        }
+        fn many<'a>(v: &[&'a Vec<String>]) -> Vec<&'a str> {
+            v.iter().flat_map(|l| l.iter().map(String::as_str)).collect()
+        }
+        match self {
+            Predicate::Inside { object, container } => one(&[object, container]),
+            Predicate::OnTop { object, support } => one(&[object, support]),
+            Predicate::Side { object, of, .. } => one(&[object, of]),
+            Predicate::Moved { object, .. }
+            | Predicate::Lifted { object, .. }
+            | Predicate::Displaced { object, .. } => one(&[object]),
+            Predicate::MovedTowards { object, target, .. } => one(&[object, target]),
+            Predicate::Aligned { object, with, .. } => one(&[object, with]),
+            Predicate::State { object, .. } => one(&[object]),
+            Predicate::Launched { object, catapult } => one(&[object, catapult]),
+            Predicate::Near { object, to, .. } | Predicate::NextTo { object, to, .. } => one(&[object, to]),
+            Predicate::FurtherFrom { object, from, .. } => one(&[object, from]),
+            Predicate::SameCoordinate { object, and, .. } | Predicate::Swapped { object, and, .. } => {
+                one(&[object, and])
+            }
+            Predicate::ToStartOf { object, of, .. } => one(&[object, of]),
+            Predicate::Stacked { objects }
+            | Predicate::Collinear { objects, .. }
+            | Predicate::Gathered { objects, .. }
+            | Predicate::Triangle { objects, .. }
+            | Predicate::InCorner { objects, .. } => many(&[objects]),
+            Predicate::ColourStack { .. } => Vec::new(),
+            Predicate::InstancesMoved { objects, .. } => one(&[objects]),
+            Predicate::AllSide { objects, of, .. } => many(&[objects, of]),
+            Predicate::AllOn { objects, support } => many(&[objects, support]),
+            Predicate::LineEnds { object, and, line, .. }
+            | Predicate::SideBySideOn { object, and, line, .. }
+            | Predicate::BothSides { object, and, line, .. } => one(&[object, and, line]),
+            Predicate::Closer { object, than, to } => one(&[object, than, to]),
+            Predicate::Changed(p) => p.names(),
+            Predicate::All(ps) => ps.iter().flat_map(|p| p.names()).collect(),
+        }
+    }
+
     /// Checks the names against a scene's ground truth without evaluating.
     pub fn check_names(&self, t: &GroundTruth) -> Result<(), TaskError> {
-        let names: Vec<&str> = match self {
-            Predicate::Inside { object, container } => vec![object, container],
-            Predicate::OnTop { object, support } => vec![object, support],
-            Predicate::Side { object, of, .. } => vec![object, of],
-            Predicate::Moved { object, .. } => vec![object],
-            Predicate::MovedTowards { object, target, .. } => vec![object, target],
-            Predicate::Aligned { object, with, .. } => vec![object, with],
-            Predicate::State { object, .. } => vec![object],
-            Predicate::Launched { object, catapult } => vec![object, catapult],
-            Predicate::Near { object, to, .. } => vec![object, to],
-            Predicate::All(ps) => {
-                for p in ps {
-                    p.check_names(t)?;
-                }
-                vec![]
-            }
-        }
-        .into_iter()
-        .map(|s| s.as_str())
-        .collect();
-        for n in names {
+        for n in self.names() {
             get(t, n)?;
+        }
+        match self {
+            Predicate::All(ps) => return ps.iter().try_for_each(|p| p.check_names(t)),
+            Predicate::Changed(p) => return p.check_names(t),
+            Predicate::SameCoordinate { axis, .. } if !matches!(axis.as_str(), "x" | "y") => {
+                return Err(TaskError::UnknownSide(format!("axis {axis}")));
+            }
+            Predicate::AllSide { side, .. } if !matches!(side.as_str(), "left" | "right" | "front" | "behind") => {
+                return Err(TaskError::UnknownSide(side.clone()));
+            }
+            _ => {}
         }
         if let Predicate::State { object, is } = self {
             let o = get(t, object)?;
@@ -275,6 +482,130 @@ impl Predicate {
                 let (o, r) = (centre(get(after, object)?), centre(get(after, to)?));
                 (o[0] - r[0]).hypot(o[1] - r[1]) <= *within_m
             }
+            Predicate::FurtherFrom { object, from, at_least_m } => {
+                let d = |t: &GroundTruth| -> Result<f64, TaskError> {
+                    Ok(planar(centre(get(t, object)?), centre(get(t, from)?)))
+                };
+                on_table(get(after, object)?) && d(after)? - d(before)? >= *at_least_m
+            }
+            Predicate::SameCoordinate { object, and, axis, within_m } => {
+                let (a, b) = (get(after, object)?, get(after, and)?);
+                let k = usize::from(axis == "y");
+                on_table(a) && on_table(b) && (centre(a)[k] - centre(b)[k]).abs() <= *within_m
+            }
+            Predicate::ToStartOf { object, of, within_m } => {
+                let o = get(after, object)?;
+                on_table(o) && planar(centre(o), centre(get(before, of)?)) <= *within_m
+            }
+            Predicate::Stacked { objects } => one_stack(&named(after, objects)?),
+            Predicate::ColourStack { count } => {
+                let blocks: Vec<&ObjectTruth> = after.objects.iter().filter(|o| o.kind == ObjectKind::Block).collect();
+                tallest_distinct_stack(&blocks) >= *count
+            }
+            Predicate::Collinear { objects, within_m, max_gap_m, direction } => {
+                let os = named(after, objects)?;
+                let pts: Vec<[f64; 3]> = os.iter().map(|o| centre(o)).collect();
+                let line = os.iter().all(|o| on_table(o)).then(|| line_of(&pts, *within_m, *max_gap_m)).flatten();
+                match (line, direction) {
+                    (Some(u), Some(d)) => {
+                        let n = d[0].hypot(d[1]).max(1e-9);
+                        ((u[0] * d[0] + u[1] * d[1]) / n).abs() >= 20f64.to_radians().cos()
+                    }
+                    (line, None) => line.is_some(),
+                    (None, _) => false,
+                }
+            }
+            Predicate::Gathered { objects, within_m } => {
+                let os = named(after, objects)?;
+                os.len() >= 2
+                    && os.iter().all(|o| on_table(o))
+                    && os.iter().all(|a| os.iter().all(|b| planar(centre(a), centre(b)) <= *within_m))
+            }
+            Predicate::Triangle { objects, max_side_m } => {
+                let os = named(after, objects)?;
+                let pts: Vec<[f64; 3]> = os.iter().map(|o| centre(o)).collect();
+                os.iter().all(|o| on_table(o)) && triangle(&pts, *max_side_m)
+            }
+            Predicate::InstancesMoved { objects, direction, at_least_m, all } => {
+                let n = direction[0].hypot(direction[1]).max(1e-9);
+                let starts = named(before, std::slice::from_ref(objects))?;
+                let ends = named(after, std::slice::from_ref(objects))?;
+                let moved = starts.iter().zip(&ends).map(|(a, b)| {
+                    let (p, q) = (centre(a), centre(b));
+                    on_table(b) && ((q[0] - p[0]) * direction[0] + (q[1] - p[1]) * direction[1]) / n >= *at_least_m
+                });
+                if *all { moved.clone().all(|m| m) } else { moved.clone().any(|m| m) }
+            }
+            Predicate::InCorner { objects, within_m } => {
+                let os = named(after, objects)?;
+                let [xs, ys] = after.table;
+                let corners = [[xs[0], ys[0]], [xs[0], ys[1]], [xs[1], ys[0]], [xs[1], ys[1]]];
+                corners
+                    .iter()
+                    .any(|c| os.iter().all(|o| on_table(o) && planar(centre(o), [c[0], c[1], 0.0]) <= *within_m))
+            }
+            Predicate::AllSide { objects, side, of } => {
+                let (os, refs) = (named(after, objects)?, named(after, of)?);
+                os.iter().all(|o| {
+                    let c = centre(o);
+                    on_table(o)
+                        && refs.iter().all(|r| match side.as_str() {
+                            "left" => c[1] < r.aabb.min[1],
+                            "right" => c[1] > r.aabb.max[1],
+                            "front" => c[0] > r.aabb.max[0],
+                            _ => c[0] < r.aabb.min[0],
+                        })
+                })
+            }
+            Predicate::AllOn { objects, support } => {
+                let (os, ss) = (named(after, objects)?, named(after, support)?);
+                os.iter().all(|o| ss.iter().any(|s| rests_on(o, s)))
+            }
+            Predicate::LineEnds { object, and, line, within_m } => {
+                let (a, b, l) = (get(after, object)?, get(after, and)?, get(after, line)?);
+                let (e0, e1) = ends_of(l);
+                let to = |o: &ObjectTruth, e: [f64; 2]| planar(centre(o), [e[0], e[1], 0.0]) <= *within_m;
+                on_table(a) && on_table(b) && ((to(a, e0) && to(b, e1)) || (to(a, e1) && to(b, e0)))
+            }
+            Predicate::SideBySideOn { object, and, line, within_m } => {
+                let (a, b, l) = (get(after, object)?, get(after, and)?, get(after, line)?);
+                let over = |o: &ObjectTruth| {
+                    box_distance(centre(o), &l.aabb) == 0.0 && o.aabb.min[2] < l.aabb.max[2] + RESTS_ON_M
+                };
+                over(a) && over(b) && planar(centre(a), centre(b)) <= *within_m
+            }
+            Predicate::BothSides { object, and, line, within_m } => {
+                let (a, b, l) = (get(after, object)?, get(after, and)?, get(after, line)?);
+                let (e0, e1) = ends_of(l);
+                let m = [0.5 * (e0[0] + e1[0]), 0.5 * (e0[1] + e1[1])];
+                let len = planar([e0[0], e0[1], 0.0], [e1[0], e1[1], 0.0]).max(1e-9);
+                let u = [(e1[0] - e0[0]) / len, (e1[1] - e0[1]) / len];
+                let side = |o: &ObjectTruth| {
+                    let (d, s) = (off_line(centre(o), m, u), along_line(centre(o), m, u));
+                    (on_table(o) && (0.02..=*within_m).contains(&d.abs()) && s.abs() <= 0.5 * len).then_some(d.signum())
+                };
+                matches!((side(a), side(b)), (Some(x), Some(y)) if x != y)
+            }
+            Predicate::Closer { object, than, to } => {
+                let (o, t, r) = (get(after, object)?, get(after, than)?, centre(get(after, to)?));
+                on_table(o) && planar(centre(o), r) < planar(centre(t), r)
+            }
+            Predicate::Lifted { object, at_least_m } => get(after, object)?.aabb.min[2] >= *at_least_m,
+            Predicate::Swapped { object, and, within_m } => {
+                let (a, b) = (get(after, object)?, get(after, and)?);
+                let (a0, b0) = (centre(get(before, object)?), centre(get(before, and)?));
+                on_table(a) && on_table(b) && planar(centre(a), b0) <= *within_m && planar(centre(b), a0) <= *within_m
+            }
+            Predicate::Displaced { object, at_least_m } => {
+                let o = get(after, object)?;
+                on_table(o) && planar(centre(o), centre(get(before, object)?)) >= *at_least_m
+            }
+            Predicate::NextTo { object, to, within_m } => {
+                let (o, r) = (get(after, object)?, get(after, to)?);
+                let d = box_distance(centre(o), &r.aabb);
+                on_table(o) && d > 0.0 && d <= *within_m
+            }
+            Predicate::Changed(p) => p.holds(before, after)? && !p.holds(before, before)?,
             Predicate::All(ps) => {
                 for p in ps {
                     if !p.holds(before, after)? {
@@ -285,4 +616,17 @@ impl Predicate {
             }
         })
     }
+}
+
+/// Every object with one of these names, in scene-file order (at least one per name).
+fn named<'a>(t: &'a GroundTruth, names: &'a [String]) -> Result<Vec<&'a ObjectTruth>, TaskError> {
+    let mut out = Vec::new();
+    for n in names {
+        let before = out.len();
+        out.extend(t.objects_named(n));
+        if out.len() == before {
+            return Err(TaskError::UnknownObject(n.clone()));
+        }
+    }
+    Ok(out)
 }

@@ -73,6 +73,22 @@ fn of_kind(g: &TextGraph, k: Kind, fallback: &str) -> String {
     g.nodes.iter().find(|n| n.kind == k).map(|n| n.name.clone()).unwrap_or_else(|| fallback.into())
 }
 
+/// The step that swings the cupboard's door open by its handle.
+fn open_door(g: &TextGraph) -> PlanStep {
+    (
+        "open the cupboard".into(),
+        vec![PrimitiveCall::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+    )
+}
+
+/// The step that swings the cupboard's door shut by its handle.
+fn close_door(g: &TextGraph) -> PlanStep {
+    (
+        "close the cupboard".into(),
+        vec![PrimitiveCall::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
+    )
+}
+
 /// One step of a scripted plan: its description and its calls.
 pub type PlanStep = (String, Vec<PrimitiveCall>);
 
@@ -182,46 +198,18 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
                 ("press the catapult button".into(), vec![P::Press(button(g))]),
             ],
         ),
-        Intent::OpenDoor => (
-            "A cupboard's door swings open about its hinge, pulled by its handle.".into(),
-            vec![(
-                "open the cupboard".into(),
-                vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-            )],
-        ),
-        Intent::CloseDoor => (
-            "A cupboard's door swings shut about its hinge, pushed by its handle.".into(),
-            vec![(
-                "close the cupboard".into(),
-                vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-            )],
-        ),
-        Intent::CloseThenOpenDoor => (
-            "Swing the cupboard's door shut by its handle, then open again.".into(),
-            vec![
-                (
-                    "close the cupboard".into(),
-                    vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-                ),
-                (
-                    "open the cupboard".into(),
-                    vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-                ),
-            ],
-        ),
-        Intent::OpenThenCloseDoor => (
-            "Swing the cupboard's door open by its handle, then shut.".into(),
-            vec![
-                (
-                    "open the cupboard".into(),
-                    vec![P::RevoluteJointOpen(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-                ),
-                (
-                    "close the cupboard".into(),
-                    vec![P::RevoluteJointClose(of_kind(g, Kind::DoorHandle, "cupboard handle"))],
-                ),
-            ],
-        ),
+        Intent::OpenDoor => {
+            ("A cupboard's door swings open about its hinge, pulled by its handle.".into(), vec![open_door(g)])
+        }
+        Intent::CloseDoor => {
+            ("A cupboard's door swings shut about its hinge, pushed by its handle.".into(), vec![close_door(g)])
+        }
+        Intent::CloseThenOpenDoor => {
+            ("Swing the cupboard's door shut by its handle, then open again.".into(), vec![close_door(g), open_door(g)])
+        }
+        Intent::OpenThenCloseDoor => {
+            ("Swing the cupboard's door open by its handle, then shut.".into(), vec![open_door(g), close_door(g)])
+        }
         Intent::Align(x, r) => {
             let p = aligned_spot(node(x)?, node(r)?);
             (
