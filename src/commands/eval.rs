@@ -11,15 +11,6 @@ use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
 use crate::policy::Policy;
 use crate::tasks::Suite;
 
-/// A null baseline.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Baseline {
-    /// The arm holds its home pose.
-    Idle,
-    /// Random reachable tool targets and gripper commands.
-    Random,
-}
-
 /// Arguments of `bbsea eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -44,7 +35,7 @@ pub struct EvalArgs {
     /// Also run a null baseline on the same seeds: `idle` (the arm holds its home pose) or
     /// `random` (random reachable tool targets and gripper commands); repeatable.
     #[arg(long, value_enum)]
-    pub baseline: Vec<Baseline>,
+    pub baseline: Vec<crate::eval::Baseline>,
     /// Control steps per policy or baseline episode (default: 1.5× the policy's longest
     /// training episode, or 100 without a policy).
     #[arg(long)]
@@ -82,12 +73,7 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     if a.primitives {
         controllers.push(EvalController::Primitives);
     }
-    for b in &a.baseline {
-        controllers.push(match b {
-            Baseline::Idle => EvalController::Idle { max_steps },
-            Baseline::Random => EvalController::Random { max_steps },
-        });
-    }
+    controllers.extend(a.baseline.iter().map(|b| b.controller(max_steps)));
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
     let bars = super::progress::StageBars::default();

@@ -1,5 +1,5 @@
-//! Writing to stdout without panicking on a closed pipe: the commands print with these macros,
-//! and `main` ends quietly when the only error is a broken pipe.
+//! What the commands write: stdout without panicking on a closed pipe (the commands print with
+//! these macros, and `main` ends quietly when the only error is a broken pipe), and the log.
 
 /// `println!` that hands back the write's error (a closed pipe) instead of panicking.
 macro_rules! outln {
@@ -38,4 +38,16 @@ macro_rules! out_lossy {
 /// command-line tool then ends quietly.
 pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
     err.chain().any(|c| c.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe))
+}
+
+/// Logs to stderr: warnings, `-v` info, `-vv` debug; `RUST_LOG` overrides.
+pub(super) fn init_logging(verbose: u8) {
+    let level = match verbose {
+        0 => "warn",
+        1 => "info",
+        _ => "debug",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(format!("bbsea={level}")));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
 }

@@ -13,6 +13,25 @@ use crate::policy::Policy;
 use crate::sense::Camera;
 use crate::tasks::Suite;
 
+/// A null baseline (the `--baseline` flag).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Baseline {
+    /// The arm holds its home pose.
+    Idle,
+    /// Random reachable tool targets and gripper commands.
+    Random,
+}
+
+impl Baseline {
+    /// The baseline as a controller with this horizon, control steps.
+    pub fn controller<'a>(self, max_steps: usize) -> EvalController<'a> {
+        match self {
+            Baseline::Idle => EvalController::Idle { max_steps },
+            Baseline::Random => EvalController::Random { max_steps },
+        }
+    }
+}
+
 /// A controller to evaluate.
 pub enum EvalController<'a> {
     /// The distilled policy, for at most this many control steps per episode.
