@@ -502,3 +502,22 @@ fn blocks_and_lines_ends_on_and_both_sides() {
     assert!(!holds(&sides, &t0, &placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.50, 0.02, 0.02])])), "both on one side");
     assert!(!holds(&ends, &t0, &t0) && !holds(&on, &t0, &t0) && !holds(&sides, &t0, &t0));
 }
+
+#[test]
+fn failed_episodes_say_why() {
+    let brain = scripted();
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let suite = Suite::from_file(&repo().join("suites/table3.json")).unwrap();
+    let cfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
+    let report = run_suite(&suite, &[EvalController::Idle { max_steps: 10 }], judge, &cfg, &|_| {}).unwrap();
+    let kind = |task: &str| {
+        let t = report.results[0].tasks.iter().find(|t| t.task == task).unwrap();
+        t.episodes[0].failure.clone().unwrap_or_default()
+    };
+    assert_eq!(kind("close the drawer"), "state not reached");
+    assert_eq!(kind("push the red block towards the right"), "object not moved");
+    assert_eq!(kind("move the green block into the open drawer"), "never grasped");
+    assert_eq!(kind("launch the green block using the catapult"), "never grasped");
+    assert!(report.to_markdown().contains("Why the idle baseline failed"), "the table lists the kinds");
+}

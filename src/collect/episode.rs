@@ -195,6 +195,42 @@ pub struct Acted {
     pub notes: Vec<String>,
     /// Control steps taken (policies; 0 for the primitives).
     pub control_steps: usize,
+    /// Control targets the controller could not reach (IK failed; the previous one was kept).
+    pub unreachable: usize,
+}
+
+/// What the gripper did in an episode, watched at every physics step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GripTrace {
+    /// Physics steps with the fingers commanded closed.
+    pub closed_steps: u64,
+    /// Of them, steps where something held them apart (a gap over the empty-grasp width).
+    pub holding_steps: u64,
+}
+
+impl GripTrace {
+    /// Whether the fingers ever held something (for a quarter of a second or more).
+    pub fn held(&self) -> bool {
+        self.holding_steps as f64 * crate::sim::PHYSICS_DT >= 0.25
+    }
+}
+
+/// Forwards every step to the inner observer and keeps the [`GripTrace`].
+struct GripWatch<'a> {
+    inner: &'a mut dyn StepObserver,
+    trace: GripTrace,
+}
+
+impl StepObserver for GripWatch<'_> {
+    fn after_step(&mut self, world: &World) {
+        self.inner.after_step(world);
+        if world.gripper_command() == crate::sim::GripperCommand::Close {
+            self.trace.closed_steps += 1;
+            if world.gripper_width() > crate::act::primitives::EMPTY_GRIP_M {
+                self.trace.holding_steps += 1;
+            }
+        }
+    }
 }
 
 /// What acts in an episode: the brain's plan through the primitives, a policy, a baseline.
@@ -228,6 +264,10 @@ pub struct EpisodeResult {
     pub steps: Vec<Step>,
     /// Control steps the controller took.
     pub control_steps: usize,
+    /// Control targets the controller could not reach.
+    pub unreachable: usize,
+    /// What the gripper did.
+    pub grip: GripTrace,
     /// The ground truth after the reset and settle, before the controller acted.
     pub truth_before: GroundTruth,
     /// The ground truth at the end (after the final settle; the same as before when nothing ran).
@@ -291,6 +331,8 @@ pub fn run_episode(
                 failure: Some(failure),
                 steps: Vec::new(),
                 control_steps: 0,
+                unreachable: 0,
+                grip: GripTrace::default(),
                 truth_before,
                 truth_after,
             });
@@ -299,14 +341,11 @@ pub fn run_episode(
     let mut recorder =
         cfg.record.then(|| Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz));
     let mut idle = ();
-    let mut body = Body {
-        world: &mut world,
-        observer: observer_of(&mut recorder, &mut idle),
-        arm: &arm,
-        first: &first,
-        sense_cameras: &cfg.sense_cameras,
-    };
+    let mut watch = GripWatch { inner: observer_of(&mut recorder, &mut idle), trace: GripTrace::default() };
+    let mut body =
+        Body { world: &mut world, observer: &mut watch, arm: &arm, first: &first, sense_cameras: &cfg.sense_cameras };
     let acted = controller.act(&task.task, &mut body)?;
+    let grip = watch.trace;
     world.run_for_observed(cfg.settle_s, observer_of(&mut recorder, &mut idle));
     let steps = recorder.map(Recorder::into_steps).unwrap_or_default();
     meta.plan.extend(acted.notes);
@@ -314,9 +353,18 @@ pub fn run_episode(
     if let Some(p) = &task.success {
         meta.truth_success = Some(p.holds(&truth_before, &truth_after)?);
     }
-    let control_steps = acted.control_steps;
+    let (control_steps, unreachable) = (acted.control_steps, acted.unreachable);
     if let Some(f) = acted.failure {
-        return Ok(EpisodeResult { meta, failure: Some(f), steps, control_steps, truth_before, truth_after });
+        return Ok(EpisodeResult {
+            meta,
+            failure: Some(f),
+            steps,
+            control_steps,
+            unreachable,
+            grip,
+            truth_before,
+            truth_after,
+        });
     }
     let mut graphs = vec![first];
     graphs.extend(acted.graphs);
@@ -334,7 +382,7 @@ pub fn run_episode(
         Answer::No => Some(Failure::new(FailureKind::JudgeNo, verdict.reasoning)),
         Answer::NotSure => Some(Failure::new(FailureKind::JudgeNotSure, verdict.reasoning)),
     };
-    Ok(EpisodeResult { meta, failure, steps, control_steps, truth_before, truth_after })
+    Ok(EpisodeResult { meta, failure, steps, control_steps, unreachable, grip, truth_before, truth_after })
 }
 
 fn observer_of<'a>(recorder: &'a mut Option<Recorder>, idle: &'a mut ()) -> &'a mut dyn StepObserver {

@@ -40,6 +40,9 @@ pub struct TrainArgs {
     /// Steps per epoch (default: the training samples over the batch).
     #[arg(long)]
     pub steps_per_epoch: Option<usize>,
+    /// Tool poses the policy sees, this step's and the ones before it (1: no velocity to copy).
+    #[arg(long, default_value_t = PolicyConfig::default().history)]
+    pub history: i64,
     /// Seed of the weights and of the sampling.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
@@ -58,7 +61,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         ..TrainConfig::default()
     };
     cfg.validate()?;
-    let config = PolicyConfig::default();
+    anyhow::ensure!((1..=8).contains(&a.history), "--history must be in 1..=8");
+    let config = PolicyConfig { history: a.history, ..PolicyConfig::default() };
     let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
     let t0 = std::time::Instant::now();
     let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;

@@ -22,6 +22,7 @@ impl Controller for PolicyController<'_> {
         Ok(Acted {
             notes: vec![format!("distilled policy, {} control steps", r.steps)],
             control_steps: r.steps,
+            unreachable: r.ik_failures,
             ..Acted::default()
         })
     }
@@ -98,6 +99,6 @@ impl Controller for RandomBaseline {
             "random baseline, {} control steps, {unreachable} unreachable targets redrawn later",
             self.max_steps
         );
-        Ok(Acted { notes: vec![note], control_steps: self.max_steps, ..Acted::default() })
+        Ok(Acted { notes: vec![note], control_steps: self.max_steps, unreachable, ..Acted::default() })
     }
 }

@@ -11,7 +11,7 @@ mod run;
 pub use audit::{Audit, Confusion, TaskAudit, audit};
 pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
-pub use run::{Baseline, EvalConfig, EvalController, EvalProgress, run_suite, zero_shot_check};
+pub use run::{Baseline, EvalConfig, EvalController, EvalProgress, failure_kind, run_suite, zero_shot_check};
 
 use std::path::PathBuf;
 

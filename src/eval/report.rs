@@ -22,6 +22,10 @@ pub struct EpisodeOutcome {
     pub judged: bool,
     /// Control steps (policy) or 0.
     pub steps: usize,
+    /// Control targets that no joint configuration reached (the previous target was kept).
+    pub unreachable: usize,
+    /// Why it failed, by kind (see [`super::failure_kind`]); none for a success.
+    pub failure: Option<String>,
     /// Wall time, seconds.
     pub wall_s: f64,
 }
@@ -51,6 +55,17 @@ impl TaskResult {
 
     fn successes(&self) -> usize {
         self.episodes.iter().filter(|e| e.success).count()
+    }
+
+    /// The failed episodes by kind, most frequent first: `never grasped 12, wrong place 3`.
+    pub fn failures(&self) -> String {
+        let mut counts: std::collections::BTreeMap<&str, usize> = Default::default();
+        for f in self.episodes.iter().filter_map(|e| e.failure.as_deref()) {
+            *counts.entry(f).or_default() += 1;
+        }
+        let mut v: Vec<(&str, usize)> = counts.into_iter().collect();
+        v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+        v.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", ")
     }
 }
 
@@ -162,6 +177,15 @@ impl EvalReport {
             }
         }
         s.push('\n');
+        for c in self.results.iter().filter(|c| c.tasks.iter().any(|t| !t.failures().is_empty())) {
+            s.push_str(&format!(
+                "\nWhy the {} failed:\n\n| task | failed episodes by kind |\n|---|---|\n",
+                c.controller
+            ));
+            for t in c.tasks.iter().filter(|t| !t.failures().is_empty()) {
+                s.push_str(&format!("| {} | {} |\n", t.task, t.failures()));
+            }
+        }
         s
     }
 

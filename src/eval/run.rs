@@ -8,10 +8,12 @@ use super::EvalError;
 use super::controllers::{Idle, PolicyController, RandomBaseline};
 use super::report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 use crate::brain::Answer;
-use crate::collect::{Controller, EpisodeConfig, Judge, Primitives, episode_path, run_episode, write_episode};
+use crate::collect::{
+    Controller, EpisodeConfig, EpisodeResult, FailureKind, Judge, Primitives, episode_path, run_episode, write_episode,
+};
 use crate::policy::Policy;
 use crate::sense::Camera;
-use crate::tasks::Suite;
+use crate::tasks::{Suite, SuiteTask};
 
 /// A null baseline (the `--baseline` flag).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -126,6 +128,41 @@ impl EvalConfig {
     }
 }
 
+/// An object must move this far (on the table plane) to count as moved by a failed episode, metres.
+const MOVED_M: f64 = 0.03;
+
+/// Why an episode failed, by kind, from what the controller reported, what the gripper did and
+/// the ground truth of the task's first object: the primitives' own failure kinds; else `out of
+/// reach` (over a quarter of the control targets unreachable), `never grasped` (a task that needs a
+/// grasp, with the fingers never holding anything), `state not reached` (a drawer, door or
+/// catapult task), `object not moved` (under 3 cm), `wrong place` (moved, but not as the task
+/// asks). `None` for a success.
+pub fn failure_kind(task: &SuiteTask, r: &EpisodeResult) -> Option<String> {
+    let pred = task.success.as_ref()?;
+    if r.meta.truth_success == Some(true) {
+        return None;
+    }
+    if let Some(f) = r.failure.as_ref().filter(|f| !matches!(f.kind, FailureKind::JudgeNo | FailureKind::JudgeNotSure))
+    {
+        return Some(f.kind.name().to_string());
+    }
+    let kind = if r.control_steps > 0 && 4 * r.unreachable > r.control_steps {
+        "out of reach"
+    } else if pred.needs_grasp() && !r.grip.held() {
+        "never grasped"
+    } else if pred.is_state() {
+        "state not reached"
+    } else {
+        let moved = pred.first_object().and_then(|name| {
+            let (a, b) = (r.truth_before.object(name)?, r.truth_after.object(name)?);
+            let (p, q) = (a.aabb.center(), b.aabb.center());
+            Some((p[0] - q[0]).hypot(p[1] - q[1]) >= MOVED_M)
+        });
+        if moved == Some(false) { "object not moved" } else { "wrong place" }
+    };
+    Some(kind.to_string())
+}
+
 /// Refuses a zero-shot evaluation on tasks the policy was trained on, naming them.
 pub fn zero_shot_check(policy: &Policy, suite: &Suite) -> Result<(), EvalError> {
     let seen: Vec<&str> = suite
@@ -213,6 +250,8 @@ pub fn run_suite(
                     judge: judge_word,
                     judged: !r.meta.verdict.is_empty(),
                     steps: r.control_steps,
+                    unreachable: r.unreachable,
+                    failure: failure_kind(task, &r),
                     wall_s: t0.elapsed().as_secs_f64(),
                 });
             }

@@ -353,6 +353,37 @@ impl Predicate {
         }
     }
 
+    /// The first object it names (the one a task is about), if any.
+    pub fn first_object(&self) -> Option<&str> {
+        self.names().into_iter().next()
+    }
+
+    /// Whether doing the task needs a grasp (placing, stacking, lifting, throwing); pushes,
+    /// displacements and articulated states do not.
+    pub fn needs_grasp(&self) -> bool {
+        match self {
+            Predicate::Moved { .. }
+            | Predicate::MovedTowards { .. }
+            | Predicate::State { .. }
+            | Predicate::FurtherFrom { .. }
+            | Predicate::Displaced { .. }
+            | Predicate::InstancesMoved { .. } => false,
+            Predicate::Changed(p) => p.needs_grasp(),
+            Predicate::All(ps) => ps.iter().any(Predicate::needs_grasp),
+            _ => true,
+        }
+    }
+
+    /// Whether it is only about articulated objects' states.
+    pub fn is_state(&self) -> bool {
+        match self {
+            Predicate::State { .. } => true,
+            Predicate::Changed(p) => p.is_state(),
+            Predicate::All(ps) => ps.iter().all(Predicate::is_state),
+            _ => false,
+        }
+    }
+
     /// Checks the names against a scene's ground truth without evaluating.
     pub fn check_names(&self, t: &GroundTruth) -> Result<(), TaskError> {
         for n in self.names() {
