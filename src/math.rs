@@ -53,3 +53,17 @@ impl Aabb {
         (0..3).all(|i| self.min[i] + margin < other.max[i] && other.min[i] + margin < self.max[i])
     }
 }
+
+/// The centroid of points on the table plane and the angle of their principal axis.
+pub fn principal_axis(pts: &[[f64; 2]]) -> ([f64; 2], f64) {
+    let k = pts.len().max(1) as f64;
+    let m = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
+        sxx += dx * dx;
+        syy += dy * dy;
+        sxy += dx * dy;
+    }
+    (m, 0.5 * (2.0 * sxy).atan2(sxx - syy))
+}

@@ -6,12 +6,9 @@
 use std::path::PathBuf;
 
 use crate::brain::{BrainError, Proposal};
-use crate::collect::{
-    CollectConfig, CollectError, Judge, Progress, Report, SETTLE_S, reset_settled, run_collect, sense_graph,
-};
+use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
 use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
 use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, TrainConfig, TrainProgress, train};
-use crate::sense::Camera;
 use crate::sim::{SceneSpec, SimError};
 use crate::tasks::{SceneRef, Suite, SuiteTask};
 
@@ -115,8 +112,8 @@ pub fn run_pipeline(
     judge: Judge<'_>,
     on: &(dyn Fn(Event<'_>) + Sync),
 ) -> Result<PipelineReport, PipelineError> {
-    let world = reset_settled(&cfg.scene, cfg.seed, SETTLE_S)?;
-    let graph = sense_graph(&world, &Camera::pair(320, 240));
+    let world = reset_settled(&cfg.scene, cfg.seed, cfg.collect.episode.settle_s)?;
+    let graph = sense_graph(&world, &cfg.collect.episode.sense_cameras);
     on(Event::Sensed { graph_text: graph.to_text(judge.brain.config().detail) });
     let proposal = judge.rt.block_on(judge.brain.propose(&graph)).map_err(PipelineError::Propose)?;
     let mut plans = Vec::new();

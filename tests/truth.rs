@@ -332,6 +332,13 @@ fn stacks_need_each_block_on_the_one_below_and_colours_count_distinct() {
     assert!(!holds(&three, &t0, &tower), "three of one colour");
     let two = placed(&t0, &[(red, [0.5, 0.0, 0.02]), ("green block", [0.5, 0.0, 0.06])]);
     assert!(!holds(&three, &t0, &two), "two colours only");
+    let two_of_three = pred(r#"{ "colour_stack": { "count": 2 } }"#);
+    let red_green_red =
+        placed(&t0, &[(red, [0.5, 0.0, 0.02]), ("green block", [0.5, 0.0, 0.06]), (red, [0.5, 0.0, 0.10])]);
+    assert!(
+        holds(&two_of_three, &t0, &red_green_red) && !holds(&three, &t0, &red_green_red),
+        "red, green, red: two distinct"
+    );
 }
 
 #[test]
@@ -442,8 +449,6 @@ fn pairs_distances_swaps_and_lifts() {
             true,
         ),
         (r#"{ "closer": { "object": "blue block", "than": "green block", "to": "stick" } }"#, vec![], false),
-        (r#"{ "lifted": { "object": "green block", "at_least_m": 0.05 } }"#, vec![(g, [b[0], b[1], 0.09])], true),
-        (r#"{ "lifted": { "object": "green block", "at_least_m": 0.05 } }"#, vec![(g, [b[0], b[1], 0.06])], false),
         (
             r#"{ "next_to": { "object": "green block", "to": "stick", "within_m": 0.08 } }"#,
             vec![(g, [s[0] - 0.15, s[1], 0.02])],
@@ -468,6 +473,14 @@ fn pairs_distances_swaps_and_lifts() {
     for (json, moves, expect) in cases {
         assert_eq!(holds(&pred(json), &t0, &placed(&t0, &moves)), expect, "{json} after {moves:?}");
     }
+    let lifted = pred(r#"{ "lifted": { "object": "green block", "at_least_m": 0.05 } }"#);
+    let mut held = placed(&t0, &[(g, [b[0], b[1], 0.09])]);
+    assert!(!holds(&lifted, &t0, &held), "7 cm up but not in the fingers (on a rim or a stack)");
+    held.tcp.translation.vector = nalgebra::Vector3::new(b[0], b[1], 0.095);
+    held.gripper_width_m = 0.04;
+    assert!(holds(&lifted, &t0, &held), "7 cm up in the fingers");
+    let low = placed(&held, &[(g, [b[0], b[1], 0.06])]);
+    assert!(!holds(&lifted, &t0, &low), "4 cm up");
 }
 
 #[test]
@@ -501,6 +514,18 @@ fn blocks_and_lines_ends_on_and_both_sides() {
     assert!(holds(&sides, &t0, &across), "one each side");
     assert!(!holds(&sides, &t0, &placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.50, 0.02, 0.02])])), "both on one side");
     assert!(!holds(&ends, &t0, &t0) && !holds(&on, &t0, &t0) && !holds(&sides, &t0, &t0));
+    // A line yawed 45°: its ends are along its own axis, not at its box's sides.
+    let t1 = truth(
+        r#"{ "name": "l", "objects": [
+        { "kind": "line", "color": "blue", "position": [0.60, 0.0], "yaw_deg": 45 },
+        { "kind": "block", "color": "blue", "position": [0.40, -0.30] },
+        { "kind": "block", "color": "red", "position": [0.40, 0.30] } ] }"#,
+    );
+    let h = 0.15 * std::f64::consts::FRAC_1_SQRT_2;
+    let diagonal_ends = placed(&t1, &[(b, [0.6 - h, -h, 0.02]), (r, [0.6 + h, h, 0.02])]);
+    assert!(holds(&ends, &t1, &diagonal_ends), "at the ends of the yawed line");
+    let box_sides = placed(&t1, &[(b, [0.6, -h, 0.02]), (r, [0.6, h, 0.02])]);
+    assert!(!holds(&ends, &t1, &box_sides), "at its box's sides, beside the line");
 }
 
 #[test]

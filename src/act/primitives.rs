@@ -316,7 +316,7 @@ fn catapult_cup(n: &Node) -> Option<Cup> {
     let k = walls.len() as f64;
     let centre = walls.iter().fold([0.0, 0.0], |c, p| [c[0] + p[0] as f64 / k, c[1] + p[1] as f64 / k]);
     let plan: Vec<[f64; 2]> = arm.iter().map(|p| [p[0] as f64, p[1] as f64]).collect();
-    let (_, axis_yaw) = principal_axis(&plan);
+    let (_, axis_yaw) = crate::math::principal_axis(&plan);
     Some(Cup { centre, rim_z, axis_yaw })
 }
 
@@ -484,20 +484,6 @@ fn rot(v: [f64; 2], a: f64) -> [f64; 2] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 
-/// The centroid of points on the table plane and the angle of their principal axis.
-fn principal_axis(pts: &[[f64; 2]]) -> ([f64; 2], f64) {
-    let k = pts.len().max(1) as f64;
-    let m = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in pts {
-        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
-        sxx += dx * dx;
-        syy += dy * dy;
-        sxy += dx * dy;
-    }
-    (m, 0.5 * (2.0 * sxy).atan2(sxx - syy))
-}
-
 /// Estimates a cupboard's hinge from the sensed points of its node and its handle.
 fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
     let top = body.bbox.max[2];
@@ -507,7 +493,7 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
         return None;
     }
     // The cabinet's rectangle: principal axes of its top surface.
-    let (c, a) = principal_axis(&tops);
+    let (c, a) = crate::math::principal_axis(&tops);
     let axes = [[a.cos(), a.sin()], [-a.sin(), a.cos()]];
     let extent = |u: [f64; 2]| {
         tops.iter().map(|p| (p[0] - c[0]) * u[0] + (p[1] - c[1]) * u[1]).fold(0.0, |m: f64, v| m.max(v.abs()))
@@ -530,7 +516,7 @@ fn estimate_hinge(body: &Node, handle: &Node) -> Option<Hinge> {
         body.points.iter().filter(|p| along_front(p) > depth + 0.02).map(|p| [p[0] as f64, p[1] as f64]).collect();
     let hinge = if outside.len() >= 10 {
         // Open: the door's points lie on a line through the hinge.
-        let (m, b) = principal_axis(&outside);
+        let (m, b) = crate::math::principal_axis(&outside);
         let off = |q: [f64; 2]| ((q[0] - m[0]) * b.sin() - (q[1] - m[1]) * b.cos()).abs();
         if off(corners[0]) <= off(corners[1]) { 0 } else { 1 }
     } else {

@@ -206,12 +206,16 @@ pub struct GripTrace {
     pub closed_steps: u64,
     /// Of them, steps where something held them apart (a gap over the empty-grasp width).
     pub holding_steps: u64,
+    /// The longest run of consecutive holding steps.
+    pub longest_hold_steps: u64,
+    run: u64,
 }
 
 impl GripTrace {
-    /// Whether the fingers ever held something (for a quarter of a second or more).
+    /// Whether the fingers ever held something: half a second at a stretch (closing on nothing
+    /// takes well under that).
     pub fn held(&self) -> bool {
-        self.holding_steps as f64 * crate::sim::PHYSICS_DT >= 0.25
+        self.longest_hold_steps as f64 * crate::sim::PHYSICS_DT >= 0.5
     }
 }
 
@@ -228,8 +232,12 @@ impl StepObserver for GripWatch<'_> {
             self.trace.closed_steps += 1;
             if world.gripper_width() > crate::act::primitives::EMPTY_GRIP_M {
                 self.trace.holding_steps += 1;
+                self.trace.run += 1;
+                self.trace.longest_hold_steps = self.trace.longest_hold_steps.max(self.trace.run);
+                return;
             }
         }
+        self.trace.run = 0;
     }
 }
 

@@ -20,11 +20,11 @@ pub struct AuditArgs {
 /// Runs `bbsea audit`.
 pub fn run(a: &AuditArgs) -> anyhow::Result<ExitCode> {
     let audit = crate::eval::audit(&a.runs)?;
+    audit.write(&a.out)?;
     out!("{}", audit.to_markdown());
     if audit.without_truth > 0 {
         outln!("{} judged cases had no ground-truth predicate and are not counted", audit.without_truth);
     }
-    audit.write(&a.out)?;
     outln!("written: {}/audit.md, audit.json (from {} files)", a.out.display(), audit.sources.len());
     Ok(ExitCode::SUCCESS)
 }

@@ -80,8 +80,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let report = run_suite(&suite, &controllers, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.eval(&p))
         .with_context(|| a.tasks.display().to_string())?;
     bars.finish();
-    out!("{}", report.to_markdown());
     report.write(&a.out)?;
+    out!("{}", report.to_markdown());
     outln!("written: {}/eval.md, eval.json", a.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -205,8 +205,9 @@ impl Audit {
         }
         s.push_str(&row("**all**", &self.overall));
         s.push_str(&format!(
-            "\n✓ the predicate holds, ✗ it fails. Of the judge's yes, {:.1} % are false (paper Table 6: 603 false \
-             positives in 3,697 judged attempts, 16.3 %).\n",
+            "\n✓ the predicate holds, ✗ it fails. False positives: {:.1} % of the judged cases (paper Table 6: \
+             603 in 3,697 judged attempts, 16.3 %); {:.1} % of the judge's yes.\n",
+            100.0 * self.overall.false_positive_rate(),
             100.0 * self.overall.false_share_of_yes()
         ));
         s

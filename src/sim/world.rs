@@ -582,16 +582,20 @@ fn release(physics: &mut PhysicsWorld, latch: &mut CatapultLatch) {
 
 /// Ground-truth readers of the world, for `eval/` and tests only (never for `sense/`).
 impl World {
-    /// The objects resting on a body: in active contact with it, their centre above its highest
-    /// point (so a block leaning on its side is not on it), with their centres.
+    /// The objects resting on a body: in active contact with it and their bottom above its
+    /// lowest point (so a block on the table or the catapult's base beside it is not on it),
+    /// with their centres.
     fn resting_on(&self, body: RigidBodyHandle) -> Vec<(ObjectId, [f64; 3])> {
+        let lowest = |h: RigidBodyHandle| -> f64 {
+            let Some(b) = self.physics.bodies.get(h) else { return f64::INFINITY };
+            b.colliders()
+                .iter()
+                .filter_map(|&c| self.physics.colliders.get(c))
+                .map(|c| c.compute_aabb().mins.z as f64)
+                .fold(f64::INFINITY, f64::min)
+        };
         let Some(b) = self.physics.bodies.get(body) else { return Vec::new() };
-        let top = b
-            .colliders()
-            .iter()
-            .filter_map(|&c| self.physics.colliders.get(c))
-            .map(|c| c.compute_aabb().maxs.z as f64)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let floor = lowest(body);
         let mut out: Vec<(ObjectId, [f64; 3])> = Vec::new();
         for &c in b.colliders() {
             for pair in self.physics.narrow_phase.contact_pairs_with(c).filter(|p| p.has_any_active_contact()) {
@@ -601,9 +605,9 @@ impl World {
                 else {
                     continue;
                 };
-                let centre: [f64; 3] = self.body_pose(e.bodies[0]).translation.vector.into();
-                if centre[2] > top && !out.iter().any(|(id, _)| *id == e.id) {
-                    out.push((e.id, centre));
+                let bottom = e.bodies.iter().map(|&h| lowest(h)).fold(f64::INFINITY, f64::min);
+                if bottom > floor && !out.iter().any(|(id, _)| *id == e.id) {
+                    out.push((e.id, self.body_pose(e.bodies[0]).translation.vector.into()));
                 }
             }
         }

@@ -57,26 +57,18 @@ pub fn tallest_distinct_stack(objects: &[&ObjectTruth]) -> usize {
         {
             chain.push(next);
         }
-        let distinct = chain.iter().enumerate().all(|(i, a)| chain[..i].iter().all(|b| b.color != a.color));
-        if distinct {
-            best = best.max(chain.len());
-        }
+        // The run from the bottom up to the first repeated colour.
+        let distinct =
+            (1..=chain.len()).take_while(|&n| chain[..n - 1].iter().all(|b| b.color != chain[n - 1].color)).last();
+        best = best.max(distinct.unwrap_or(0));
     }
     best
 }
 
 /// The principal axis of points on the table plane: their mean and the unit direction.
 pub fn principal_axis(pts: &[[f64; 3]]) -> ([f64; 2], [f64; 2]) {
-    let k = pts.len().max(1) as f64;
-    let m = pts.iter().fold([0.0, 0.0], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
-    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in pts {
-        let (dx, dy) = (p[0] - m[0], p[1] - m[1]);
-        sxx += dx * dx;
-        syy += dy * dy;
-        sxy += dx * dy;
-    }
-    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let plane: Vec<[f64; 2]> = pts.iter().map(|p| [p[0], p[1]]).collect();
+    let (m, angle) = crate::math::principal_axis(&plane);
     (m, [angle.cos(), angle.sin()])
 }
 
@@ -133,10 +125,14 @@ pub fn triangle(pts: &[[f64; 3]], max_side_m: f64) -> bool {
     shaped && pts.iter().enumerate().filter(|(i, _)| !best.1.contains(i)).all(|(_, p)| inside(*p))
 }
 
-/// The ends of a line object (its long axis, the box's longer side) on the table plane.
+/// The ends of a line object on the table plane: along its own long axis (its local x), half
+/// its length (the box's half-extents projected on the axis) either side of its centre.
 pub fn ends_of(line: &ObjectTruth) -> ([f64; 2], [f64; 2]) {
-    let b = &line.aabb;
-    let c = b.center();
-    let e = b.extents();
-    if e[0] >= e[1] { ([b.min[0], c[1]], [b.max[0], c[1]]) } else { ([c[0], b.min[1]], [c[0], b.max[1]]) }
+    let axis = line.pose.rotation * nalgebra::Vector3::x();
+    let n = axis.x.hypot(axis.y).max(1e-9);
+    let u = [axis.x / n, axis.y / n];
+    let c = line.aabb.center();
+    let e = line.aabb.extents();
+    let half = 0.5 * (e[0] * u[0].abs() + e[1] * u[1].abs());
+    ([c[0] - half * u[0], c[1] - half * u[1]], [c[0] + half * u[0], c[1] + half * u[1]])
 }

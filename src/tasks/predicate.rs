@@ -249,7 +249,8 @@ pub enum Predicate {
         /// The reference.
         to: String,
     },
-    /// The object's bottom is at least `at_least_m` above the table (held up).
+    /// The object's bottom is at least `at_least_m` above the table, held in the fingers (the
+    /// tool centre within 5 cm of its centre, the fingers apart).
     Lifted {
         /// What is held.
         object: String,
@@ -621,7 +622,13 @@ impl Predicate {
                 let (o, t, r) = (get(after, object)?, get(after, than)?, centre(get(after, to)?));
                 on_table(o) && planar(centre(o), r) < planar(centre(t), r)
             }
-            Predicate::Lifted { object, at_least_m } => get(after, object)?.aabb.min[2] >= *at_least_m,
+            Predicate::Lifted { object, at_least_m } => {
+                // Held up: off the table by that much, in the fingers (the tool within 5 cm).
+                let o = get(after, object)?;
+                let (t, c) = (after.tcp.translation.vector, centre(o));
+                let in_hand = (t.x - c[0]).hypot(t.y - c[1]).hypot(t.z - c[2]) <= 0.05 && after.gripper_width_m > 0.004;
+                o.aabb.min[2] >= *at_least_m && in_hand
+            }
             Predicate::Swapped { object, and, within_m } => {
                 let (a, b) = (get(after, object)?, get(after, and)?);
                 let (a0, b0) = (centre(get(before, object)?), centre(get(before, and)?));
