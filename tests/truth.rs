@@ -17,18 +17,6 @@ fn truth(json: &str) -> GroundTruth {
     w.ground_truth()
 }
 
-/// Moves an object's ground truth so that its box is centred at `c` (a constructed state).
-fn put(t: &mut GroundTruth, name: &str, c: [f64; 3]) {
-    let o = t.objects.iter_mut().find(|o| o.name == name).expect("object");
-    let now = o.aabb.center();
-    let d = [c[0] - now[0], c[1] - now[1], c[2] - now[2]];
-    for (k, dk) in d.into_iter().enumerate() {
-        o.aabb.min[k] += dk;
-        o.aabb.max[k] += dk;
-    }
-    o.pose.translation.vector += nalgebra::Vector3::new(d[0], d[1], d[2]);
-}
-
 fn pred(json: &str) -> Predicate {
     serde_json::from_str(json).expect("predicate")
 }
@@ -45,11 +33,7 @@ const STICK_AND_BLOCK: &str = r#"{ "name": "s", "objects": [
 fn aligned_needs_the_block_on_the_table_beside_the_stick_on_its_axis() {
     let t0 = truth(STICK_AND_BLOCK);
     let p = pred(r#"{ "aligned": { "object": "red block", "with": "stick", "within_m": 0.03 } }"#);
-    let at = |c: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "red block", c);
-        holds(&p, &t0, &t)
-    };
+    let at = |c: [f64; 3]| holds(&p, &t0, &placed(&t0, &[("red block", c)]));
     assert!(at([0.66, 0.0, 0.02]), "on the axis past the stick's end");
     assert!(at([0.66, 0.025, 0.02]), "2.5 cm off the axis");
     assert!(!at([0.66, 0.04, 0.02]), "4 cm off the axis");
@@ -68,11 +52,7 @@ fn on_top_of_a_round_plate_means_within_its_rim() {
     );
     let p = pred(r#"{ "on_top": { "object": "red block", "support": "plate" } }"#);
     let top = t0.object("plate").expect("plate").aabb.max[2];
-    let at = |c: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "red block", c);
-        holds(&p, &t0, &t)
-    };
+    let at = |c: [f64; 3]| holds(&p, &t0, &placed(&t0, &[("red block", c)]));
     assert!(at([0.50, 0.0, top + 0.02]), "on the plate's middle");
     assert!(at([0.56, 0.0, top + 0.02]), "6 cm out, inside the 9 cm rim");
     assert!(!at([0.575, 0.075, 0.02]), "beside the plate on the table, inside its square box's corner");
@@ -92,11 +72,7 @@ fn inside_a_drawer_means_in_its_tray_not_on_or_in_front_of_the_cabinet() {
     let d = t0.object("drawer").expect("drawer");
     let tray = *d.part(bbsea::sim::PartKind::Tray).expect("a tray");
     let housing = *d.part(bbsea::sim::PartKind::Housing).expect("a housing");
-    let at = |c: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "red block", c);
-        holds(&p, &t0, &t)
-    };
+    let at = |c: [f64; 3]| holds(&p, &t0, &placed(&t0, &[("red block", c)]));
     let tc = tray.center();
     assert!(at([tc[0], tc[1], tray.min[2] + 0.03]), "in the open tray");
     let hc = housing.center();
@@ -110,11 +86,7 @@ fn inside_a_drawer_means_in_its_tray_not_on_or_in_front_of_the_cabinet() {
 fn a_side_needs_the_object_on_the_table_and_near_the_reference() {
     let t0 = truth(STICK_AND_BLOCK);
     let p = pred(r#"{ "side": { "object": "red block", "side": "left", "of": "stick" } }"#);
-    let at = |c: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "red block", c);
-        holds(&p, &t0, &t)
-    };
+    let at = |c: [f64; 3]| holds(&p, &t0, &placed(&t0, &[("red block", c)]));
     assert!(at([0.50, -0.10, 0.02]), "10 cm to the left");
     assert!(at([0.50, -0.25, 0.02]), "23.75 cm from the stick's box");
     assert!(!at([0.50, -0.28, 0.02]), "26.75 cm from it: not near");
@@ -128,11 +100,7 @@ fn moved_and_moved_towards_need_the_object_back_on_the_table() {
     let moved = pred(r#"{ "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } }"#);
     let towards = pred(r#"{ "moved_towards": { "object": "red block", "target": "stick", "at_least_m": 0.05 } }"#);
     let b = t0.object("red block").expect("block").aabb.center();
-    let after = |c: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "red block", c);
-        t
-    };
+    let after = |c: [f64; 3]| placed(&t0, &[("red block", c)]);
     let pushed = after([b[0], b[1] + 0.08, 0.02]);
     assert!(holds(&moved, &t0, &pushed) && holds(&towards, &t0, &pushed), "pushed 8 cm right, towards the stick");
     let nudged = after([b[0], b[1] + 0.04, 0.02]);
@@ -152,8 +120,7 @@ fn launched_needs_a_release_during_the_episode_with_the_object_on_the_arm_and_a_
     let block = t0.object("green block").expect("block").id;
     let in_cup = [0.49, 0.15, 0.05];
     let fired = |on_arm: bool, landed: [f64; 3]| {
-        let mut t = t0.clone();
-        put(&mut t, "green block", landed);
+        let mut t = placed(&t0, &[("green block", landed)]);
         let cat = t.objects.iter_mut().find(|o| o.name == "catapult").expect("catapult");
         cat.arm_angle_rad = Some(1.9);
         cat.firing = Some(CatapultFiring { step: 500, on_arm: if on_arm { vec![(block, in_cup)] } else { vec![] } });
