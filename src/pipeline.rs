@@ -33,7 +33,7 @@ pub struct PipelineConfig {
 
 impl PipelineConfig {
     /// The main job on `scene` with the built-in sizes: 5 demonstrations per task (10 attempts
-    /// at most, 2 jobs), 8 epochs, 5 evaluation episodes per task from seed 1,000,000.
+    /// at most, 2 jobs), 24 epochs, 5 evaluation episodes per task from seed 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
         let collect = CollectConfig { demos_per_task: 5, max_attempts: 10, ..CollectConfig::default() };
         PipelineConfig {
@@ -41,7 +41,7 @@ impl PipelineConfig {
             seed: 0,
             out,
             collect,
-            train: TrainConfig { epochs: 8, ..TrainConfig::default() },
+            train: TrainConfig { epochs: 24, ..TrainConfig::default() },
             eval: EvalConfig { episodes: 5, ..EvalConfig::default() },
             suite: None,
         }

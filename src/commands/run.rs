@@ -38,7 +38,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = CollectConfig::default().jobs)]
     jobs: usize,
     /// Training epochs.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 24)]
     epochs: usize,
     /// Evaluation episodes per task.
     #[arg(long, default_value_t = 5)]
