@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{CollectConfig, EpisodeConfig, Report, Shard, run_collect};
+use bbsea::collect::{CollectConfig, Report, Shard, run_collect};
 use bbsea::data::{DataError, read_episode, summarize};
 use bbsea::tasks::Suite;
 
@@ -33,12 +33,9 @@ fn config(out: &Path, demos: usize, attempts: u64, jobs: usize, shard: Shard) ->
         out: out.to_path_buf(),
         demos_per_task: demos,
         max_attempts: attempts,
-        floor_rate: 0.01,
-        floor_after: 50,
         jobs,
         shard,
-        seed_base: 0,
-        episode: EpisodeConfig::default(),
+        ..CollectConfig::default()
     }
 }
 

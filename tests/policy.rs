@@ -10,7 +10,7 @@ fn libtorch_tensor_op_and_optimiser_step() {
 use std::path::Path;
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{CollectConfig, EpisodeConfig, Shard, run_collect};
+use bbsea::collect::{CollectConfig, run_collect};
 use bbsea::eval::{EvalConfig, EvalController, run_suite};
 use bbsea::policy::{DataSelection, Dataset, Policy, PolicyConfig, TrainConfig, train};
 use bbsea::tasks::Suite;
@@ -36,12 +36,8 @@ fn collect_demos(suite: &Path, out: &Path, demos: usize) {
         out: out.to_path_buf(),
         demos_per_task: demos,
         max_attempts: demos as u64 + 2,
-        floor_rate: 0.01,
-        floor_after: 50,
         jobs: 2,
-        shard: Shard::ALL,
-        seed_base: 0,
-        episode: EpisodeConfig::default(),
+        ..CollectConfig::default()
     };
     run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).unwrap();
 }
