@@ -27,13 +27,14 @@ fn main() {
             let t = 80;
             let bytes: Vec<u8> = (0..t * 8 * 64 * 64).map(|_| rng.random()).collect();
             let row = |k: usize| -> [f32; 10] { std::array::from_fn(|j| ((k + j) as f32 * 0.01).sin()) };
-            Demo {
-                task: i % 8,
-                seed: i as u64,
-                images: Tensor::from_slice(&bytes).view([t as i64, 8, 64, 64]),
-                tcp: (0..t).map(row).collect(),
-                actions: (0..t).map(row).collect(),
-            }
+            Demo::new(
+                i % 8,
+                i as u64,
+                &Tensor::from_slice(&bytes).view([t as i64, 8, 64, 64]),
+                (0..t).map(row).collect(),
+                (0..t).map(row).collect(),
+            )
+            .expect("demo")
         })
         .collect();
     let train = (0..8).map(|t| (0..40).filter(|i| i % 8 == t).collect()).collect();
@@ -42,6 +43,8 @@ fn main() {
         proprio_std: vec![1.0; 10],
         action_mean: vec![0.0; 9],
         action_std: vec![1.0; 9],
+        action_min: vec![-1.0; 9],
+        action_max: vec![1.0; 9],
     };
     let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
     let mut policy = Policy::fresh(cfg.clone(), bbsea::policy::text::vocabulary(&tasks), norm, tasks);
@@ -50,7 +53,7 @@ fn main() {
     let mut step = |policy: &mut Policy| {
         let b = sample_batch(&data, &cfg, &mut rng, batch, false, true).expect("batch");
         let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target);
+        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, cfg.regression_loss);
         opt.backward_step_clip_norm(&l, 1.0);
     };
     for _ in 0..5 {
@@ -76,8 +79,16 @@ fn main() {
         w.run_for(0.5);
         let arm = ArmModel::from_urdf(w.urdf()).expect("arm");
         let t = Instant::now();
-        let r =
-            rollout(&mut w, &mut (), &arm, &policy, "push the block number 1 towards the right", 100).expect("rollout");
+        let r = rollout(
+            &mut w,
+            &mut (),
+            &arm,
+            &policy,
+            "push the block number 1 towards the right",
+            100,
+            &Default::default(),
+        )
+        .expect("rollout");
         times.push((t.elapsed().as_secs_f64(), r.steps));
     }
     for (s, steps) in &times {

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use crate::brain::{BrainError, Proposal};
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
 use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
-use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, TrainConfig, TrainProgress, train};
+use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress, train};
 use crate::sim::{SceneSpec, SimError};
 use crate::tasks::{SceneRef, Suite, SuiteTask};
 
@@ -135,7 +135,10 @@ pub fn run_pipeline(
     on(Event::Trained(&policy));
     let Some(suite) = &cfg.suite else { return Ok(PipelineReport { collect, eval: None }) };
     let max_steps = (policy.state.max_steps as f64 * 1.5).ceil() as usize;
-    let controllers = [EvalController::Policy { policy: &policy, max_steps }, EvalController::Primitives];
+    let controllers = [
+        EvalController::Policy { policy: &policy, max_steps, options: RolloutOptions::default() },
+        EvalController::Primitives,
+    ];
     let report = run_suite(suite, &controllers, judge, &cfg.eval, &|p| on(Event::Evaluating(p)))?;
     report.write(&cfg.out)?;
     Ok(PipelineReport { collect, eval: Some(report) })

@@ -61,7 +61,8 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
     let ecfg = EvalConfig { episodes: 4, seed_base: 0, record: Some(tmp.path().join("rollouts")) };
-    let controllers = [EvalController::Policy { policy: &loaded, max_steps: data.max_steps + 10 }];
+    let controllers =
+        [EvalController::Policy { policy: &loaded, max_steps: data.max_steps + 10, options: Default::default() }];
     let report =
         run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
             .unwrap();
@@ -75,9 +76,89 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
         assert_eq!((ep.meta.truth_success, ep.meta.verdict.as_str()), (Some(e.success), e.judge.as_str()));
         assert!(ep.steps.len() >= e.steps && ep.steps.iter().all(|s| s.images.len() == 2));
     }
+    // The open-loop report on the demonstrations it fitted: small errors; a push (gripper closed
+    // from the start, opened at the end) has no grasp and no carry.
+    let mut held = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    held.val = (0..held.demos.len()).collect();
+    let ol = bbsea::policy::open_loop(&loaded, &held);
+    assert_eq!(ol.episodes, 4);
+    assert!(ol.overall.position_cm.is_finite() && ol.overall.position_cm < 5.0, "{ol:?}");
+    use bbsea::policy::Segment;
+    let kinds: Vec<Segment> = ol.segments.iter().map(|s| s.0).collect();
+    assert_eq!(kinds, [Segment::Approach, Segment::Release, Segment::Retreat], "{ol:?}");
+    assert!(ol.close_timing_s.is_none(), "{ol:?}");
+    assert!(ol.to_markdown().contains("| approach |"));
+    // The rollout options run: temporal ensembling, the clamp box.
+    let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), clamp: true, ..Default::default() };
+    let controllers = [EvalController::Policy { policy: &loaded, max_steps: 20, options: opts }];
+    let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
+    let r = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
+        .unwrap();
+    assert_eq!(r.results[0].tasks[0].episodes[0].steps, 20);
     // A killed (here: finished) run restarted on the directory resumes instead of retraining.
     let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again")).unwrap();
     assert_eq!(again.state.train_loss, policy.state.train_loss);
+}
+
+#[test]
+fn segments_follow_the_recorded_gripper() {
+    use bbsea::policy::{Segment, segments};
+    let grip: Vec<bool> =
+        [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0].iter().map(|&g| g == 1).collect();
+    let s = segments(&grip);
+    assert_eq!(&s[..3], &[Segment::Approach; 3]);
+    assert_eq!(&s[3..10], &[Segment::Grasp; 7]);
+    assert_eq!(s[10], Segment::Carry);
+    assert_eq!(&s[11..18], &[Segment::Release; 7]);
+    assert_eq!(&s[18..], &[Segment::Retreat; 2]);
+    assert!(segments(&[false; 5]).iter().all(|s| *s == Segment::Approach));
+    // Closed from the start (a push), opened at the end: approach, release, retreat.
+    let push: Vec<bool> = (0..16).map(|t| t < 8).collect();
+    let s = segments(&push);
+    assert_eq!((s[0], s[5], s[15]), (Segment::Approach, Segment::Release, Segment::Retreat));
+}
+
+/// The wrist camera rides on the tool: collect records it as a third camera whose view changes
+/// as the arm moves, and a policy takes it as a third input.
+#[test]
+fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
+    use bbsea::collect::EpisodeConfig;
+    use bbsea::sense::Camera;
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    let cams: Vec<Camera> = Camera::policy_pair(64).into_iter().chain([Camera::wrist(64)]).collect();
+    let cfg = CollectConfig {
+        out: demos.clone(),
+        demos_per_task: 1,
+        max_attempts: 3,
+        episode: EpisodeConfig { record_cameras: cams, ..EpisodeConfig::default() },
+        ..CollectConfig::default()
+    };
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let s = Suite::from_file(&suite).unwrap();
+    run_collect(&s, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).unwrap();
+    let dir = bbsea::collect::episode_path(&demos, 0, &s.tasks[0].task, 0).parent().unwrap().to_path_buf();
+    let path = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let ep = bbsea::data::read_episode(&path).unwrap_or_else(|e| panic!("{e}"));
+    let wrist = |k: usize| ep.steps[k].images.iter().find(|i| i.camera == "wrist").map(|i| i.rgb.clone()).unwrap();
+    let top = |k: usize| ep.steps[k].images.iter().find(|i| i.camera == "top").map(|i| i.rgb.clone()).unwrap();
+    let n = ep.steps.len() / 2;
+    let diff = |a: Vec<u8>, b: Vec<u8>| a.iter().zip(&b).filter(|(x, y)| x.abs_diff(**y) > 30).count();
+    assert!(diff(wrist(0), wrist(n)) > 4 * diff(top(0), top(n)), "the wrist view moves with the tool");
+    let pc = PolicyConfig { cameras: vec!["front".into(), "top".into(), "wrist".into()], ..PolicyConfig::default() };
+    let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
+    assert_eq!(data.demos[0].frame(0).size(), [12, 64, 64]);
+    let tcfg = TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() };
+    let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}).unwrap();
+    let d = &data.demos[0];
+    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task);
+    assert!(a.len() == 8 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
 }
 
 #[test]
@@ -96,8 +177,8 @@ fn save_then_load_gives_identical_actions() {
     for task in
         ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
     {
-        let a = trained.act(&d.images.get(4), &hist, task);
-        let b = loaded.act(&d.images.get(4), &hist, task);
+        let a = trained.act(&d.frame(4), &hist, task);
+        let b = loaded.act(&d.frame(4), &hist, task);
         assert_eq!(a, b, "{task}");
         assert_eq!(a.len(), 8);
         assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));

@@ -153,3 +153,32 @@ fn a_resting_arm_follows_new_targets() {
     motion::hold(&mut w, &mut (), 1.0);
     assert!((w.arm_q()[0] - q[0]).abs() < 0.01, "the arm moved: {:?}", w.arm_q());
 }
+
+/// DART: with set-point noise on, the arm wanders off its set-point by about the noise's
+/// spread while the reported set-point stays clean; the same seed wanders the same way; with
+/// the noise off it comes back.
+#[test]
+fn set_point_noise_moves_the_arm_but_not_the_reported_set_point() {
+    use bbsea::sim::TargetNoise;
+    let run = |seed| {
+        let mut w = world(ONE_BLOCK);
+        motion::hold(&mut w, &mut (), 0.5);
+        let q0 = w.arm_target_q();
+        w.set_target_noise(Some(TargetNoise { std_rad: 0.02, tau_s: 0.5, seed }));
+        let mut worst = 0.0f64;
+        for _ in 0..8 {
+            motion::hold(&mut w, &mut (), 0.25);
+            assert_eq!(w.arm_target_q(), q0, "the reported set-point is the clean one");
+            worst = worst.max((0..6).map(|i| (w.arm_q()[i] - q0[i]).abs()).fold(0.0, f64::max));
+        }
+        w.set_target_noise(None);
+        motion::hold(&mut w, &mut (), 1.0);
+        let back = (0..6).map(|i| (w.arm_q()[i] - q0[i]).abs()).fold(0.0, f64::max);
+        (worst, back, w.state_bytes())
+    };
+    let (worst, back, bytes) = run(3);
+    assert!((0.01..0.12).contains(&worst), "the arm wandered by about the noise: {worst} rad");
+    assert!(back < 0.003, "and came back when it stopped: {back} rad");
+    assert_eq!(bytes, run(3).2, "same noise seed, same bytes");
+    assert_ne!(bytes, run(4).2, "another noise seed, another path");
+}

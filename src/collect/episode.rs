@@ -12,7 +12,7 @@ use crate::brain::{Answer, Brain, BrainError};
 use crate::data::{DataError, EpisodeMeta, EpisodeWriter, SCHEMA_VERSION, Step};
 use crate::graph::{SceneGraph, build_graph};
 use crate::sense::{Camera, observe};
-use crate::sim::{GroundTruth, SceneSpec, SimError, StepObserver, World};
+use crate::sim::{GroundTruth, SceneSpec, SimError, StepObserver, TargetNoise, World};
 use crate::tasks::{SuiteTask, TaskError};
 
 /// Seconds a freshly reset scene settles before it is sensed, and the scene after a controller.
@@ -31,7 +31,13 @@ pub struct EpisodeConfig {
     pub control_hz: f64,
     /// Seconds a reset scene settles before it is sensed, and the scene after the last primitive.
     pub settle_s: f64,
+    /// Noise on the arm's set-points while the controller acts (DART), stationary standard
+    /// deviation per joint, radians (0: none). The recorded actions stay the clean set-points.
+    pub target_noise_rad: f64,
 }
+
+/// Correlation time of the set-point noise, seconds.
+pub const TARGET_NOISE_TAU_S: f64 = 0.5;
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
@@ -41,6 +47,7 @@ impl Default for EpisodeConfig {
             record: true,
             control_hz: 10.0,
             settle_s: SETTLE_S,
+            target_noise_rad: 0.0,
         }
     }
 }
@@ -352,7 +359,17 @@ pub fn run_episode(
     let mut watch = GripWatch { inner: observer_of(&mut recorder, &mut idle), trace: GripTrace::default() };
     let mut body =
         Body { world: &mut world, observer: &mut watch, arm: &arm, first: &first, sense_cameras: &cfg.sense_cameras };
-    let acted = controller.act(&task.task, &mut body)?;
+    if cfg.target_noise_rad > 0.0 {
+        let seed = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ attempt;
+        body.world.set_target_noise(Some(TargetNoise {
+            std_rad: cfg.target_noise_rad,
+            tau_s: TARGET_NOISE_TAU_S,
+            seed,
+        }));
+    }
+    let acted = controller.act(&task.task, &mut body);
+    body.world.set_target_noise(None);
+    let acted = acted?;
     let grip = watch.trace;
     world.run_for_observed(cfg.settle_s, observer_of(&mut recorder, &mut idle));
     let steps = recorder.map(Recorder::into_steps).unwrap_or_default();

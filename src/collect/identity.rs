@@ -20,6 +20,8 @@ struct RunIdentity {
     brain: String,
     control_hz: f64,
     record_cameras: Vec<String>,
+    #[serde(default)]
+    target_noise_rad: f64,
 }
 
 /// Writes this run's identity to `id_path`, or checks it against the one there.
@@ -47,6 +49,7 @@ pub(super) fn check_or_write(
             .iter()
             .map(|c| format!("{} {}x{}", c.name, c.width, c.height))
             .collect(),
+        target_noise_rad: cfg.episode.target_noise_rad,
     };
     match std::fs::read_to_string(id_path) {
         Ok(text) => {

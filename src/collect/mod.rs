@@ -158,6 +158,8 @@ impl CollectConfig {
             bad("--image-size must be in 8..=512")
         } else if !(self.episode.control_hz > 0.5 && self.episode.control_hz <= 60.0) {
             bad("--control-hz must be in (0.5, 60]")
+        } else if !(0.0..=0.1).contains(&self.episode.target_noise_rad) {
+            bad("--noise must be in [0, 0.1] radians")
         } else {
             Ok(())
         }

@@ -26,11 +26,12 @@ impl Recorder {
 
     fn record(&mut self, world: &World) {
         let snapshot = world.snapshot();
+        let tool = world.tcp_pose();
         let images = self
             .cameras
             .iter()
             .map(|c| {
-                let f = render(&snapshot, c, world.segments());
+                let f = render(&snapshot, &c.placed(&tool), world.segments());
                 CameraImage {
                     camera: c.name.clone(),
                     width: c.width as u32,

@@ -47,6 +47,14 @@ pub struct CollectArgs {
     /// Recording rate, Hz.
     #[arg(long, default_value_t = EpisodeConfig::default().control_hz)]
     pub control_hz: f64,
+    /// Noise injected into the arm's joint set-points while the primitives act (DART),
+    /// standard deviation per joint in radians; the demonstrations record the clean set-points,
+    /// so they show the arm off its path and the way back (0: none).
+    #[arg(long, default_value_t = EpisodeConfig::default().target_noise_rad)]
+    pub noise: f64,
+    /// Also record a wrist camera (on the tool, looking past the fingertips) for the policy.
+    #[arg(long)]
+    pub wrist: bool,
     #[command(flatten)]
     pub llm: super::llm_args::LlmArgs,
 }
@@ -63,8 +71,13 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
         shard: a.shard.unwrap_or(Shard::ALL),
         seed_base: a.seed_base,
         episode: EpisodeConfig {
-            record_cameras: Camera::policy_pair(a.image_size),
+            record_cameras: if a.wrist {
+                Camera::policy_pair(a.image_size).into_iter().chain([Camera::wrist(a.image_size)]).collect()
+            } else {
+                Camera::policy_pair(a.image_size)
+            },
             control_hz: a.control_hz,
+            target_noise_rad: a.noise,
             ..EpisodeConfig::default()
         },
     };

@@ -8,7 +8,7 @@ use clap::Args;
 
 use crate::collect::Judge;
 use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
-use crate::policy::Policy;
+use crate::policy::{Policy, RolloutOptions};
 use crate::tasks::Suite;
 
 /// Arguments of `bbsea eval`.
@@ -40,6 +40,17 @@ pub struct EvalArgs {
     /// training episode, or 100 without a policy).
     #[arg(long)]
     pub max_steps: Option<usize>,
+    /// Actions of each predicted chunk executed before predicting again (default: the
+    /// policy's own).
+    #[arg(long)]
+    pub execute: Option<usize>,
+    /// Temporal ensembling: predict every control step and execute the mean of every chunk's
+    /// action for that step, weighted `exp(-K · age in steps)` (0: equal weights).
+    #[arg(long, value_name = "K")]
+    pub ensemble: Option<f64>,
+    /// Clamp the policy's target positions to the box its training actions spanned (+2 cm).
+    #[arg(long)]
+    pub clamp: bool,
     /// Also write every policy rollout as an MCAP episode under `OUT/rollouts/`.
     #[arg(long)]
     pub record: bool,
@@ -68,7 +79,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
     if let Some(p) = &policy {
-        controllers.push(EvalController::Policy { policy: p, max_steps });
+        let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble, clamp: a.clamp };
+        controllers.push(EvalController::Policy { policy: p, max_steps, options });
     }
     if a.primitives {
         controllers.push(EvalController::Primitives);

@@ -5,7 +5,11 @@ use std::process::ExitCode;
 
 use clap::Args;
 
-use crate::policy::{DataSelection, Dataset, PolicyConfig, TrainConfig, train};
+use anyhow::Context;
+
+use crate::policy::{
+    ActionScaling, DataSelection, Dataset, PolicyConfig, RegressionLoss, TrainConfig, open_loop, train,
+};
 
 /// Arguments of `bbsea train`.
 #[derive(Debug, Args)]
@@ -43,6 +47,23 @@ pub struct TrainArgs {
     /// Tool poses the policy sees, this step's and the ones before it (1: no velocity to copy).
     #[arg(long, default_value_t = PolicyConfig::default().history)]
     pub history: i64,
+    /// How the regressed action values are scaled: `standard` (zero mean, unit spread) or
+    /// `range` (the training range to [−1, 1]).
+    #[arg(long, value_enum, default_value_t = PolicyConfig::default().action_scaling)]
+    pub action_scaling: ActionScaling,
+    /// The loss on the regressed action values: `mse` or `l1`.
+    #[arg(long = "loss", value_enum, default_value_t = PolicyConfig::default().regression_loss)]
+    pub regression_loss: RegressionLoss,
+    /// Also feed the policy the wrist camera (the demonstrations must have been collected with
+    /// `--wrist`).
+    #[arg(long)]
+    pub wrist: bool,
+    /// Future actions predicted per step (the chunk).
+    #[arg(long, default_value_t = PolicyConfig::default().chunk)]
+    pub chunk: i64,
+    /// Actions of each predicted chunk executed before predicting again at run time.
+    #[arg(long, default_value_t = PolicyConfig::default().execute)]
+    pub execute: i64,
     /// Seed of the weights and of the sampling.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
@@ -62,16 +83,28 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     };
     cfg.validate()?;
     anyhow::ensure!((1..=8).contains(&a.history), "--history must be in 1..=8");
-    let config = PolicyConfig { history: a.history, ..PolicyConfig::default() };
+    let base = PolicyConfig::default();
+    anyhow::ensure!((1..=64).contains(&a.chunk), "--chunk must be in 1..=64");
+    anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
+    let config = PolicyConfig {
+        history: a.history,
+        action_scaling: a.action_scaling,
+        regression_loss: a.regression_loss,
+        chunk: a.chunk,
+        execute: a.execute,
+        cameras: base.cameras.iter().cloned().chain(a.wrist.then(|| "wrist".to_string())).collect(),
+        ..base
+    };
     let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
     let t0 = std::time::Instant::now();
     let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;
     outln!(
-        "{} episodes of {} tasks ({} training samples, {} validation episodes) read in {:.1} s",
+        "{} episodes of {} tasks ({} training samples, {} validation episodes; frames {:.0} MB compressed) read in {:.1} s",
         data.demos.len(),
         data.tasks.len(),
         data.train_samples(),
         data.val.len(),
+        data.frame_bytes() as f64 / 1e6,
         t0.elapsed().as_secs_f64()
     );
     let bars = super::progress::StageBars::default();
@@ -83,5 +116,13 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         outln!("epoch {:>3}: loss {l:.4}{val}", i + 1);
     }
     outln!("checkpoint: {} ({:.0} samples/s in the last epoch)", a.out.display(), s.samples_per_s);
+    if !data.val.is_empty() {
+        let report = open_loop(&policy, &data);
+        let md = report.to_markdown();
+        std::fs::write(a.out.join("open_loop.md"), &md)
+            .and_then(|_| std::fs::write(a.out.join("open_loop.json"), serde_json::to_string_pretty(&report)?))
+            .with_context(|| format!("{}: writing the open-loop report", a.out.display()))?;
+        out!("\n{md}");
+    }
     Ok(ExitCode::SUCCESS)
 }

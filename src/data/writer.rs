@@ -133,7 +133,8 @@ impl EpisodeWriter {
                 p: vec![f, 0.0, cx, 0.0, 0.0, f, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
             };
             out.put(calib, 0.0, &msg)?;
-            out.put(tf, 0.0, &transform(0.0, "world", &format!("camera_{}", c.name), &c.world_from_camera))?;
+            let parent = if c.on_tool { "tcp" } else { "world" };
+            out.put(tf, 0.0, &transform(0.0, parent, &format!("camera_{}", c.name), &c.world_from_camera))?;
         }
         Ok(out)
     }

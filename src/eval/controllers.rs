@@ -4,7 +4,7 @@
 use crate::act::motion::top_down;
 use crate::act::{IkParams, solve_ik};
 use crate::collect::{Acted, Body, Controller, EpisodeError};
-use crate::policy::{Policy, rollout};
+use crate::policy::{Policy, RolloutOptions, rollout};
 use crate::sim::{GripperCommand, PHYSICS_DT};
 
 /// The distilled policy, closed-loop for at most `max_steps` control steps.
@@ -13,11 +13,13 @@ pub struct PolicyController<'a> {
     pub policy: &'a Policy,
     /// The horizon, control steps.
     pub max_steps: usize,
+    /// How predicted chunks become targets.
+    pub options: RolloutOptions,
 }
 
 impl Controller for PolicyController<'_> {
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
-        let r = rollout(body.world, body.observer, body.arm, self.policy, task, self.max_steps)
+        let r = rollout(body.world, body.observer, body.arm, self.policy, task, self.max_steps, &self.options)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         Ok(Acted {
             notes: vec![format!("distilled policy, {} control steps", r.steps)],

@@ -12,6 +12,7 @@ use crate::collect::{
     Controller, EpisodeConfig, EpisodeResult, FailureKind, Judge, Primitives, episode_path, run_episode, write_episode,
 };
 use crate::policy::Policy;
+use crate::policy::RolloutOptions;
 use crate::sense::Camera;
 use crate::tasks::{Suite, SuiteTask};
 
@@ -42,6 +43,8 @@ pub enum EvalController<'a> {
         policy: &'a Policy,
         /// The horizon, control steps.
         max_steps: usize,
+        /// How predicted chunks become targets.
+        options: RolloutOptions,
     },
     /// The data-collection policy: the brain's plan executed by the primitives.
     Primitives,
@@ -75,7 +78,7 @@ impl EvalController<'_> {
             EvalController::Policy { policy, .. } => {
                 let c = &policy.net.config;
                 EpisodeConfig {
-                    record_cameras: Camera::policy_pair(c.image_size as usize),
+                    record_cameras: Camera::policy_cameras(&c.cameras, c.image_size as usize).unwrap_or_default(),
                     control_hz: c.control_hz,
                     record,
                     ..EpisodeConfig::default()
@@ -89,8 +92,8 @@ impl EvalController<'_> {
     fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64) -> Box<dyn Controller + 'a> {
         let control_hz = EpisodeConfig::default().control_hz;
         match self {
-            EvalController::Policy { policy, max_steps } => {
-                Box::new(PolicyController { policy, max_steps: *max_steps })
+            EvalController::Policy { policy, max_steps, options } => {
+                Box::new(PolicyController { policy, max_steps: *max_steps, options: options.clone() })
             }
             EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt)),
             EvalController::Idle { max_steps } => Box::new(Idle { max_steps: *max_steps, control_hz }),

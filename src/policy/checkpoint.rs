@@ -125,7 +125,8 @@ impl Policy {
             .map(|a| {
                 let mut out = [0.0; 10];
                 for j in 0..9 {
-                    out[j] = (a[j] * self.norm.action_std[j] + self.norm.action_mean[j]) as f64;
+                    let (offset, scale) = self.norm.action_affine(j, cfg.action_scaling);
+                    out[j] = (a[j] * scale + offset) as f64;
                 }
                 out[9] = 1.0 / (1.0 + (-(a[9] as f64)).exp());
                 out

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use super::PolicyError;
-use super::net::{ACTION, PROPRIO, PolicyConfig};
+use super::net::{ACTION, ActionScaling, PROPRIO, PolicyConfig};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -17,12 +17,70 @@ pub struct Demo {
     pub task: usize,
     /// The seed it was recorded at.
     pub seed: u64,
-    /// [T, 4·cameras, S, S] u8: RGB and depth scaled to 0–255 per camera.
-    pub images: Tensor,
+    /// Per step, the frame [4·cameras, S, S] u8 (RGB and depth scaled to 0–255 per camera),
+    /// zstd-compressed: rendered tabletops compress several times over.
+    frames: Vec<Vec<u8>>,
+    /// The shape of one frame: [4·cameras, S, S].
+    frame_shape: [i64; 3],
     /// Measured tool pose per step (10-D, gap last).
     pub tcp: Vec<[f32; 10]>,
     /// The action per step.
     pub actions: Vec<[f32; 10]>,
+}
+
+/// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
+const FRAME_ZSTD_LEVEL: i32 = 1;
+
+fn compress_frame(bytes: &[u8]) -> Result<Vec<u8>, PolicyError> {
+    zstd::bulk::compress(bytes, FRAME_ZSTD_LEVEL).map_err(|e| PolicyError::Data(format!("compressing a frame: {e}")))
+}
+
+impl Demo {
+    /// An episode from its frames `[T, 4·cameras, S, S]` u8, tool poses and actions.
+    pub fn new(
+        task: usize,
+        seed: u64,
+        frames: &Tensor,
+        tcp: Vec<[f32; 10]>,
+        actions: Vec<[f32; 10]>,
+    ) -> Result<Demo, PolicyError> {
+        let size = frames.size();
+        let [t, c, h, w] = size[..] else {
+            return Err(PolicyError::Data(format!("frames of shape {size:?}, not [T, C, S, S]")));
+        };
+        if t as usize != tcp.len() || t as usize != actions.len() {
+            return Err(PolicyError::Data(format!("{t} frames for {} poses and {} actions", tcp.len(), actions.len())));
+        }
+        let mut out = Vec::with_capacity(t as usize);
+        for k in 0..t {
+            let bytes: Vec<u8> = frames.get(k).contiguous().view([-1]).try_into()?;
+            out.push(compress_frame(&bytes)?);
+        }
+        Ok(Demo { task, seed, frames: out, frame_shape: [c, h, w], tcp, actions })
+    }
+
+    /// Steps in the episode.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Whether it has no step.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// The frame of step `t` as [4·cameras, S, S] u8.
+    pub fn frame(&self, t: usize) -> Tensor {
+        let [c, h, w] = self.frame_shape;
+        let n = (c * h * w) as usize;
+        let bytes = self.frames.get(t).and_then(|f| zstd::bulk::decompress(f, n).ok()).unwrap_or_else(|| vec![0; n]);
+        Tensor::from_slice(&bytes).view([c, h, w])
+    }
+
+    /// Bytes the compressed frames take.
+    pub fn frame_bytes(&self) -> usize {
+        self.frames.iter().map(Vec::len).sum()
+    }
 }
 
 /// Mean and spread of the regressed values, for normalisation.
@@ -36,6 +94,24 @@ pub struct Norm {
     pub action_mean: Vec<f32>,
     /// Their spread.
     pub action_std: Vec<f32>,
+    /// The smallest of each of the first 9 action values over the training episodes (empty
+    /// in checkpoints older than it).
+    #[serde(default)]
+    pub action_min: Vec<f32>,
+    /// The largest.
+    #[serde(default)]
+    pub action_max: Vec<f32>,
+}
+
+impl Norm {
+    /// The offset and scale of action value `j` under `scaling`: the network sees
+    /// `(v − offset) / scale`.
+    pub fn action_affine(&self, j: usize, scaling: ActionScaling) -> (f32, f32) {
+        match (scaling, self.action_min.get(j), self.action_max.get(j)) {
+            (ActionScaling::Range, Some(lo), Some(hi)) => (0.5 * (lo + hi), (0.5 * (hi - lo)).max(0.01)),
+            _ => (self.action_mean[j], self.action_std[j]),
+        }
+    }
 }
 
 /// What to read.
@@ -148,8 +224,11 @@ impl Dataset {
             if e.steps.is_empty() {
                 continue;
             }
-            let mut bytes = Vec::with_capacity(e.steps.len() * cfg.cameras.len() * 4 * (s * s) as usize);
+            // Frame by frame, compressed as soon as built: no whole-episode buffer.
+            let mut frames = Vec::with_capacity(e.steps.len());
+            let mut bytes = Vec::with_capacity(cfg.cameras.len() * 4 * (s * s) as usize);
             for st in &e.steps {
+                bytes.clear();
                 for cam in &cfg.cameras {
                     let img = st
                         .images
@@ -171,12 +250,12 @@ impl Dataset {
                         img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8),
                     );
                 }
+                frames.push(compress_frame(&bytes)?);
             }
-            let t = e.steps.len() as i64;
-            let images = Tensor::from_slice(&bytes).view([t, 4 * cfg.cameras.len() as i64, s, s]);
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
-            demos.push(Demo { task: ti, seed, images, tcp, actions });
+            let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
+            demos.push(Demo { task: ti, seed, frames, frame_shape, tcp, actions });
             per_task[ti] += 1;
         }
         // Validation: every k-th episode of a task with enough of them.
@@ -196,15 +275,22 @@ impl Dataset {
         let rows_a: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].actions.iter().copied()).collect();
         let (pm, ps) = stats(&rows_p, PROPRIO as usize, 0.02);
         let (am, as_) = stats(&rows_a, 9, 0.02);
+        let action_min = (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::INFINITY, f32::min)).collect();
+        let action_max = (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
         let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
         Ok(Dataset {
             tasks,
             demos,
             train,
             val,
-            norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_ },
+            norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_, action_min, action_max },
             max_steps,
         })
+    }
+
+    /// Bytes the compressed frames of every episode take in memory.
+    pub fn frame_bytes(&self) -> usize {
+        self.demos.iter().map(Demo::frame_bytes).sum()
     }
 
     /// Training samples (steps of training episodes).
@@ -249,6 +335,7 @@ pub fn sample_batch(
         return None;
     }
     let (s, c) = (cfg.image_size, cfg.crop);
+    let affine: Vec<(f32, f32)> = (0..9).map(|j| d.norm.action_affine(j, cfg.action_scaling)).collect();
     let mut imgs = Vec::with_capacity(batch);
     let mut proprio = Vec::with_capacity(batch * (cfg.history * PROPRIO) as usize);
     let mut target = Vec::with_capacity(batch * (cfg.chunk * ACTION) as usize);
@@ -269,13 +356,13 @@ pub fn sample_batch(
         } else {
             ((s - c) / 2, (s - c) / 2)
         };
-        imgs.push(demo.images.get(t as i64).narrow(1, oy, c).narrow(2, ox, c));
+        imgs.push(demo.frame(t).narrow(1, oy, c).narrow(2, ox, c));
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
         for k in 0..cfg.chunk as usize {
             let a = demo.actions[(t + k).min(n - 1)];
             for (j, v) in a.iter().take(9).enumerate() {
-                target.push((v - d.norm.action_mean[j]) / d.norm.action_std[j]);
+                target.push((v - affine[j].0) / affine[j].1);
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }

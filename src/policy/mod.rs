@@ -6,14 +6,16 @@
 mod checkpoint;
 mod dataset;
 mod net;
+mod openloop;
 mod rollout;
 pub mod text;
 mod train;
 
 pub use checkpoint::{Policy, TrainState};
 pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
-pub use net::{PolicyConfig, PolicyNet};
-pub use rollout::{RolloutResult, observe_u8, rollout};
+pub use net::{ActionScaling, PolicyConfig, PolicyNet, RegressionLoss};
+pub use openloop::{OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
+pub use rollout::{RolloutOptions, RolloutResult, observe_u8, rollout};
 pub use train::{TrainConfig, TrainProgress, loss, train};
 
 use tch::nn::{self, Module, OptimizerConfig};

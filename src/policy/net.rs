@@ -34,6 +34,34 @@ pub struct PolicyConfig {
     pub hidden: i64,
     /// The control rate of the data, Hz.
     pub control_hz: f64,
+    /// How the regressed action values are scaled for the network.
+    #[serde(default)]
+    pub action_scaling: ActionScaling,
+    /// The loss on the regressed action values.
+    #[serde(default)]
+    pub regression_loss: RegressionLoss,
+}
+
+/// How regressed action values are scaled before the network sees them as targets.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionScaling {
+    /// Zero mean, unit spread per dimension.
+    #[default]
+    Standard,
+    /// Per dimension, the training range mapped to [−1, 1] (Diffusion Policy, ACT).
+    Range,
+}
+
+/// The loss on the regressed action values (the gripper is always a logistic loss).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum RegressionLoss {
+    /// Mean squared error.
+    #[default]
+    Mse,
+    /// Mean absolute error (ACT).
+    L1,
 }
 
 impl Default for PolicyConfig {
@@ -50,6 +78,8 @@ impl Default for PolicyConfig {
             text_dim: 32,
             hidden: 256,
             control_hz: 10.0,
+            action_scaling: ActionScaling::Standard,
+            regression_loss: RegressionLoss::Mse,
         }
     }
 }

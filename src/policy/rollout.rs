@@ -26,10 +26,11 @@ pub struct RolloutResult {
 /// The policy's observation of the world: [4·cameras, S, S] u8, as the dataset stores it.
 pub fn observe_u8(world: &World, cameras: &[Camera], depth_max_m: f64) -> Tensor {
     let snapshot = world.snapshot();
+    let tool = world.tcp_pose();
     let s = cameras.first().map(|c| c.width as i64).unwrap_or(0);
     let mut bytes = Vec::with_capacity(cameras.len() * 4 * (s * s) as usize);
     for c in cameras {
-        let f = render(&snapshot, c, world.segments());
+        let f = render(&snapshot, &c.placed(&tool), world.segments());
         for ch in 0..3 {
             bytes.extend(f.rgb.iter().skip(ch).step_by(3));
         }
@@ -37,6 +38,24 @@ pub fn observe_u8(world: &World, cameras: &[Camera], depth_max_m: f64) -> Tensor
     }
     Tensor::from_slice(&bytes).view([4 * cameras.len() as i64, s, s])
 }
+
+/// How a rollout turns predicted chunks into targets; none of it needs retraining.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RolloutOptions {
+    /// Actions of each chunk executed before predicting again (`None`: the policy's own
+    /// `execute`). Ignored with `ensemble`, which predicts every step.
+    pub execute: Option<usize>,
+    /// Temporal ensembling (ACT): predict every step and execute the weighted mean of every
+    /// chunk's action for this step, the weight of a prediction `exp(-ensemble · age)`, age in
+    /// control steps (0: equal weights; larger: the newest prediction counts more).
+    pub ensemble: Option<f64>,
+    /// Clamp target positions to the box the training actions spanned (grown by 2 cm), so an
+    /// off-distribution prediction moves the arm to the box's edge instead of freezing it.
+    pub clamp: bool,
+}
+
+/// Margin of the clamp box around the training actions, metres.
+const CLAMP_MARGIN_M: f32 = 0.02;
 
 /// Runs the policy on `task` from the world's current state for at most `max_steps` control
 /// steps; `observer` sees every physics step.
@@ -47,26 +66,43 @@ pub fn rollout(
     policy: &Policy,
     task: &str,
     max_steps: usize,
+    options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
     let cfg = &policy.net.config;
-    let cameras: Vec<Camera> =
-        Camera::policy_pair(cfg.image_size as usize).into_iter().filter(|c| cfg.cameras.contains(&c.name)).collect();
-    if cameras.len() != cfg.cameras.len() {
-        return Err(PolicyError::Checkpoint(format!("the policy's cameras {:?} are not all known here", cfg.cameras)));
-    }
+    let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
+        .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;
     let per_step = (1.0 / (cfg.control_hz * PHYSICS_DT)).round().max(1.0) as usize;
     let tcp_now = |w: &World| action_from_pose(&w.tcp_pose(), w.gripper_width()).map(|v| v as f32);
     let mut history = vec![tcp_now(world); cfg.history as usize];
     let mut out = RolloutResult::default();
     let params = IkParams::default();
+    let execute = match options.ensemble {
+        Some(_) => 1,
+        None => options.execute.unwrap_or(cfg.execute as usize).clamp(1, cfg.chunk as usize),
+    };
+    let norm = &policy.norm;
+    let bounds = (options.clamp && norm.action_min.len() >= 3 && norm.action_max.len() >= 3).then(|| {
+        std::array::from_fn::<_, 3, _>(|k| (norm.action_min[k] - CLAMP_MARGIN_M, norm.action_max[k] + CLAMP_MARGIN_M))
+    });
+    // Every chunk predicted so far that still covers a future step, with the step it began at.
+    let mut chunks: Vec<(usize, Vec<[f64; 10]>)> = Vec::new();
     while out.steps < max_steps {
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        let chunk = policy.act(&obs, &history, task);
-        for a in chunk.iter().take(cfg.execute as usize) {
+        chunks.push((out.steps, policy.act(&obs, &history, task)));
+        for _ in 0..execute {
             if out.steps >= max_steps {
                 break;
             }
-            let (pose, grip) = pose_from_action(a);
+            let mut a = match options.ensemble {
+                Some(k) => ensembled(&chunks, out.steps, k),
+                None => chunks.last().and_then(|(t0, c)| c.get(out.steps - t0).copied()).unwrap_or([f64::NAN; 10]),
+            };
+            if let Some(b) = &bounds {
+                for (k, (lo, hi)) in b.iter().enumerate() {
+                    a[k] = a[k].clamp(*lo as f64, *hi as f64);
+                }
+            }
+            let (pose, grip) = pose_from_action(&a);
             let from = world.arm_target_q();
             let solved = if a.iter().all(|v| v.is_finite()) {
                 solve_ik(arm, &pose, &[from, world.arm_q()], &params).ok().filter(|q| q.iter().all(|v| v.is_finite()))
@@ -77,6 +113,19 @@ pub fn rollout(
                 Some(q) => q,
                 None => {
                     out.ik_failures += 1;
+                    let t = pose.translation.vector;
+                    let now = world.tcp_pose().translation.vector;
+                    tracing::debug!(
+                        "step {}: no IK for the target ({:.3}, {:.3}, {:.3}), rotation {:.2?}, the tool at ({:.3}, {:.3}, {:.3})",
+                        out.steps,
+                        t.x,
+                        t.y,
+                        t.z,
+                        pose.rotation.euler_angles(),
+                        now.x,
+                        now.y,
+                        now.z
+                    );
                     from
                 }
             };
@@ -100,6 +149,24 @@ pub fn rollout(
             history.remove(0);
             history.push(tcp_now(world));
         }
+        chunks.retain(|(t0, c)| t0 + c.len() > out.steps);
     }
     Ok(out)
+}
+
+/// The weighted mean of every chunk's action for step `t` (weights `exp(-k · age)`); the
+/// rotation rows are averaged and orthonormalised at use, the gripper probability averaged.
+fn ensembled(chunks: &[(usize, Vec<[f64; 10]>)], t: usize, k: f64) -> [f64; 10] {
+    let mut sum = [0.0; 10];
+    let mut total = 0.0;
+    for (t0, c) in chunks {
+        if let Some(a) = c.get(t - t0) {
+            let w = (-k * (t - t0) as f64).exp();
+            for j in 0..10 {
+                sum[j] += w * a[j];
+            }
+            total += w;
+        }
+    }
+    if total > 0.0 { sum.map(|v| v / total) } else { [f64::NAN; 10] }
 }

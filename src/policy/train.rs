@@ -12,7 +12,7 @@ use tch::{Tensor, nn};
 use super::PolicyError;
 use super::checkpoint::Policy;
 use super::dataset::{Dataset, sample_batch};
-use super::net::PolicyConfig;
+use super::net::{PolicyConfig, RegressionLoss};
 
 /// The settings of a training run.
 #[derive(Clone, Debug)]
@@ -83,8 +83,12 @@ pub struct TrainProgress {
 }
 
 /// The loss of a prediction [B, chunk, 10] against its target.
-pub fn loss(pred: &Tensor, target: &Tensor) -> Tensor {
-    let reg = pred.narrow(2, 0, 9).mse_loss(&target.narrow(2, 0, 9), tch::Reduction::Mean);
+pub fn loss(pred: &Tensor, target: &Tensor, kind: RegressionLoss) -> Tensor {
+    let (p, t) = (pred.narrow(2, 0, 9), target.narrow(2, 0, 9));
+    let reg = match kind {
+        RegressionLoss::Mse => p.mse_loss(&t, tch::Reduction::Mean),
+        RegressionLoss::L1 => p.l1_loss(&t, tch::Reduction::Mean),
+    };
     let grip = pred.narrow(2, 9, 1).binary_cross_entropy_with_logits::<Tensor>(
         &target.narrow(2, 9, 1),
         None,
@@ -186,7 +190,7 @@ pub fn train(
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
             let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true) else { break };
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-            let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target);
+            let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, config.regression_loss);
             opt.backward_step_clip_norm(&l, 1.0);
             sum += l.double_value(&[]);
             if k % 10 == 0 || k + 1 == per_epoch {
@@ -207,7 +211,10 @@ pub fn train(
             .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false))
             .map(|b| {
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-                tch::no_grad(|| loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target)).double_value(&[])
+                tch::no_grad(|| {
+                    loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, config.regression_loss)
+                })
+                .double_value(&[])
             })
             .collect::<Vec<f64>>();
         if !val.is_empty() {

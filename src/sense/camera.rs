@@ -18,10 +18,14 @@ pub struct Camera {
     pub height: usize,
     /// Vertical field of view, degrees.
     pub fov_y_deg: f64,
-    /// The camera frame in the world.
+    /// The camera frame in the world (in the tool's frame when `on_tool`).
     pub world_from_camera: Pose,
     /// Nothing farther than this is seen, metres.
     pub max_depth: f64,
+    /// Mounted on the tool: `world_from_camera` is the camera in the tool-centre-point frame and
+    /// [`Camera::placed`] puts it in the world for a tool pose.
+    #[serde(default)]
+    pub on_tool: bool,
 }
 
 /// A camera frame at `eye` looking at `target`, with world +z as up.
@@ -45,6 +49,7 @@ impl Camera {
             fov_y_deg: 45.0,
             world_from_camera: look_at([1.55, 0.0, 0.62], [0.40, 0.0, 0.02], [0.0, 0.0, 1.0]),
             max_depth: 4.0,
+            on_tool: false,
         }
     }
 
@@ -58,7 +63,46 @@ impl Camera {
             fov_y_deg: 34.0,
             world_from_camera: look_at([0.47, 0.0, 1.5], [0.47, 0.0, 0.0], [-1.0, 0.0, 0.0]),
             max_depth: 4.0,
+            on_tool: false,
         }
+    }
+
+    /// The wrist camera: on the tool, 12 cm behind the fingertips and 6 cm off its axis
+    /// (along the tool's x, across the fingers' closing direction), looking past the fingertips;
+    /// square, 80° field of view. The fingers are in its view.
+    pub fn wrist(size: usize) -> Camera {
+        Camera {
+            name: "wrist".into(),
+            width: size,
+            height: size,
+            fov_y_deg: 80.0,
+            world_from_camera: look_at([0.06, 0.0, -0.12], [0.0, 0.0, 0.06], [-1.0, 0.0, 0.0]),
+            max_depth: 2.0,
+            on_tool: true,
+        }
+    }
+
+    /// This camera in the world for the tool at `world_from_tool` (itself when not on the tool).
+    pub fn placed(&self, world_from_tool: &Pose) -> Camera {
+        let mut c = self.clone();
+        if self.on_tool {
+            c.world_from_camera = world_from_tool * self.world_from_camera;
+        }
+        c
+    }
+
+    /// The policy's cameras by name at a square resolution: `front` and `top` as
+    /// [`Camera::policy_pair`] makes them, `wrist` as [`Camera::wrist`]; `Err` holds the first
+    /// unknown name.
+    pub fn policy_cameras(names: &[String], size: usize) -> Result<Vec<Camera>, String> {
+        let pair = Camera::policy_pair(size);
+        names
+            .iter()
+            .map(|n| match n.as_str() {
+                "wrist" => Ok(Camera::wrist(size)),
+                _ => pair.iter().find(|c| &c.name == n).cloned().ok_or_else(|| n.clone()),
+            })
+            .collect()
     }
 
     /// The paper's two cameras at one resolution.

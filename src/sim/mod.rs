@@ -27,5 +27,5 @@ pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
 pub use world::{
     CatapultFiring, ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepObserver,
-    TABLE_SEGMENT, World,
+    TABLE_SEGMENT, TargetNoise, World,
 };

@@ -111,6 +111,43 @@ pub struct World {
     pub(crate) catapults: Vec<CatapultLatch>,
     steps: u64,
     seed: u64,
+    noise: Option<NoiseState>,
+}
+
+/// Noise injected into the arm's joint set-points (DART): the motors track the set-point plus
+/// an Ornstein–Uhlenbeck offset per joint, while [`World::arm_target_q`] keeps reporting the
+/// clean set-point, so a recorded demonstration shows the arm off its path and the action that
+/// leads back to it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TargetNoise {
+    /// Stationary standard deviation of each joint's offset, radians.
+    pub std_rad: f64,
+    /// Correlation time of the offset, seconds.
+    pub tau_s: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+#[derive(Debug)]
+struct NoiseState {
+    noise: TargetNoise,
+    offset: [f64; 6],
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl NoiseState {
+    /// One Ornstein–Uhlenbeck step of `dt` seconds (exact discretisation).
+    fn advance(&mut self, dt: f64) {
+        use rand::Rng;
+        let a = (-dt / self.noise.tau_s).exp();
+        let s = self.noise.std_rad * (1.0 - a * a).sqrt();
+        for o in &mut self.offset {
+            // Box–Muller: one standard normal from two uniforms.
+            let (u1, u2): (f64, f64) = (self.rng.random_range(f64::EPSILON..1.0), self.rng.random());
+            let n = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            *o = a * *o + s * n;
+        }
+    }
 }
 
 /// Something that watches the world after every physics step (a recorder of demonstrations).
@@ -256,6 +293,7 @@ impl World {
             catapults,
             steps: 0,
             seed,
+            noise: None,
         })
     }
 
@@ -272,6 +310,12 @@ impl World {
 
     /// Advances the simulation by one physics step; `observer` sees the world after it.
     pub fn step_observed(&mut self, observer: &mut dyn StepObserver) {
+        if let Some(n) = &mut self.noise {
+            n.advance(PHYSICS_DT);
+            let mut t = self.targets;
+            t.q = std::array::from_fn(|i| t.q[i] + n.offset[i]);
+            robot::apply_targets(&mut self.physics, &self.arm, &t);
+        }
         self.physics.step();
         self.steps += 1;
         observer.after_step(self);
@@ -320,6 +364,17 @@ impl World {
         }
         self.targets.q = q;
         self.targets.qd = qd;
+        robot::apply_targets(&mut self.physics, &self.arm, &self.targets);
+    }
+
+    /// Starts (or with `None` stops) noise on the arm's set-points; see [`TargetNoise`].
+    pub fn set_target_noise(&mut self, noise: Option<TargetNoise>) {
+        use rand::SeedableRng;
+        self.noise = noise.map(|n| NoiseState {
+            noise: n,
+            offset: [0.0; 6],
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(n.seed ^ 0xDA27_0015_E000_0001),
+        });
         robot::apply_targets(&mut self.physics, &self.arm, &self.targets);
     }
 
