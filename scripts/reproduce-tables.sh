@@ -1,27 +1,77 @@
 #!/usr/bin/env bash
-# Reproduces paper Tables 3 and 4 with the scripted brain (offline): collect, train, evaluate.
-# Usage: scripts/reproduce-tables.sh [OUT_DIR] (default: tables/). Every stage resumes when run
-# again. Sizes by environment: DEMOS (50 per task), EPOCHS (10), EPISODES (20 per task).
+# Reproduces paper Tables 3, 4 and 5 with the scripted brain (offline): collect, train, evaluate.
+# Usage: scripts/reproduce-tables.sh [3|4|5|all] [OUT_DIR] (default: all, tables/). Every stage
+# resumes when run again. Sizes by environment:
+#   DEMOS3 (200 demonstrations per task, the paper's), EPISODES3 (40 per task, the paper's) and
+#   STEPS3 (gradient steps of Table 3's policy, 15000) for Table 3;
+#   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
+#   NOISE (0.01 rad of DART set-point noise while collecting).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-tables}
+which=${1:-all}
+out=${2:-tables}
+case "$which" in 3 | 4 | 5 | all) ;; *) echo "usage: $0 [3|4|5|all] [OUT_DIR]" >&2; exit 2 ;; esac
+demos3=${DEMOS3:-200}
+episodes3=${EPISODES3:-40}
+steps3=${STEPS3:-15000}
 demos=${DEMOS:-50}
-epochs=${EPOCHS:-10}
 episodes=${EPISODES:-20}
+steps=${STEPS:-8000}
+noise=${NOISE:-0.01}
 bash scripts/libtorch.sh >/dev/null
 export OMP_WAIT_POLICY=PASSIVE
 cargo build --release --locked --bin bbsea
 b=./target/release/bbsea
 
-# Table 3: the eight tasks, distilled policy against the data-collection policy on the same seeds.
-$b collect --tasks suites/table3.json --demos-per-task "$demos" --max-attempts $((demos * 2)) --out "$out/table3/demos"
-$b train --data "$out/table3/demos" --out "$out/table3/policy" --epochs "$epochs"
-$b eval --policy "$out/table3/policy" --primitives --tasks suites/table3.json --episodes "$episodes" --out "$out/table3/eval"
+# Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
+# any further flags.
+train() {
+  local data=$1 ckpt=$2 budget=$3
+  shift 3
+  $b train --data "$data" --out "$ckpt" --wrist --epochs 20 --steps-per-epoch $((budget / 20)) "$@"
+}
 
-# Table 4: policies trained on the 10 and 30 tasks of appendix D, zero-shot on 4 unseen tasks.
-for n in 10 30; do
-  $b collect --tasks suites/train$n.json --demos-per-task "$demos" --max-attempts $((demos * 2)) --out "$out/table4/demos$n"
-  $b train --data "$out/table4/demos$n" --out "$out/table4/policy$n" --epochs "$epochs"
-  $b eval --policy "$out/table4/policy$n" --zero-shot --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval$n"
-done
-echo "tables: $out/table3/eval/eval.md, $out/table4/eval10/eval.md, $out/table4/eval30/eval.md"
+collect() {
+  local suite=$1 dir=$2 n=$3
+  $b collect --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 2)) --noise "$noise" --wrist --out "$dir"
+}
+
+if [[ $which == 3 || $which == all ]]; then
+  # Table 3: the eight tasks, the distilled policy against the data-collection policy on the
+  # same evaluation seeds (1,000,000 on; collection uses 0 on).
+  collect suites/table3.json "$out/table3/demos" "$demos3"
+  train "$out/table3/demos" "$out/table3/policy" "$steps3"
+  $b eval --policy "$out/table3/policy" --primitives --tasks suites/table3.json --episodes "$episodes3" \
+    --out "$out/table3/eval"
+fi
+
+if [[ $which == 4 || $which == all ]]; then
+  # Table 4: policies trained on appendix D's first 10, 30 and 60 tasks, zero-shot on the four
+  # unseen tasks; the data-collection policy on the same seeds is its last column.
+  collect suites/train60.json "$out/table4/demos60" "$demos"
+  for n in 10 30 60; do
+    train "$out/table4/demos60" "$out/table4/policy$n" "$steps" --tasks-limit "$n"
+    $b eval --policy "$out/table4/policy$n" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+      --out "$out/table4/eval$n"
+  done
+  $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
+fi
+
+if [[ $which == 5 || $which == all ]]; then
+  # Table 5: fine-tuning on four new tasks with 20/50/80/100 demonstrations, from scratch and from
+  # the 10-, 30- and 60-task policies of Table 4 (run Table 4 first for those rows).
+  collect suites/table5.json "$out/table5/demos" 100
+  for pre in 0 10 30 60; do
+    init=()
+    if [[ $pre != 0 ]]; then
+      [[ -d $out/table4/policy$pre ]] || { echo "table 5: no $out/table4/policy$pre; run table 4 first" >&2; continue; }
+      init=(--init "$out/table4/policy$pre")
+    fi
+    for n in 20 50 80 100; do
+      train "$out/table5/demos" "$out/table5/pre$pre-n$n" "$steps" --demos-per-task "$n" "${init[@]}"
+      $b eval --policy "$out/table5/pre$pre-n$n" --tasks suites/table5.json --episodes "$episodes" \
+        --out "$out/table5/eval-pre$pre-n$n"
+    done
+  done
+fi
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md, table5/eval-*/eval.md"

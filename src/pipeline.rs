@@ -9,6 +9,7 @@ use crate::brain::{BrainError, Proposal};
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
 use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
 use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress, train};
+use crate::sense::Camera;
 use crate::sim::{SceneSpec, SimError};
 use crate::tasks::{SceneRef, Suite, SuiteTask};
 
@@ -23,6 +24,8 @@ pub struct PipelineConfig {
     pub out: PathBuf,
     /// Collection settings (its `out` is set under `out`).
     pub collect: CollectConfig,
+    /// The policy's architecture and inputs (collection records its cameras).
+    pub policy: PolicyConfig,
     /// Training settings.
     pub train: TrainConfig,
     /// Evaluation settings.
@@ -32,17 +35,45 @@ pub struct PipelineConfig {
 }
 
 impl PipelineConfig {
-    /// The main job on `scene` with the built-in sizes: 5 demonstrations per task (10 attempts
-    /// at most, 2 jobs), 24 epochs, 5 evaluation episodes per task from seed 1,000,000.
+    /// Demonstrations per proposed task of the main job.
+    pub const DEMOS_PER_TASK: usize = 20;
+    /// Attempts per task at most.
+    pub const MAX_ATTEMPTS: u64 = 40;
+    /// DART set-point noise while collecting, radians per joint.
+    pub const NOISE_RAD: f64 = 0.01;
+    /// Training epochs.
+    pub const EPOCHS: usize = 20;
+    /// Gradient steps per epoch (batch 64).
+    pub const STEPS_PER_EPOCH: usize = 300;
+    /// Evaluation episodes per task.
+    pub const EPISODES: usize = 5;
+
+    /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
+    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, 20 × 300 gradient
+    /// steps, 5 evaluation episodes per task from seed 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
-        let collect = CollectConfig { demos_per_task: 5, max_attempts: 10, ..CollectConfig::default() };
+        let policy =
+            PolicyConfig { cameras: vec!["front".into(), "top".into(), "wrist".into()], ..PolicyConfig::default() };
+        let mut collect = CollectConfig {
+            demos_per_task: Self::DEMOS_PER_TASK,
+            max_attempts: Self::MAX_ATTEMPTS,
+            ..CollectConfig::default()
+        };
+        collect.episode.target_noise_rad = Self::NOISE_RAD;
+        collect.episode.record_cameras =
+            Camera::policy_cameras(&policy.cameras, policy.image_size as usize).unwrap_or_default();
         PipelineConfig {
             scene,
             seed: 0,
             out,
             collect,
-            train: TrainConfig { epochs: 24, ..TrainConfig::default() },
-            eval: EvalConfig { episodes: 5, ..EvalConfig::default() },
+            policy,
+            train: TrainConfig {
+                epochs: Self::EPOCHS,
+                steps_per_epoch: Some(Self::STEPS_PER_EPOCH),
+                ..TrainConfig::default()
+            },
+            eval: EvalConfig { episodes: Self::EPISODES, ..EvalConfig::default() },
             suite: None,
         }
     }
@@ -129,7 +160,7 @@ pub fn run_pipeline(
     let ccfg = CollectConfig { out: cfg.out.join("demos"), seed_base: cfg.seed, ..cfg.collect.clone() };
     let collect = run_collect(&suite, judge, &ccfg, &|p| on(Event::Collecting(p)))?;
     on(Event::Collected(&collect));
-    let pcfg = PolicyConfig::default();
+    let pcfg = cfg.policy.clone();
     let data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
     let policy = train(&data, pcfg, &cfg.train, &cfg.out.join("policy"), &|p| on(Event::Training(p)))?;
     on(Event::Trained(&policy));

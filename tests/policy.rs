@@ -161,6 +161,37 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     assert!(a.len() == 8 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
 }
 
+/// EMA: the checkpoint holds the averaged weights (what `train` returns and `load` reads back),
+/// the raw ones are beside it, and a run interrupted after its first epoch resumes from both.
+#[test]
+fn ema_weights_are_saved_returned_and_resumed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 1);
+    let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 2, steps_per_epoch: Some(4), ema: Some(0.9), ..TrainConfig::default() };
+    // Stop the run in its second epoch, as a kill would.
+    let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        train(&data, PolicyConfig::default(), &cfg, &ckpt, &|p| assert!(p.epoch < 2, "killed"))
+    }));
+    assert!(stopped.is_err(), "{:?}", stopped.map(|r| r.map(|p| p.state.epoch)));
+    assert!(ckpt.join("train_weights.safetensors").exists());
+    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    assert_eq!(trained.state.epoch, 2);
+    let loaded = Policy::load(&ckpt).unwrap();
+    let d = &data.demos[0];
+    let task = "push the red block towards the right";
+    assert_eq!(
+        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task),
+        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task)
+    );
+    let raw = std::fs::read(ckpt.join("train_weights.safetensors")).unwrap();
+    let avg = std::fs::read(ckpt.join("model.safetensors")).unwrap();
+    assert_ne!(raw, avg, "the average is not the raw weights");
+}
+
 #[test]
 fn save_then_load_gives_identical_actions() {
     let tmp = tempfile::tempdir().unwrap();

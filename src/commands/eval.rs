@@ -8,7 +8,7 @@ use clap::Args;
 
 use crate::collect::Judge;
 use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
-use crate::policy::{Policy, RolloutOptions};
+use crate::policy::{DeviceChoice, Policy, RolloutOptions};
 use crate::tasks::Suite;
 
 /// Arguments of `bbsea eval`.
@@ -51,6 +51,9 @@ pub struct EvalArgs {
     /// Clamp the policy's target positions to the box its training actions spanned (+2 cm).
     #[arg(long)]
     pub clamp: bool,
+    /// Where the policy runs: `cpu`, `cuda` or `auto`.
+    #[arg(long, value_enum, default_value_t)]
+    pub device: DeviceChoice,
     /// Also write every policy rollout as an MCAP episode under `OUT/rollouts/`.
     #[arg(long)]
     pub record: bool,
@@ -71,7 +74,8 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
     cfg.validate()?;
     let suite = Suite::from_file(&a.tasks)?;
-    let policy = a.policy.as_ref().map(|p| Policy::load(p)).transpose()?;
+    let device = a.device.device()?;
+    let policy = a.policy.as_ref().map(|p| Policy::load_on(p, device)).transpose()?;
     if let (true, Some(p)) = (a.zero_shot, &policy) {
         zero_shot_check(p, &suite)?;
     }

@@ -29,19 +29,22 @@ pub struct RunArgs {
     #[arg(long, default_value = "bbsea-run")]
     out: PathBuf,
     /// Demonstrations to collect per proposed task.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = PipelineConfig::DEMOS_PER_TASK)]
     demos_per_task: usize,
     /// Attempts per task at most.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = PipelineConfig::MAX_ATTEMPTS)]
     max_attempts: u64,
     /// Attempts run in parallel.
     #[arg(long, default_value_t = CollectConfig::default().jobs)]
     jobs: usize,
     /// Training epochs.
-    #[arg(long, default_value_t = 24)]
+    #[arg(long, default_value_t = PipelineConfig::EPOCHS)]
     epochs: usize,
+    /// Gradient steps per epoch (batch 64).
+    #[arg(long, default_value_t = PipelineConfig::STEPS_PER_EPOCH)]
+    steps_per_epoch: usize,
     /// Evaluation episodes per task.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = PipelineConfig::EPISODES)]
     episodes: usize,
     #[command(flatten)]
     llm: super::llm_args::LlmArgs,
@@ -54,7 +57,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let mut cfg = PipelineConfig::new(spec.clone(), a.out.clone());
     (cfg.seed, cfg.collect.demos_per_task, cfg.collect.max_attempts, cfg.collect.jobs) =
         (a.seed, a.demos_per_task, a.max_attempts, a.jobs);
-    (cfg.train.epochs, cfg.eval.episodes) = (a.epochs, a.episodes);
+    (cfg.train.epochs, cfg.train.steps_per_epoch, cfg.eval.episodes) = (a.epochs, Some(a.steps_per_epoch), a.episodes);
     cfg.suite = if a.scene.is_none() { Some(Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?) } else { None };
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;

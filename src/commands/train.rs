@@ -8,7 +8,7 @@ use clap::Args;
 use anyhow::Context;
 
 use crate::policy::{
-    ActionScaling, DataSelection, Dataset, PolicyConfig, RegressionLoss, TrainConfig, open_loop, train,
+    ActionScaling, DataSelection, Dataset, DeviceChoice, PolicyConfig, RegressionLoss, TrainConfig, open_loop, train,
 };
 
 /// Arguments of `bbsea train`.
@@ -64,6 +64,13 @@ pub struct TrainArgs {
     /// Actions of each predicted chunk executed before predicting again at run time.
     #[arg(long, default_value_t = PolicyConfig::default().execute)]
     pub execute: i64,
+    /// Keep an exponential moving average of the weights (decay per step, e.g. 0.999) and
+    /// save it as the checkpoint.
+    #[arg(long)]
+    pub ema: Option<f64>,
+    /// Where the network trains: `cpu`, `cuda` or `auto`.
+    #[arg(long, value_enum, default_value_t)]
+    pub device: DeviceChoice,
     /// Seed of the weights and of the sampling.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
@@ -79,6 +86,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         init: a.init.clone(),
         steps_per_epoch: a.steps_per_epoch,
         val_fraction: a.val_fraction,
+        device: a.device.device()?,
+        ema: a.ema,
         ..TrainConfig::default()
     };
     cfg.validate()?;

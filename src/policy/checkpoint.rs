@@ -68,15 +68,36 @@ pub struct Policy {
 }
 
 impl Policy {
-    /// A fresh, untrained policy.
+    /// A fresh, untrained policy on the CPU.
     pub fn fresh(config: PolicyConfig, vocab: Vec<String>, norm: Norm, tasks: Vec<String>) -> Policy {
-        let vs = nn::VarStore::new(Device::Cpu);
+        Policy::fresh_on(config, vocab, norm, tasks, Device::Cpu)
+    }
+
+    /// A fresh, untrained policy on `device`.
+    pub fn fresh_on(
+        config: PolicyConfig,
+        vocab: Vec<String>,
+        norm: Norm,
+        tasks: Vec<String>,
+        device: Device,
+    ) -> Policy {
+        let vs = nn::VarStore::new(device);
         let net = PolicyNet::new(&vs.root(), config, vocab);
         Policy { vs, net, norm, tasks, state: TrainState::default() }
     }
 
-    /// Loads a checkpoint directory.
+    /// Loads a checkpoint directory onto the CPU.
     pub fn load(dir: &Path) -> Result<Policy, PolicyError> {
+        Policy::load_on(dir, Device::Cpu)
+    }
+
+    /// The device its weights are on.
+    pub fn device(&self) -> Device {
+        self.vs.device()
+    }
+
+    /// Loads a checkpoint directory onto `device`.
+    pub fn load_on(dir: &Path, device: Device) -> Result<Policy, PolicyError> {
         if !dir.join("model.safetensors").exists() {
             return Err(PolicyError::Checkpoint(format!("{}: not a checkpoint (no model.safetensors)", dir.display())));
         }
@@ -85,7 +106,7 @@ impl Policy {
         let norm: Norm = read_json(dir, "norm.json")?;
         let tasks: Vec<String> = read_json(dir, "tasks.json")?;
         let state: TrainState = read_json(dir, "train_state.json")?;
-        let mut p = Policy::fresh(config, vocab, norm, tasks);
+        let mut p = Policy::fresh_on(config, vocab, norm, tasks, device);
         p.state = state;
         p.vs.load(dir.join("model.safetensors")).map_err(|e| {
             PolicyError::Checkpoint(format!(
@@ -117,9 +138,11 @@ impl Policy {
         let cfg = &self.net.config;
         let (s, c) = (cfg.image_size, cfg.crop);
         let off = (s - c) / 2;
-        let x = images.narrow(1, off, c).narrow(2, off, c).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
-        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]);
-        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task]));
+        let dev = self.device();
+        let x =
+            images.narrow(1, off, c).narrow(2, off, c).to_device(dev).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
+        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task])).to_device(Device::Cpu);
         let v: Vec<f32> = y.view([-1]).try_into().unwrap_or_default();
         v.chunks(ACTION as usize)
             .map(|a| {

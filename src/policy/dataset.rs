@@ -2,7 +2,9 @@
 //! time into compact tensors (u8 images, f32 poses), split into training and validation by
 //! episode, normalisation statistics, and task-balanced batches with augmentation.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -17,9 +19,13 @@ pub struct Demo {
     pub task: usize,
     /// The seed it was recorded at.
     pub seed: u64,
-    /// Per step, the frame [4·cameras, S, S] u8 (RGB and depth scaled to 0–255 per camera),
-    /// zstd-compressed: rendered tabletops compress several times over.
-    frames: Vec<Vec<u8>>,
+    /// The compressed frames of every episode of a dataset, end to end: one large block, so the
+    /// frames that stay do not interleave on the heap with the transient buffers of decoding
+    /// thousands of episodes (which kept glibc from ever reusing or returning them).
+    store: Arc<Vec<u8>>,
+    /// Per step, where its frame [4·cameras, S, S] u8 (RGB and depth scaled to 0–255 per
+    /// camera) lies in `store`, zstd-compressed: rendered tabletops compress about 9×.
+    spans: Vec<Range<usize>>,
     /// The shape of one frame: [4·cameras, S, S].
     frame_shape: [i64; 3],
     /// Measured tool pose per step (10-D, gap last).
@@ -31,8 +37,36 @@ pub struct Demo {
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
 const FRAME_ZSTD_LEVEL: i32 = 1;
 
-fn compress_frame(bytes: &[u8]) -> Result<Vec<u8>, PolicyError> {
-    zstd::bulk::compress(bytes, FRAME_ZSTD_LEVEL).map_err(|e| PolicyError::Data(format!("compressing a frame: {e}")))
+thread_local! {
+    /// One zstd context per thread for each direction: a context per frame would allocate (and,
+    /// above the malloc mmap threshold, map and fault in) its window every time.
+    static FRAME_CODEC: std::cell::RefCell<Option<(zstd::bulk::Compressor<'static>, zstd::bulk::Decompressor<'static>)>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with this thread's frame compressor and decompressor.
+fn with_codec<T>(
+    f: impl FnOnce(&mut zstd::bulk::Compressor<'static>, &mut zstd::bulk::Decompressor<'static>) -> std::io::Result<T>,
+) -> std::io::Result<T> {
+    FRAME_CODEC.with(|cell| {
+        let mut slot = cell.borrow_mut();
+        if slot.is_none() {
+            *slot = Some((zstd::bulk::Compressor::new(FRAME_ZSTD_LEVEL)?, zstd::bulk::Decompressor::new()?));
+        }
+        match slot.as_mut() {
+            Some((c, d)) => f(c, d),
+            None => Err(std::io::Error::other("no zstd context")),
+        }
+    })
+}
+
+/// Compresses a frame onto the end of `store`; returns where it lies.
+fn compress_frame(bytes: &[u8], store: &mut Vec<u8>) -> Result<Range<usize>, PolicyError> {
+    let packed =
+        with_codec(|c, _| c.compress(bytes)).map_err(|e| PolicyError::Data(format!("compressing a frame: {e}")))?;
+    let start = store.len();
+    store.extend_from_slice(&packed);
+    Ok(start..store.len())
 }
 
 impl Demo {
@@ -51,35 +85,41 @@ impl Demo {
         if t as usize != tcp.len() || t as usize != actions.len() {
             return Err(PolicyError::Data(format!("{t} frames for {} poses and {} actions", tcp.len(), actions.len())));
         }
-        let mut out = Vec::with_capacity(t as usize);
+        let mut store = Vec::new();
+        let mut spans = Vec::with_capacity(t as usize);
         for k in 0..t {
             let bytes: Vec<u8> = frames.get(k).contiguous().view([-1]).try_into()?;
-            out.push(compress_frame(&bytes)?);
+            spans.push(compress_frame(&bytes, &mut store)?);
         }
-        Ok(Demo { task, seed, frames: out, frame_shape: [c, h, w], tcp, actions })
+        Ok(Demo { task, seed, store: Arc::new(store), spans, frame_shape: [c, h, w], tcp, actions })
     }
 
     /// Steps in the episode.
     pub fn len(&self) -> usize {
-        self.frames.len()
+        self.spans.len()
     }
 
     /// Whether it has no step.
     pub fn is_empty(&self) -> bool {
-        self.frames.is_empty()
+        self.spans.is_empty()
     }
 
     /// The frame of step `t` as [4·cameras, S, S] u8.
     pub fn frame(&self, t: usize) -> Tensor {
         let [c, h, w] = self.frame_shape;
         let n = (c * h * w) as usize;
-        let bytes = self.frames.get(t).and_then(|f| zstd::bulk::decompress(f, n).ok()).unwrap_or_else(|| vec![0; n]);
+        let bytes = self
+            .spans
+            .get(t)
+            .and_then(|r| self.store.get(r.clone()))
+            .and_then(|f| with_codec(|_, d| d.decompress(f, n)).ok())
+            .unwrap_or_else(|| vec![0; n]);
         Tensor::from_slice(&bytes).view([c, h, w])
     }
 
     /// Bytes the compressed frames take.
     pub fn frame_bytes(&self) -> usize {
-        self.frames.iter().map(Vec::len).sum()
+        self.spans.iter().map(ExactSizeIterator::len).sum()
     }
 }
 
@@ -212,7 +252,10 @@ impl Dataset {
             return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
-        let mut demos = Vec::new();
+        // (task, seed, spans, tcp, actions) per episode, their frames in `store`.
+        type Pending = (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>);
+        let mut pending: Vec<Pending> = Vec::new();
+        let mut store = Vec::new();
         let mut per_task = vec![0usize; tasks.len()];
         let s = cfg.image_size;
         for (path, task, seed) in metas {
@@ -225,7 +268,7 @@ impl Dataset {
                 continue;
             }
             // Frame by frame, compressed as soon as built: no whole-episode buffer.
-            let mut frames = Vec::with_capacity(e.steps.len());
+            let mut spans = Vec::with_capacity(e.steps.len());
             let mut bytes = Vec::with_capacity(cfg.cameras.len() * 4 * (s * s) as usize);
             for st in &e.steps {
                 bytes.clear();
@@ -250,14 +293,28 @@ impl Dataset {
                         img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8),
                     );
                 }
-                frames.push(compress_frame(&bytes)?);
+                spans.push(compress_frame(&bytes, &mut store)?);
             }
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
-            let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
-            demos.push(Demo { task: ti, seed, frames, frame_shape, tcp, actions });
+            pending.push((ti, seed, spans, tcp, actions));
             per_task[ti] += 1;
         }
+        store.shrink_to_fit();
+        let store = Arc::new(store);
+        let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
+        let demos: Vec<Demo> = pending
+            .into_iter()
+            .map(|(task, seed, spans, tcp, actions)| Demo {
+                task,
+                seed,
+                store: Arc::clone(&store),
+                spans,
+                frame_shape,
+                tcp,
+                actions,
+            })
+            .collect();
         // Validation: every k-th episode of a task with enough of them.
         let mut train = vec![Vec::new(); tasks.len()];
         let mut val = Vec::new();

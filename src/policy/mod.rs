@@ -39,6 +39,32 @@ pub enum PolicyError {
     Config(String),
 }
 
+/// Where the network trains and runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeviceChoice {
+    /// The CPU (the only one the shipped libtorch has).
+    #[default]
+    Cpu,
+    /// The first CUDA GPU; an error when libtorch has no CUDA or sees no GPU.
+    Cuda,
+    /// CUDA when available, else the CPU.
+    Auto,
+}
+
+impl DeviceChoice {
+    /// The tch device, or why it cannot be had.
+    pub fn device(self) -> Result<Device, PolicyError> {
+        match self {
+            DeviceChoice::Cpu => Ok(Device::Cpu),
+            DeviceChoice::Auto => Ok(Device::cuda_if_available()),
+            DeviceChoice::Cuda if tch::Cuda::is_available() => Ok(Device::Cuda(0)),
+            DeviceChoice::Cuda => Err(PolicyError::Config(
+                "--device cuda: this libtorch sees no CUDA GPU (the CPU wheel that scripts/libtorch.sh installs has none; rebuild with LIBTORCH pointing at a CUDA libtorch)".into(),
+            )),
+        }
+    }
+}
+
 /// What [`backend_check`] measured.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct BackendReport {

@@ -34,10 +34,11 @@ pub struct PolicyConfig {
     pub hidden: i64,
     /// The control rate of the data, Hz.
     pub control_hz: f64,
-    /// How the regressed action values are scaled for the network.
+    /// How the regressed action values are scaled for the network (checkpoints older than the
+    /// field were trained with `standard`).
     #[serde(default)]
     pub action_scaling: ActionScaling,
-    /// The loss on the regressed action values.
+    /// The loss on the regressed action values (`mse` in checkpoints older than the field).
     #[serde(default)]
     pub regression_loss: RegressionLoss,
 }
@@ -73,13 +74,13 @@ impl Default for PolicyConfig {
             depth_max_m: 2.5,
             history: 2,
             chunk: 8,
-            execute: 4,
+            execute: 8,
             keypoints: 32,
             text_dim: 32,
             hidden: 256,
             control_hz: 10.0,
-            action_scaling: ActionScaling::Standard,
-            regression_loss: RegressionLoss::Mse,
+            action_scaling: ActionScaling::Range,
+            regression_loss: RegressionLoss::L1,
         }
     }
 }

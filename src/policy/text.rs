@@ -4,7 +4,7 @@
 //! replace it behind [`TextEncoder`].
 
 use tch::nn;
-use tch::{Device, Kind, Tensor};
+use tch::{Kind, Tensor};
 
 /// Turns task descriptions into fixed-size vectors.
 pub trait TextEncoder {
@@ -76,10 +76,11 @@ impl TextEncoder for WordBag {
             }
         }
         let b = tasks.len() as i64;
-        let idx = Tensor::from_slice(&flat).view([b, len as i64]);
-        let m = Tensor::from_slice(&mask).view([b, len as i64, 1]);
+        let dev = self.emb.ws.device();
+        let idx = Tensor::from_slice(&flat).view([b, len as i64]).to_device(dev);
+        let m = Tensor::from_slice(&mask).view([b, len as i64, 1]).to_device(dev);
         let e = idx.apply(&self.emb) * &m;
         let count = m.sum_dim_intlist([1i64].as_slice(), false, Kind::Float).clamp_min(1.0);
-        (e.sum_dim_intlist([1i64].as_slice(), false, Kind::Float) / count).to_device(Device::Cpu)
+        e.sum_dim_intlist([1i64].as_slice(), false, Kind::Float) / count
     }
 }

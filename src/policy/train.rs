@@ -33,6 +33,56 @@ pub struct TrainConfig {
     pub steps_per_epoch: Option<usize>,
     /// Fraction of each task's episodes held out for the validation loss.
     pub val_fraction: f64,
+    /// Where the network trains.
+    pub device: tch::Device,
+    /// Keep an exponential moving average of the weights with this decay per step and save it
+    /// as the checkpoint's weights (the raw ones go to `train_weights.safetensors` to resume).
+    pub ema: Option<f64>,
+}
+
+/// The raw training weights of a run with EMA, beside the checkpoint's averaged ones.
+const TRAIN_WEIGHTS: &str = "train_weights.safetensors";
+
+/// An exponential moving average of a variable store's weights.
+struct Ema {
+    decay: f64,
+    /// (the variable, its average), by name.
+    pairs: Vec<(String, Tensor, Tensor)>,
+    updates: u64,
+}
+
+impl Ema {
+    /// Starts the average at the current weights.
+    fn new(vs: &nn::VarStore, decay: f64) -> Ema {
+        let mut pairs: Vec<(String, Tensor, Tensor)> =
+            vs.variables().into_iter().map(|(n, v)| (n, v.shallow_clone(), v.detach().copy())).collect();
+        pairs.sort_by(|a, b| a.0.cmp(&b.0));
+        Ema { decay, pairs, updates: 0 }
+    }
+
+    /// One update after an optimiser step (the decay warms up as (1 + n) / (10 + n)).
+    fn update(&mut self) {
+        self.updates += 1;
+        let n = self.updates as f64;
+        let d = self.decay.min((1.0 + n) / (10.0 + n));
+        tch::no_grad(|| {
+            for (_, v, a) in &mut self.pairs {
+                let next = &*a * d + &*v * (1.0 - d);
+                a.copy_(&next);
+            }
+        });
+    }
+
+    /// Swaps the averaged and the raw weights in the variables (twice restores them).
+    fn swap(&mut self) {
+        tch::no_grad(|| {
+            for (_, v, a) in &mut self.pairs {
+                let raw = v.detach().copy();
+                v.copy_(a);
+                a.copy_(&raw);
+            }
+        });
+    }
 }
 
 impl Default for TrainConfig {
@@ -46,6 +96,8 @@ impl Default for TrainConfig {
             init: None,
             steps_per_epoch: None,
             val_fraction: 0.1,
+            device: tch::Device::Cpu,
+            ema: None,
         }
     }
 }
@@ -59,6 +111,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--val-fraction must be in [0, 0.5)".into()))
         } else if !(self.lr.is_finite() && self.lr > 0.0) {
             Err(PolicyError::Config("--lr must be positive".into()))
+        } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
+            Err(PolicyError::Config("--ema must be in [0, 1)".into()))
         } else {
             Ok(())
         }
@@ -134,10 +188,11 @@ pub fn train(
 ) -> Result<Policy, PolicyError> {
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&data.tasks);
-    let mut policy = Policy::fresh(config.clone(), vocab, data.norm.clone(), data.tasks.clone());
+    let dev = cfg.device;
+    let mut policy = Policy::fresh_on(config.clone(), vocab, data.norm.clone(), data.tasks.clone(), dev);
     let mut start_epoch = 0;
     if out.join("train_state.json").exists() {
-        let old = Policy::load(out)?;
+        let old = Policy::load_on(out, dev)?;
         if old.tasks != data.tasks || old.net.config != config {
             return Err(PolicyError::Checkpoint(format!(
                 "{}: holds a run on other tasks or another configuration; use another --out",
@@ -161,7 +216,7 @@ pub fn train(
             return Ok(policy);
         }
     } else if let Some(init) = &cfg.init {
-        let from = Policy::load(init)?;
+        let from = Policy::load_on(init, dev)?;
         if from.net.config != config {
             return Err(PolicyError::Checkpoint(format!(
                 "{}: --init has another configuration than this run",
@@ -180,6 +235,22 @@ pub fn train(
     let per_epoch = cfg.steps_per_epoch.unwrap_or(samples.div_ceil(cfg.batch)).max(1);
     let total = per_epoch * cfg.epochs;
     let mut opt = nn::AdamW { wd: cfg.weight_decay, ..Default::default() }.build(&policy.vs, cfg.lr)?;
+    let mut ema = cfg.ema.map(|d| Ema::new(&policy.vs, d));
+    if let Some(e) = &mut ema
+        && start_epoch > 0
+    {
+        // The checkpoint holds the average; the raw weights were saved beside it.
+        let raw = Tensor::read_safetensors(out.join(TRAIN_WEIGHTS))
+            .map_err(|err| PolicyError::Checkpoint(format!("{}: {err}", out.join(TRAIN_WEIGHTS).display())))?;
+        tch::no_grad(|| {
+            for (name, t) in raw {
+                if let Some((_, v, _)) = e.pairs.iter_mut().find(|p| p.0 == name) {
+                    v.copy_(&t);
+                }
+            }
+        });
+        e.updates = (start_epoch * per_epoch) as u64;
+    }
     for epoch in start_epoch..cfg.epochs {
         let mut rng =
             rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ (epoch as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
@@ -190,8 +261,15 @@ pub fn train(
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
             let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true) else { break };
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-            let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, config.regression_loss);
+            let l = loss(
+                &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
+                &b.target.to_device(dev),
+                config.regression_loss,
+            );
             opt.backward_step_clip_norm(&l, 1.0);
+            if let Some(e) = &mut ema {
+                e.update();
+            }
             sum += l.double_value(&[]);
             if k % 10 == 0 || k + 1 == per_epoch {
                 on_progress(&TrainProgress {
@@ -206,13 +284,27 @@ pub fn train(
         }
         policy.state.samples_per_s = (per_epoch * cfg.batch) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         policy.state.train_loss.push(sum / per_epoch as f64);
+        if let Some(e) = &mut ema {
+            // Validate and save the average; keep the raw weights to resume from.
+            let raw: Vec<(String, Tensor)> = e.pairs.iter().map(|(n, v, _)| (n.clone(), v.detach().copy())).collect();
+            let fail = |err: String| PolicyError::Checkpoint(format!("{}: {err}", out.join(TRAIN_WEIGHTS).display()));
+            std::fs::create_dir_all(out).map_err(|err| fail(err.to_string()))?;
+            let tmp = out.join(".train_weights.tmp.safetensors");
+            Tensor::write_safetensors(&raw, &tmp).map_err(|err| fail(err.to_string()))?;
+            std::fs::rename(&tmp, out.join(TRAIN_WEIGHTS)).map_err(|err| fail(err.to_string()))?;
+            e.swap();
+        }
         let mut vrng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xA5A5);
         let val = (0..4)
             .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false))
             .map(|b| {
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
                 tch::no_grad(|| {
-                    loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, config.regression_loss)
+                    loss(
+                        &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
+                        &b.target.to_device(dev),
+                        config.regression_loss,
+                    )
                 })
                 .double_value(&[])
             })
@@ -222,6 +314,13 @@ pub fn train(
         }
         policy.state.epoch = epoch + 1;
         policy.save(out)?;
+        if let Some(e) = &mut ema {
+            e.swap();
+        }
+    }
+    if let Some(e) = &mut ema {
+        // Return what was saved: the average.
+        e.swap();
     }
     Ok(policy)
 }
