@@ -158,7 +158,7 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}).unwrap();
     let d = &data.demos[0];
     let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task);
-    assert!(a.len() == 8 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
+    assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
 }
 
 /// EMA: the checkpoint holds the averaged weights (what `train` returns and `load` reads back),
@@ -211,7 +211,7 @@ fn save_then_load_gives_identical_actions() {
         let a = trained.act(&d.frame(4), &hist, task);
         let b = loaded.act(&d.frame(4), &hist, task);
         assert_eq!(a, b, "{task}");
-        assert_eq!(a.len(), 8);
+        assert_eq!(a.len(), 16);
         assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
     }
     for f in ["model.safetensors", "config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
