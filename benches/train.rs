@@ -1,7 +1,7 @@
 //! Policy benchmarks: training throughput (samples/s: sampling with augmentation, forward,
-//! backward, AdamW step) with two 64×64 RGB-D views at batch 64 on synthetic episodes, and the
-//! wall time of one closed-loop episode (100 control steps, both cameras rendered each step)
-//! on the Table 3 scene. `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
+//! backward, AdamW step) with two and with three (wrist) 64×64 RGB-D views at batch 64 on
+//! synthetic episodes, and the wall time of one closed-loop episode (100 control steps, the
+//! cameras rendered each time the policy looks) on the Table 3 scene. `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
 
 use std::time::Instant;
 
@@ -19,18 +19,25 @@ fn main() {
         tch::get_num_threads(),
         std::env::var("OMP_WAIT_POLICY").unwrap_or_default()
     );
-    let cfg = PolicyConfig::default();
+    bench(&["front", "top"]);
+    bench(&["front", "top", "wrist"]);
+}
+
+/// Training throughput and closed-loop episodes with these cameras.
+fn bench(cameras: &[&str]) {
+    let cfg = PolicyConfig { cameras: cameras.iter().map(|c| c.to_string()).collect(), ..PolicyConfig::default() };
+    let channels = 4 * cameras.len();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let tasks: Vec<String> = (0..8).map(|i| format!("push the block number {i} towards the right")).collect();
     let demos: Vec<Demo> = (0..40)
         .map(|i| {
             let t = 80;
-            let bytes: Vec<u8> = (0..t * 8 * 64 * 64).map(|_| rng.random()).collect();
+            let bytes: Vec<u8> = (0..t * channels * 64 * 64).map(|_| rng.random()).collect();
             let row = |k: usize| -> [f32; 10] { std::array::from_fn(|j| ((k + j) as f32 * 0.01).sin()) };
             Demo::new(
                 i % 8,
                 i as u64,
-                &Tensor::from_slice(&bytes).view([t as i64, 8, 64, 64]),
+                &Tensor::from_slice(&bytes).view([t as i64, channels as i64, 64, 64]),
                 (0..t).map(row).collect(),
                 (0..t).map(row).collect(),
             )
@@ -66,7 +73,8 @@ fn main() {
     }
     let s = t.elapsed().as_secs_f64();
     println!(
-        "training, batch {batch}, two 64x64 RGB-D views: {:.0} samples/s ({:.1} ms a step)",
+        "training, batch {batch}, chunk {}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
+        cfg.chunk,
         (n * batch) as f64 / s,
         1e3 * s / n as f64
     );
@@ -92,6 +100,6 @@ fn main() {
         times.push((t.elapsed().as_secs_f64(), r.steps));
     }
     for (s, steps) in &times {
-        println!("closed-loop episode: {steps} control steps (10 s of sim) in {s:.2} s wall");
+        println!("closed-loop episode, views {cameras:?}: {steps} control steps (10 s of sim) in {s:.2} s wall");
     }
 }
