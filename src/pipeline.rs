@@ -44,12 +44,12 @@ impl PipelineConfig {
     /// Training epochs.
     pub const EPOCHS: usize = 20;
     /// Gradient steps per epoch (batch 64).
-    pub const STEPS_PER_EPOCH: usize = 250;
+    pub const STEPS_PER_EPOCH: usize = 200;
     /// Evaluation episodes per task.
     pub const EPISODES: usize = 5;
 
     /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
-    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, 20 × 250 gradient
+    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, 20 × 200 gradient
     /// steps, 5 evaluation episodes per task from seed 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
         let policy =
