@@ -3,7 +3,7 @@
 # Usage: scripts/reproduce-tables.sh [3|4|5|all] [OUT_DIR] (default: all, tables/). Every stage
 # resumes when run again. Sizes by environment:
 #   DEMOS3 (200 demonstrations per task, the paper's), EPISODES3 (40 per task, the paper's) and
-#   STEPS3 (gradient steps of Table 3's policy, 15000) for Table 3;
+#   STEPS3 (gradient steps of Table 3's policy, 20000) for Table 3;
 #   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
 #   NOISE (0.01 rad of DART set-point noise while collecting).
 set -euo pipefail
@@ -13,7 +13,7 @@ out=${2:-tables}
 case "$which" in 3 | 4 | 5 | all) ;; *) echo "usage: $0 [3|4|5|all] [OUT_DIR]" >&2; exit 2 ;; esac
 demos3=${DEMOS3:-200}
 episodes3=${EPISODES3:-40}
-steps3=${STEPS3:-15000}
+steps3=${STEPS3:-20000}
 demos=${DEMOS:-50}
 episodes=${EPISODES:-20}
 steps=${STEPS:-8000}
