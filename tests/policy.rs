@@ -161,15 +161,22 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
 }
 
-/// EMA: the checkpoint holds the averaged weights (what `train` returns and `load` reads back),
-/// the raw ones are beside it, and a run interrupted after its first epoch resumes from both.
-#[test]
-fn ema_weights_are_saved_returned_and_resumed() {
+/// One demonstration of the one-task suite, loaded with the default configuration, in a
+/// temporary directory.
+fn one_demonstration() -> (tempfile::TempDir, Dataset) {
     let tmp = tempfile::tempdir().unwrap();
     let suite = one_task_suite(tmp.path());
     let demos = tmp.path().join("demos");
     collect_demos(&suite, &demos, 1);
     let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    (tmp, data)
+}
+
+/// EMA: the checkpoint holds the averaged weights (what `train` returns and `load` reads back),
+/// the raw ones are beside it, and a run interrupted after its first epoch resumes from both.
+#[test]
+fn ema_weights_are_saved_returned_and_resumed() {
+    let (tmp, data) = one_demonstration();
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 2, steps_per_epoch: Some(4), ema: Some(0.9), ..TrainConfig::default() };
     // Stop the run in its second epoch, as a kill would.
@@ -194,11 +201,7 @@ fn ema_weights_are_saved_returned_and_resumed() {
 
 #[test]
 fn save_then_load_gives_identical_actions() {
-    let tmp = tempfile::tempdir().unwrap();
-    let suite = one_task_suite(tmp.path());
-    let demos = tmp.path().join("demos");
-    collect_demos(&suite, &demos, 1);
-    let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    let (tmp, data) = one_demonstration();
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
     let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
