@@ -4,8 +4,8 @@
 use std::time::{Duration, Instant};
 
 use bbsea::brain::{
-    Answer, ApiKey, Backend, Brain, BrainConfig, Cassette, LlmError, OpenAiClient, OpenAiConfig, PlanError,
-    PrimitiveCall, Stage,
+    Answer, ApiKey, Backend, Brain, BrainConfig, Cassette, LlmError, LlmFormat, OpenAiClient, OpenAiConfig, PlanError,
+    PrimitiveCall, SchemaShape, Stage,
 };
 use bbsea::graph::{SceneGraph, build_graph};
 use bbsea::sense::{Camera, observe};
@@ -37,8 +37,98 @@ fn client(url: &str, retries: u32, timeout_s: f64, key: Option<&str>) -> OpenAiC
         backoff_s: 0.01,
         max_wait_s: 5.0,
         max_concurrent: 2,
+        schema_shape: SchemaShape::JsonSchema,
     })
     .expect("client")
+}
+
+fn json_brain(url: &str, shape: SchemaShape) -> Brain {
+    let client = OpenAiClient::new(OpenAiConfig {
+        base_url: url.to_string(),
+        timeout_s: 5.0,
+        max_retries: 3,
+        backoff_s: 0.01,
+        schema_shape: shape,
+        ..Default::default()
+    })
+    .expect("client");
+    Brain::new(
+        Backend::OpenAi(client),
+        BrainConfig { model: "test-model".into(), format: LlmFormat::Json, ..Default::default() },
+    )
+}
+
+fn sent_body(server: &FakeLlm, i: usize) -> serde_json::Value {
+    serde_json::from_str(&server.bodies.lock().unwrap()[i]).expect("the request is JSON")
+}
+
+#[tokio::test]
+async fn json_format_sends_each_stages_schema_in_the_shape_asked_for() {
+    let plan = r#"{"reasoning": "pick then place", "subtasks": [{"description": "move it", "calls": [{"primitive": "Pick", "args": ["red block"]}, {"primitive": "PlaceOn", "args": ["bowl"]}]}]}"#;
+    let server = FakeLlm::start(vec![Reply::Answer(plan.into())]).await;
+    let g = default_graph();
+    let d = json_brain(&server.url, SchemaShape::JsonSchema).decompose("move the red block into the bowl", &g).await;
+    let steps = d.expect("an answer").plan.expect("a valid plan").steps;
+    assert_eq!(steps[0].calls, [PrimitiveCall::Pick("red block".into()), PrimitiveCall::PlaceOn("bowl".into())]);
+    let sent = sent_body(&server, 0);
+    assert!(sent["messages"][0]["content"].as_str().unwrap().ends_with("answer:"), "the JSON construction");
+    let rf = &sent["response_format"];
+    assert_eq!(rf["type"], "json_schema");
+    assert_eq!(rf["json_schema"]["name"], "decomposition");
+    let calls =
+        &rf["json_schema"]["schema"]["properties"]["subtasks"]["items"]["properties"]["calls"]["items"]["anyOf"];
+    let shapes = calls.as_array().expect("one shape per primitive");
+    let pick = shapes.iter().find(|c| c["properties"]["primitive"]["enum"][0] == "Pick").expect("Pick");
+    let names = pick["properties"]["args"]["prefixItems"][0]["enum"].as_array().expect("an enum of names");
+    let names: Vec<&str> = names.iter().filter_map(|v| v.as_str()).collect();
+    let pickable: Vec<&str> =
+        g.nodes.iter().filter(|n| !n.is_part && n.kind.pickable()).map(|n| n.name.as_str()).collect();
+    assert!(!names.is_empty());
+    assert_eq!(names, pickable, "Pick's argument is one of the graph's pickable objects");
+    assert!(shapes.iter().all(|c| c["properties"]["primitive"]["enum"][0] != "RevoluteJointOpen"), "no cupboard here");
+
+    let verdict = r#"{"success_metric": "in the bowl", "reasoning": "it is", "answer": "yes"}"#;
+    let server = FakeLlm::start(vec![Reply::Answer(verdict.into())]).await;
+    let v = json_brain(&server.url, SchemaShape::JsonObject).judge("move it", &[g.clone(), g.clone()]).await;
+    assert_eq!(v.expect("an answer").answer, Answer::Yes);
+    let rf = &sent_body(&server, 0)["response_format"];
+    assert_eq!(rf["type"], "json_object");
+    let raw = &server.bodies.lock().unwrap()[0];
+    let (m, r, a) = (raw.find("\"success_metric\":{"), raw.find("\"reasoning\":{"), raw.find("\"answer\":{"));
+    assert!(m.is_some() && m < r && r < a, "the schema's properties go out in writing order: {raw}");
+}
+
+#[tokio::test]
+async fn a_server_that_refuses_the_schema_shape_says_which_flag_to_change_without_retrying() {
+    let refusal = r#"{"error": {"message": "Unrecognized request argument: response_format.json_schema"}}"#;
+    let server = FakeLlm::start(vec![Reply::Status(400, vec![], refusal.into())]).await;
+    let err = json_brain(&server.url, SchemaShape::JsonSchema).propose(&default_graph()).await.expect_err("refused");
+    let msg = err.to_string();
+    assert!(msg.contains("refused response_format") && msg.contains("json_schema"), "{msg}");
+    assert!(msg.contains("--llm-schema-shape json-object") && msg.contains("--llm-format text"), "{msg}");
+    assert_eq!(server.hits(), 1, "a refusal is not retried");
+    // llama-cpp-python answers the json_schema type with a 500 naming what it takes.
+    let llama = r#"{"error":{"message":"1 validation error: ('body', 'response_format', 'type'), 'msg': \"Input should be 'text' or 'json_object'\"","type":"internal_server_error"}}"#;
+    let server = FakeLlm::start(vec![Reply::Status(500, vec![], llama.into())]).await;
+    let err = json_brain(&server.url, SchemaShape::JsonSchema).propose(&default_graph()).await.expect_err("refused");
+    assert!(matches!(err, bbsea::brain::BrainError::Llm(LlmError::FormatRefused { status: 500, .. })), "{err}");
+    assert_eq!(server.hits(), 1);
+}
+
+#[tokio::test]
+async fn a_schema_valid_answer_naming_an_object_not_in_the_graph_is_no_plan() {
+    let plan = r#"{"reasoning": "r", "subtasks": [{"description": "d", "calls": [{"primitive": "Pick", "args": ["purple teapot"]}]}]}"#;
+    let server = FakeLlm::start(vec![Reply::Answer(plan.into())]).await;
+    let d = json_brain(&server.url, SchemaShape::JsonObject).decompose("pick the teapot", &default_graph()).await;
+    match d.expect("an answer").plan {
+        Err(PlanError::Invalid(why)) => assert!(why.contains("no object named 'purple teapot'"), "{why}"),
+        other => panic!("expected an invalid plan, got {other:?}"),
+    }
+    let tasks = r#"{"tasks": ["move the red block into the bowl", "Pick(green bin)"]}"#;
+    let server = FakeLlm::start(vec![Reply::Answer(tasks.into())]).await;
+    let p = json_brain(&server.url, SchemaShape::JsonObject).propose(&default_graph()).await.expect("an answer");
+    assert_eq!(p.tasks.tasks, ["move the red block into the bowl"]);
+    assert_eq!(p.tasks.rejected.len(), 1, "a primitive call is not a task");
 }
 
 fn brain(backend: Backend) -> Brain {
@@ -368,4 +458,65 @@ fn recorded_real_answers_replay_through_the_cli() {
     assert!(!out.status.success(), "the model re-listed the scene instead of proposing: {stdout}");
     assert!(stdout.contains("rejected: Drawer: Open (state: open) (repeats the scene graph"), "{stdout}");
     assert!(String::from_utf8_lossy(&out.stderr).contains("proposed no usable task"));
+}
+
+/// The fields of a collect ledger line that a replay must reproduce.
+fn ledger_outcomes(path: &std::path::Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut rows: Vec<serde_json::Value> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let e: serde_json::Value = serde_json::from_str(l).expect("a ledger line");
+            serde_json::json!({
+                "task": e["task"], "seed": e["seed"], "kept": e["kept"], "failure": e["failure"],
+                "verdict": e["verdict"], "truth_success": e["truth_success"],
+            })
+        })
+        .collect();
+    rows.sort_by_key(|r| (r["task"].to_string(), r["seed"].as_u64()));
+    rows
+}
+
+#[test]
+fn the_local_models_json_table_3_collection_replays_offline_with_its_verdicts() {
+    let cassette = repo().join("tests/fixtures/cassettes/qwen-json-table3");
+    let dir = tempfile::tempdir().unwrap();
+    let suite = repo().join("suites/table3.json");
+    let (suite, cassette) = (suite.to_str().unwrap(), cassette.to_str().unwrap());
+    let out = crate::util::bbsea(
+        dir.path(),
+        &[
+            "collect",
+            "--tasks",
+            suite,
+            "--demos-per-task",
+            "3",
+            "--max-attempts",
+            "3",
+            "--jobs",
+            "2",
+            "--out",
+            "run",
+            "--llm",
+            "replay",
+            "--cassette",
+            cassette,
+            "--llm-format",
+            "json",
+            "--llm-schema-shape",
+            "json-object",
+            "--model",
+            "qwen2.5-coder-1.5b-instruct",
+        ],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let replayed = ledger_outcomes(&dir.path().join("run/attempts.jsonl"));
+    let recorded: Vec<serde_json::Value> = serde_json::from_str(
+        &std::fs::read_to_string(repo().join("tests/fixtures/cassettes/qwen-json-table3.expected.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(replayed.len(), 24, "3 attempts of each of the 8 tasks");
+    assert_eq!(replayed, recorded, "the recorded plans, verdicts and outcomes, reproduced offline");
+    assert!(replayed.iter().any(|r| r["verdict"] != ""), "the judge's recorded verdicts were used");
 }

@@ -9,6 +9,7 @@ pub mod llm;
 pub mod parse;
 pub mod primitive;
 pub mod prompts;
+pub mod schema;
 pub mod scripted;
 
 use std::collections::HashMap;
@@ -19,7 +20,7 @@ use serde::{Deserialize, Serialize};
 
 pub use llm::openai::{ApiKey, OpenAiClient, OpenAiConfig};
 pub use llm::replay::Cassette;
-pub use llm::{ChatRequest, LlmError, Stage};
+pub use llm::{ChatRequest, LlmError, LlmFormat, SchemaShape, Stage};
 pub use parse::{Answer, Plan, PlanError, Step, TaskList, Verdict};
 pub use primitive::PrimitiveCall;
 pub use prompts::Prompts;
@@ -88,6 +89,9 @@ pub struct BrainSpec {
     pub kind: BackendKind,
     /// The server of `openai` and `record`.
     pub server: OpenAiConfig,
+    /// Another server for the judge's requests (same settings, another URL), if given: a
+    /// second llama.cpp process keeps each stage's long base prompt in its own prompt cache.
+    pub judge_url: Option<String>,
     /// The recordings directory of `record` and `replay`.
     pub cassette: PathBuf,
     /// The settings (the scripted backend's model is always `scripted`).
@@ -108,11 +112,19 @@ pub struct BrainConfig {
     pub max_tokens: Option<u32>,
     /// How much of the graph the prompts carry (paper Table 1's ablations).
     pub detail: Detail,
+    /// Free-text answers (the paper's) or JSON objects with a schema per stage.
+    pub format: LlmFormat,
 }
 
 impl Default for BrainConfig {
     fn default() -> Self {
-        BrainConfig { model: "scripted".into(), temperature: 0.2, max_tokens: Some(1024), detail: Detail::Full }
+        BrainConfig {
+            model: "scripted".into(),
+            temperature: 0.2,
+            max_tokens: Some(1024),
+            detail: Detail::Full,
+            format: LlmFormat::Text,
+        }
     }
 }
 
@@ -134,6 +146,15 @@ pub struct Decomposition {
     pub raw: String,
 }
 
+/// How long one answer took (a live request, or the time recorded with a replayed one).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// The stage.
+    pub stage: Stage,
+    /// Seconds; absent for a scripted answer or a recording made without a clock.
+    pub seconds: Option<f64>,
+}
+
 /// The brain of one run.
 #[derive(Debug)]
 pub struct Brain {
@@ -141,12 +162,15 @@ pub struct Brain {
     prompts: Prompts,
     config: BrainConfig,
     answered: Mutex<HashMap<String, String>>,
+    timings: Mutex<Vec<Timing>>,
+    judge_client: Option<OpenAiClient>,
 }
 
 impl Brain {
-    /// A brain over a backend with the paper's prompts.
+    /// A brain over a backend with the paper's prompts (or their JSON versions, by the config's format).
     pub fn new(backend: Backend, config: BrainConfig) -> Brain {
-        Brain::with_prompts(backend, config, Prompts::default())
+        let prompts = Prompts::builtin(config.format);
+        Brain::with_prompts(backend, config, prompts)
     }
 
     /// The brain a spec describes.
@@ -160,18 +184,32 @@ impl Brain {
         };
         let mut config = spec.config;
         if spec.kind == BackendKind::Scripted {
+            // The rule-based brain reads and writes the paper's text.
             config.model = "scripted".into();
+            config.format = LlmFormat::Text;
         }
         let prompts = match &spec.prompts {
-            Some(dir) => Prompts::from_dir(dir)?,
-            None => Prompts::default(),
+            Some(dir) => Prompts::from_dir(dir, config.format)?,
+            None => Prompts::builtin(config.format),
         };
-        Ok(Brain::with_prompts(backend, config, prompts))
+        let mut brain = Brain::with_prompts(backend, config, prompts);
+        if let (Some(url), BackendKind::Openai | BackendKind::Record) = (&spec.judge_url, spec.kind) {
+            brain.judge_client = Some(OpenAiClient::new(OpenAiConfig { base_url: url.clone(), ..spec.server })?);
+        }
+        Ok(brain)
     }
 
-    /// A brain with other base prompts.
+    /// A brain with other base prompts (their format is the brain's).
     pub fn with_prompts(backend: Backend, config: BrainConfig, prompts: Prompts) -> Brain {
-        Brain { backend, prompts, config, answered: Mutex::new(HashMap::new()) }
+        let config = BrainConfig { format: prompts.format, ..config };
+        Brain {
+            backend,
+            prompts,
+            config,
+            answered: Mutex::new(HashMap::new()),
+            timings: Mutex::new(Vec::new()),
+            judge_client: None,
+        }
     }
 
     /// The backend's name.
@@ -194,28 +232,57 @@ impl Brain {
         &self.prompts
     }
 
-    async fn ask(&self, stage: Stage, prompt: String) -> Result<String, BrainError> {
+    fn client_for<'a>(&'a self, stage: Stage, main: &'a OpenAiClient) -> &'a OpenAiClient {
+        match (&self.judge_client, stage) {
+            (Some(j), Stage::Judge) => j,
+            _ => main,
+        }
+    }
+
+    /// Every answer's time so far, in the order they came (repeated requests are not asked again).
+    pub fn timings(&self) -> Vec<Timing> {
+        self.timings.lock().map(|t| t.clone()).unwrap_or_default()
+    }
+
+    async fn ask(&self, stage: Stage, prompt: String, schema: impl FnOnce() -> String) -> Result<String, BrainError> {
         let c = &self.config;
-        let req = ChatRequest::user(stage, &c.model, prompt, c.temperature, c.max_tokens);
+        let mut req = ChatRequest::user(stage, &c.model, prompt, c.temperature, c.max_tokens);
+        if c.format == LlmFormat::Json {
+            req = req.with_schema(stage_schema_name(stage), schema());
+        }
         let key = format!("{}-{}", stage.name(), req.key());
         if let Some(a) = self.answered.lock().ok().and_then(|m| m.get(&key).cloned()) {
             return Ok(a);
         }
-        let answer = match &self.backend {
-            Backend::Scripted => scripted::answer(&req),
-            Backend::OpenAi(client) => client.chat(&req).await?,
-            Backend::Record(client, cassette) => match cassette.get(&req)? {
-                Some(a) => a,
+        let live = |started: std::time::Instant| Some(started.elapsed().as_secs_f64());
+        let (answer, seconds) = match &self.backend {
+            Backend::Scripted => (scripted::answer(&req), None),
+            Backend::OpenAi(client) => {
+                let client = self.client_for(stage, client);
+                let t = std::time::Instant::now();
+                (client.chat(&req).await?, live(t))
+            }
+            Backend::Record(client, cassette) => match cassette.exchange(&req)? {
+                Some(ex) => (ex.response, ex.seconds),
                 None => {
+                    let client = self.client_for(stage, client);
+                    let t = std::time::Instant::now();
                     let a = client.chat(&req).await?;
-                    cassette.put(&req, &a)?;
-                    a
+                    let s = live(t);
+                    cassette.put(&req, &a, s)?;
+                    (a, s)
                 }
             },
-            Backend::Replay(cassette) => cassette.get(&req)?.ok_or_else(|| cassette.miss(&req))?,
+            Backend::Replay(cassette) => {
+                let ex = cassette.exchange(&req)?.ok_or_else(|| cassette.miss(&req))?;
+                (ex.response, ex.seconds)
+            }
         };
         if let Ok(mut m) = self.answered.lock() {
             m.insert(key, answer.clone());
+        }
+        if let Ok(mut t) = self.timings.lock() {
+            t.push(Timing { stage, seconds });
         }
         Ok(answer)
     }
@@ -223,22 +290,47 @@ impl Brain {
     /// Asks for tasks that fit the scene.
     pub async fn propose(&self, graph: &SceneGraph) -> Result<Proposal, BrainError> {
         let prompt = self.prompts.proposal_prompt(&graph.to_text(self.config.detail));
-        let raw = self.ask(Stage::Propose, prompt).await?;
-        Ok(Proposal { tasks: parse::parse_tasks(&raw), raw })
+        let raw = self.ask(Stage::Propose, prompt, schema::proposal).await?;
+        let tasks = match self.config.format {
+            LlmFormat::Text => parse::parse_tasks(&raw),
+            LlmFormat::Json => parse::parse_tasks_json(&raw),
+        };
+        Ok(Proposal { tasks, raw })
     }
 
     /// Asks how to do a task with the primitives, and checks the plan against the graph.
     pub async fn decompose(&self, task: &str, graph: &SceneGraph) -> Result<Decomposition, BrainError> {
         let prompt = self.prompts.decomposition_prompt(task, &graph.to_text(self.config.detail));
-        let raw = self.ask(Stage::Decompose, prompt).await?;
-        Ok(Decomposition { plan: parse::parse_plan(&raw, graph), raw })
+        let raw = self.ask(Stage::Decompose, prompt, || schema::decomposition(graph)).await?;
+        let plan = match self.config.format {
+            LlmFormat::Text => parse::parse_plan(&raw, graph),
+            LlmFormat::Json => parse::parse_plan_json(&raw, graph),
+        };
+        Ok(Decomposition { plan, raw })
     }
 
     /// Asks whether a task succeeded, from the graphs in time order (first: before).
     pub async fn judge(&self, task: &str, graphs: &[SceneGraph]) -> Result<Verdict, BrainError> {
         let texts: Vec<String> = graphs.iter().map(|g| g.to_text(self.config.detail)).collect();
-        let prompt = self.prompts.inference_prompt(task, &texts);
-        let raw = self.ask(Stage::Judge, prompt).await?;
-        Ok(parse::parse_verdict(&raw))
+        self.judge_texts(task, &texts).await
+    }
+
+    /// Asks whether a task succeeded, from graphs already in text (as episode files keep them).
+    pub async fn judge_texts(&self, task: &str, texts: &[String]) -> Result<Verdict, BrainError> {
+        let prompt = self.prompts.inference_prompt(task, texts);
+        let raw = self.ask(Stage::Judge, prompt, schema::verdict).await?;
+        Ok(match self.config.format {
+            LlmFormat::Text => parse::parse_verdict(&raw),
+            LlmFormat::Json => parse::parse_verdict_json(&raw),
+        })
+    }
+}
+
+/// The name a stage's answer schema is sent under.
+fn stage_schema_name(stage: Stage) -> &'static str {
+    match stage {
+        Stage::Propose => "proposal",
+        Stage::Decompose => "decomposition",
+        Stage::Judge => "verdict",
     }
 }

@@ -118,6 +118,21 @@ impl PrimitiveCall {
     }
 }
 
+/// Whether the primitive `name` can act on a node of this kind (a part, or a whole object):
+/// the affordance rule of [`validate`], also used to list each primitive's objects in the
+/// JSON answer schema.
+pub fn acts_on(name: &str, kind: ObjectKind, part: bool) -> bool {
+    match name {
+        "Pick" => !part && kind.pickable(),
+        "PlaceOn" => !part,
+        "Push" => !part && kind.pushable(),
+        "PrismaticJointOpen" | "PrismaticJointClose" => kind == ObjectKind::Drawer,
+        "RevoluteJointOpen" | "RevoluteJointClose" => kind == ObjectKind::Cupboard,
+        "Press" => part && kind == ObjectKind::Catapult,
+        _ => false,
+    }
+}
+
 /// Checks a sequence of calls against the graph: names exist, each primitive acts on something
 /// it can act on, and places follow picks. Names are matched case-insensitively and rewritten
 /// to the graph's spelling. Returns the reason of the first bad call.
@@ -133,19 +148,7 @@ pub fn validate(calls: &mut [PrimitiveCall], graph: &SceneGraph) -> Result<(), S
             };
             let (kind, part) = (node.kind, node.is_part);
             let canonical = node.name.clone();
-            let ok = match call {
-                PrimitiveCall::Pick(_) => !part && kind.pickable(),
-                PrimitiveCall::PlaceOn(_) => !part,
-                PrimitiveCall::Push { .. } => !part && kind.pushable(),
-                PrimitiveCall::PrismaticJointOpen(_) | PrimitiveCall::PrismaticJointClose(_) => {
-                    kind == ObjectKind::Drawer
-                }
-                PrimitiveCall::RevoluteJointOpen(_) | PrimitiveCall::RevoluteJointClose(_) => {
-                    kind == ObjectKind::Cupboard
-                }
-                PrimitiveCall::Press(_) => part && kind == ObjectKind::Catapult,
-                PrimitiveCall::PlaceAt(_) => true,
-            };
+            let ok = acts_on(call.name(), kind, part);
             if !ok {
                 let what = if part { format!("the {} part", canonical) } else { format!("a {}", kind.noun()) };
                 return Err(at(format!("{} cannot act on {what}", call.name())));

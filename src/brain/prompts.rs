@@ -1,9 +1,12 @@
 //! The paper's three base prompts (appendix E, verbatim in `prompts/`) and the prompt
-//! construction of its listing "Prompt construction", exactly.
+//! construction of its listing "Prompt construction", exactly; and their JSON versions
+//! (`prompts/json/`: the same content, the examples' answers written as JSON objects, and an
+//! instruction to answer with one), whose construction ends in `answer:` instead.
 
 use std::path::Path;
 
 use super::BrainError;
+use super::llm::LlmFormat;
 
 /// The three base prompts.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,6 +17,8 @@ pub struct Prompts {
     pub decomposition: String,
     /// Success inference.
     pub inference: String,
+    /// What the prompts ask the model to write.
+    pub format: LlmFormat,
 }
 
 /// File names of the base prompts inside a prompts directory.
@@ -30,13 +35,27 @@ impl Default for Prompts {
             proposal: base(include_str!("../../prompts/task_proposal.txt")),
             decomposition: base(include_str!("../../prompts/task_decomposition.txt")),
             inference: base(include_str!("../../prompts/success_inference.txt")),
+            format: LlmFormat::Text,
         }
     }
 }
 
 impl Prompts {
-    /// Reads the three files from `dir` (all three must be there).
-    pub fn from_dir(dir: &Path) -> Result<Prompts, BrainError> {
+    /// The built-in prompts of a format.
+    pub fn builtin(format: LlmFormat) -> Prompts {
+        match format {
+            LlmFormat::Text => Prompts::default(),
+            LlmFormat::Json => Prompts {
+                proposal: base(include_str!("../../prompts/json/task_proposal.txt")),
+                decomposition: base(include_str!("../../prompts/json/task_decomposition.txt")),
+                inference: base(include_str!("../../prompts/json/success_inference.txt")),
+                format,
+            },
+        }
+    }
+
+    /// Reads the three files from `dir` (all three must be there), prompts of `format`.
+    pub fn from_dir(dir: &Path, format: LlmFormat) -> Result<Prompts, BrainError> {
         let read = |f: &str| {
             let p = dir.join(f);
             std::fs::read_to_string(&p)
@@ -47,23 +66,34 @@ impl Prompts {
             proposal: read(PROMPT_FILES[0])?,
             decomposition: read(PROMPT_FILES[1])?,
             inference: read(PROMPT_FILES[2])?,
+            format,
         })
+    }
+
+    /// Where the text construction asks the model to start, or `answer:` for JSON.
+    fn tail(&self, text: &'static str) -> &'static str {
+        match self.format {
+            LlmFormat::Text => text,
+            LlmFormat::Json => "answer:",
+        }
     }
 
     /// `base + '\n' + '```' + '\n' + 'scene graph:' + '\n' + graph + 'tasks:'`
     pub fn proposal_prompt(&self, graph_text: &str) -> String {
-        format!("{}\n```\nscene graph:\n{}tasks:", self.proposal, graph_text)
+        format!("{}\n```\nscene graph:\n{}{}", self.proposal, graph_text, self.tail("tasks:"))
     }
 
     /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'scene graph:' + '\n' + graph + 'reasoning: '`
     pub fn decomposition_prompt(&self, task: &str, graph_text: &str) -> String {
-        format!("{}\n```\ntask description: {}\nscene graph:\n{}reasoning: ", self.decomposition, task, graph_text)
+        let tail = self.tail("reasoning: ");
+        format!("{}\n```\ntask description: {}\nscene graph:\n{}{tail}", self.decomposition, task, graph_text)
     }
 
     /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'scene graph list:' + '\n' + list + 'success metric: '`,
     /// each graph of the list preceded by `  ----------` as in the base prompt's examples.
     pub fn inference_prompt(&self, task: &str, graph_texts: &[String]) -> String {
         let list: String = graph_texts.iter().map(|g| format!("  ----------\n{g}")).collect();
-        format!("{}\n```\ntask description: {}\nscene graph list:\n{}success metric: ", self.inference, task, list)
+        let tail = self.tail("success metric: ");
+        format!("{}\n```\ntask description: {}\nscene graph list:\n{}{tail}", self.inference, task, list)
     }
 }

@@ -54,7 +54,8 @@ pub struct EvalArgs {
     /// Where the policy runs: `cpu`, `cuda` or `auto`.
     #[arg(long, value_enum, default_value_t)]
     pub device: DeviceChoice,
-    /// Also write every policy rollout as an MCAP episode under `OUT/rollouts/`.
+    /// Also write every episode as MCAP under `OUT/rollouts/` (the policy's at the top; the
+    /// primitives' and the baselines' in `primitives/`, `idle/`, `random/`).
     #[arg(long)]
     pub record: bool,
     /// Where `eval.json` and `eval.md` go.

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 
-use crate::brain::{ApiKey, BackendKind, Brain, BrainConfig, BrainSpec, OpenAiConfig};
+use crate::brain::{ApiKey, BackendKind, Brain, BrainConfig, BrainSpec, LlmFormat, OpenAiConfig, SchemaShape};
 use crate::graph::Detail;
 
 /// Brain flags.
@@ -18,6 +18,9 @@ pub struct LlmArgs {
     /// The OpenAI-compatible server (`/v1/chat/completions` is appended).
     #[arg(long, env = "BBSEA_LLM_URL", default_value = "http://127.0.0.1:8080")]
     pub llm_url: String,
+    /// Another server for the judge's requests (default: --llm-url).
+    #[arg(long, env = "BBSEA_LLM_JUDGE_URL")]
+    pub llm_judge_url: Option<String>,
     /// The model name sent to the server.
     #[arg(long, env = "BBSEA_LLM_MODEL", default_value = "gpt-4")]
     pub model: String,
@@ -45,11 +48,23 @@ pub struct LlmArgs {
     /// How much of the graph the prompts carry (paper Table 1).
     #[arg(long, value_enum, default_value_t = Detail::Full)]
     pub detail: Detail,
+    /// Free-text answers (the paper's prompts) or one JSON object per answer with a schema per
+    /// stage (what small local models answer in shape); the scripted brain always writes text.
+    #[arg(long, value_enum, default_value_t = LlmFormat::Text, env = "BBSEA_LLM_FORMAT")]
+    pub llm_format: LlmFormat,
+    /// How the schema is sent as `response_format` (json-object for llama-cpp-python's server).
+    #[arg(long, value_enum, default_value_t = SchemaShape::JsonSchema, env = "BBSEA_LLM_SCHEMA_SHAPE")]
+    pub llm_schema_shape: SchemaShape,
 }
 
 impl LlmArgs {
     /// The brain these flags describe (the key from the environment).
     pub fn brain(&self) -> anyhow::Result<Brain> {
+        self.brain_with_format(self.llm_format)
+    }
+
+    /// The brain these flags describe, asking for answers in `format`.
+    pub fn brain_with_format(&self, format: LlmFormat) -> anyhow::Result<Brain> {
         let api_key =
             std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
         let server = OpenAiConfig {
@@ -58,6 +73,7 @@ impl LlmArgs {
             timeout_s: self.llm_timeout,
             max_retries: self.llm_retries,
             max_concurrent: self.llm_concurrency,
+            schema_shape: self.llm_schema_shape,
             ..Default::default()
         };
         let config = BrainConfig {
@@ -65,10 +81,12 @@ impl LlmArgs {
             temperature: self.temperature,
             max_tokens: Some(self.max_tokens),
             detail: self.detail,
+            format,
         };
         let spec = BrainSpec {
             kind: self.llm,
             server,
+            judge_url: self.llm_judge_url.clone(),
             cassette: self.cassette.clone(),
             config,
             prompts: self.prompts.clone(),

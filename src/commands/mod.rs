@@ -6,6 +6,7 @@ mod output;
 
 pub use output::is_broken_pipe;
 
+mod analyze;
 mod audit;
 mod collect;
 mod decompose;
@@ -65,6 +66,8 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a policy (and/or the primitives) on a task suite by ground truth.
     Eval(eval::EvalArgs),
+    /// Measure a part of the pipeline (`analyze brain`: parse rates, valid plans, judge accuracy).
+    Analyze(analyze::AnalyzeArgs),
     /// The judge's verdicts against ground truth over collect and eval runs (paper Tables 2, 6).
     Audit(audit::AuditArgs),
     /// Check that libtorch loads and trains, and print what the build links.
@@ -86,6 +89,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Inspect(a) => inspect::run(&a),
         Command::Train(a) => train::run(&a),
         Command::Eval(a) => eval::run(&a),
+        Command::Analyze(a) => analyze::run(&a),
         Command::Audit(a) => audit::run(&a),
         Command::Doctor => doctor::run(),
     }

@@ -57,6 +57,15 @@ impl StageBars {
         self.show("task evaluations", p.total as u64, p.done as u64, format!("{}: {}", p.controller, p.task));
     }
 
+    /// Brain analysis: answers asked for; also a line on stderr per answer when stderr is not a
+    /// terminal (each answer of a local model takes tens of seconds).
+    pub(crate) fn answers(&self, done: usize, total: usize, msg: &str) {
+        if !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            eprintln!("analyze {}/{total}: {msg}", done + 1);
+        }
+        self.show("answers", total as u64, done as u64, msg.to_string());
+    }
+
     /// Clears the bar shown, if any.
     pub(crate) fn finish(&self) {
         if let Some((_, bar)) = self.bar.lock().ok().and_then(|mut s| s.take()) {

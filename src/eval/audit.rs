@@ -18,7 +18,8 @@ pub struct Confusion {
 }
 
 impl Confusion {
-    fn add(&mut self, verdict: &str, truth: bool) {
+    /// Counts one verdict (`yes`, `no`, anything else is `not sure`) against the truth.
+    pub fn add(&mut self, verdict: &str, truth: bool) {
         let row = match verdict {
             "yes" => 0,
             "no" => 1,

@@ -4,11 +4,13 @@
 //! JSON and as a table like the paper's.
 
 mod audit;
+mod brain_analysis;
 mod controllers;
 mod report;
 mod run;
 
 pub use audit::{Audit, Confusion, TaskAudit, audit};
+pub use brain_analysis::{AnswerSample, BrainAnalysis, BrainAnalysisConfig, BrainFigures, StageFigures, analyze_brain};
 pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 pub use run::{Baseline, EvalConfig, EvalController, EvalProgress, failure_kind, run_suite, zero_shot_check};

@@ -1,7 +1,7 @@
 //! Evaluation runs: every task of a suite under each controller, episode `k` from seed
 //! `seed_base + k`, through collect's episode loop.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use super::EvalError;
@@ -71,8 +71,8 @@ impl EvalController<'_> {
         }
     }
 
-    /// The episode settings: a policy's recording follows its training data; the primitives
-    /// are not recorded.
+    /// The episode settings: a policy's recording follows its training data; the other
+    /// controllers record collect's cameras.
     fn episode_config(&self, record: bool) -> EpisodeConfig {
         match self {
             EvalController::Policy { policy, .. } => {
@@ -84,7 +84,18 @@ impl EvalController<'_> {
                     ..EpisodeConfig::default()
                 }
             }
-            _ => EpisodeConfig { record_cameras: Vec::new(), record: false, ..EpisodeConfig::default() },
+            _ => EpisodeConfig { record, ..EpisodeConfig::default() },
+        }
+    }
+
+    /// Where this controller's recorded episodes go under the recording directory: the
+    /// policy's at its top (as collect lays out a run), the others' in a folder each.
+    fn record_dir(&self, dir: &Path) -> PathBuf {
+        match self {
+            EvalController::Policy { .. } => dir.to_path_buf(),
+            EvalController::Primitives => dir.join("primitives"),
+            EvalController::Idle { .. } => dir.join("idle"),
+            EvalController::Random { .. } => dir.join("random"),
         }
     }
 
@@ -111,7 +122,8 @@ pub struct EvalConfig {
     pub episodes: usize,
     /// Episode `k` resets with seed `seed_base + k` (collection uses 0..; keep these apart).
     pub seed_base: u64,
-    /// Where policy rollouts are written as MCAP episodes, if anywhere.
+    /// Where every episode is written as MCAP, if anywhere (other controllers than the policy
+    /// in `primitives/`, `idle/`, `random/` below it).
     pub record: Option<PathBuf>,
 }
 
@@ -241,7 +253,7 @@ pub fn run_suite(
                     }
                 })?;
                 if let (Some(dir), true) = (&cfg.record, ecfg.record) {
-                    let path = episode_path(dir, index, &task.task, seed);
+                    let path = episode_path(&c.record_dir(dir), index, &task.task, seed);
                     write_episode(&path, &ecfg.record_cameras, &r.steps, &r.meta)
                         .map_err(|source| EvalError::Record { path, source })?;
                 }

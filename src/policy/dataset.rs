@@ -104,16 +104,16 @@ impl Demo {
         self.spans.is_empty()
     }
 
-    /// The frame of step `t` as [4·cameras, S, S] u8.
+    /// The frame of step `t` as [4·cameras, S, S] u8. Panics if `t` is not a step of the
+    /// episode or its bytes do not decompress: both are bugs (the bytes were compressed in this
+    /// process), never a state to train on as a black frame.
     pub fn frame(&self, t: usize) -> Tensor {
         let [c, h, w] = self.frame_shape;
         let n = (c * h * w) as usize;
-        let bytes = self
-            .spans
-            .get(t)
-            .and_then(|r| self.store.get(r.clone()))
-            .and_then(|f| with_codec(|_, d| d.decompress(f, n)).ok())
-            .unwrap_or_else(|| vec![0; n]);
+        let span = self.spans.get(t).and_then(|r| self.store.get(r.clone()));
+        let span = span.unwrap_or_else(|| panic!("step {t} of a {}-step episode has no frame", self.spans.len()));
+        let bytes = with_codec(|_, d| d.decompress(span, n))
+            .unwrap_or_else(|e| panic!("frame {t} of episode seed {} does not decompress: {e}", self.seed));
         Tensor::from_slice(&bytes).view([c, h, w])
     }
 

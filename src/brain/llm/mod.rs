@@ -47,6 +47,66 @@ pub struct Message {
     pub content: String,
 }
 
+/// The JSON schema an answer must follow (`--llm-format json`): sent as the request's
+/// `response_format` in the shape the server takes ([`SchemaShape`]).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ResponseFormat {
+    /// The schema's name (`proposal`, `decomposition`, `verdict`).
+    pub name: String,
+    /// The schema, as compact JSON text (its property order is the order the model writes in).
+    pub schema: String,
+}
+
+/// What the brain asks the model to write (`--llm-format`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum LlmFormat {
+    /// The paper's free-text answers (`reasoning:` / `answer:` sections), read by tolerant parsers.
+    #[default]
+    Text,
+    /// One JSON object per answer, with a schema per stage sent as `response_format`.
+    Json,
+}
+
+impl LlmFormat {
+    /// The format's name in files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LlmFormat::Text => "text",
+            LlmFormat::Json => "json",
+        }
+    }
+}
+
+/// How a JSON schema is sent as `response_format` (servers differ).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchemaShape {
+    /// `{"type": "json_schema", "json_schema": {"name", "schema", "strict"}}`: OpenAI, vLLM, llama.cpp's `llama-server`.
+    #[default]
+    JsonSchema,
+    /// `{"type": "json_object", "schema": ...}`: llama-cpp-python's server (it refuses `json_schema`).
+    JsonObject,
+}
+
+impl SchemaShape {
+    /// The shape as the `--llm-schema-shape` flag spells it.
+    pub fn flag(self) -> &'static str {
+        match self {
+            SchemaShape::JsonSchema => "json-schema",
+            SchemaShape::JsonObject => "json-object",
+        }
+    }
+
+    /// The other shape (what to suggest when a server refuses this one).
+    pub fn other(self) -> SchemaShape {
+        match self {
+            SchemaShape::JsonSchema => SchemaShape::JsonObject,
+            SchemaShape::JsonObject => SchemaShape::JsonSchema,
+        }
+    }
+}
+
 /// A chat-completion request: what the key of a recording is made of.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ChatRequest {
@@ -60,6 +120,9 @@ pub struct ChatRequest {
     pub temperature: f64,
     /// An upper bound on the answer's length, tokens.
     pub max_tokens: Option<u32>,
+    /// The schema the answer must follow, when the brain asks for JSON.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response_format: Option<ResponseFormat>,
 }
 
 impl ChatRequest {
@@ -71,10 +134,18 @@ impl ChatRequest {
             messages: vec![Message { role: "user".into(), content: prompt }],
             temperature,
             max_tokens,
+            response_format: None,
         }
     }
 
-    /// A stable 64-bit FNV-1a hash of the model and the messages, as 16 hex digits.
+    /// The same request, asking for an answer that follows `schema`.
+    pub fn with_schema(mut self, name: &str, schema: String) -> ChatRequest {
+        self.response_format = Some(ResponseFormat { name: name.to_string(), schema });
+        self
+    }
+
+    /// A stable 64-bit FNV-1a hash of the model, the messages and the schema if there is one
+    /// (so requests without a schema keep the keys they were recorded under), as 16 hex digits.
     pub fn key(&self) -> String {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         let mut eat = |bytes: &[u8]| {
@@ -89,6 +160,9 @@ impl ChatRequest {
         for m in &self.messages {
             eat(m.role.as_bytes());
             eat(m.content.as_bytes());
+        }
+        if let Some(f) = &self.response_format {
+            eat(f.schema.as_bytes());
         }
         format!("{h:016x}")
     }
@@ -136,6 +210,25 @@ pub enum LlmError {
         url: String,
         /// The status.
         status: u16,
+        /// The start of the body.
+        body: String,
+    },
+    /// The server refused the answer schema in the shape it was sent (not retried).
+    #[error(
+        "{stage}: the server at {url} refused response_format {{\"type\": \"{sent}\"}} (HTTP {status}: {body}); \
+         try --llm-schema-shape {other}, or --llm-format text"
+    )]
+    FormatRefused {
+        /// The stage.
+        stage: Stage,
+        /// The endpoint.
+        url: String,
+        /// The status.
+        status: u16,
+        /// The `type` sent (`json_schema` or `json_object`).
+        sent: &'static str,
+        /// The `--llm-schema-shape` value to try instead.
+        other: &'static str,
         /// The start of the body.
         body: String,
     },

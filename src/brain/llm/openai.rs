@@ -8,7 +8,7 @@ use std::time::Duration;
 use serde::{Deserialize, Serialize};
 use tokio::sync::Semaphore;
 
-use super::{ChatRequest, LlmError};
+use super::{ChatRequest, LlmError, SchemaShape};
 
 /// An API key. Its `Debug` prints `***`; it is only ever written into the Authorization header.
 #[derive(Clone, PartialEq, Eq)]
@@ -48,6 +48,9 @@ pub struct OpenAiConfig {
     pub max_wait_s: f64,
     /// At most this many requests in flight at once.
     pub max_concurrent: usize,
+    /// How an answer schema is sent as `response_format`.
+    #[serde(default)]
+    pub schema_shape: SchemaShape,
 }
 
 impl Default for OpenAiConfig {
@@ -60,6 +63,7 @@ impl Default for OpenAiConfig {
             backoff_s: 1.0,
             max_wait_s: 60.0,
             max_concurrent: 4,
+            schema_shape: SchemaShape::JsonSchema,
         }
     }
 }
@@ -95,6 +99,34 @@ struct Body<'a> {
     temperature: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     max_tokens: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    response_format: Option<Box<serde_json::value::RawValue>>,
+}
+
+/// The `response_format` value for a schema in a server's shape. The schema is spliced in as
+/// written, so its property order (the order a grammar makes the model write in) survives.
+fn response_format(shape: SchemaShape, name: &str, schema: &str) -> Result<Box<serde_json::value::RawValue>, String> {
+    let name = serde_json::to_string(name).map_err(|e| e.to_string())?;
+    let text = match shape {
+        SchemaShape::JsonSchema => {
+            format!(r#"{{"type":"json_schema","json_schema":{{"name":{name},"strict":true,"schema":{schema}}}}}"#)
+        }
+        SchemaShape::JsonObject => format!(r#"{{"type":"json_object","schema":{schema}}}"#),
+    };
+    serde_json::value::RawValue::from_string(text).map_err(|e| format!("the answer schema is not JSON: {e}"))
+}
+
+/// Whether an error status (sent with a schema) means the server refused the schema's shape:
+/// a 400/422 that is not about the prompt's length, or a 500 that names the field (as
+/// llama-cpp-python's "Input should be 'text' or 'json_object'" does).
+fn refuses_format(status: u16, body: &str) -> bool {
+    let b = body.to_ascii_lowercase();
+    let names_it = ["response_format", "json_schema", "json_object", "schema", "grammar"].iter().any(|w| b.contains(w));
+    match status {
+        400 | 422 => names_it || !(b.contains("context") || b.contains("token")),
+        500..=599 => names_it,
+        _ => false,
+    }
 }
 
 fn snippet(s: &str) -> String {
@@ -137,11 +169,18 @@ impl OpenAiClient {
     /// Sends one request, retrying as configured, and returns the answer's text.
     pub async fn chat(&self, req: &ChatRequest) -> Result<String, LlmError> {
         let _slot = self.slots.acquire().await.map_err(|e| LlmError::Client(e.to_string()))?;
+        let shape = self.cfg.schema_shape;
+        let format = match &req.response_format {
+            Some(f) => Some(response_format(shape, &f.name, &f.schema).map_err(LlmError::Client)?),
+            None => None,
+        };
+        let sent_schema = format.is_some();
         let body = Body {
             model: &req.model,
             messages: &req.messages,
             temperature: req.temperature,
             max_tokens: req.max_tokens,
+            response_format: format,
         };
         let body = serde_json::to_vec(&body).map_err(|e| LlmError::Client(e.to_string()))?;
         let stage = req.stage;
@@ -182,6 +221,21 @@ impl OpenAiClient {
                             });
                         }
                         401 | 403 => return Err(LlmError::Unauthorized { stage, url, status }),
+                        _ if sent_schema && refuses_format(status, &text) => {
+                            let sent = match shape {
+                                SchemaShape::JsonSchema => "json_schema",
+                                SchemaShape::JsonObject => "json_object",
+                            };
+                            let other = shape.other().flag();
+                            return Err(LlmError::FormatRefused {
+                                stage,
+                                url,
+                                status,
+                                sent,
+                                other,
+                                body: snippet(&text),
+                            });
+                        }
                         429 | 500..=599 => {
                             last = format!("HTTP {status}: {}", snippet(&text));
                             wait = retry_after;

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{ChatRequest, LlmError, Message, Stage};
+use super::{ChatRequest, LlmError, Message, ResponseFormat, Stage};
 
 /// One recorded exchange.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -21,6 +21,12 @@ pub struct Exchange {
     pub temperature: f64,
     /// The request.
     pub messages: Vec<Message>,
+    /// The answer schema it was asked with (`--llm-format json`); absent for free text.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response_format: Option<ResponseFormat>,
+    /// How long the live server took to answer, seconds (absent in older recordings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seconds: Option<f64>,
     /// The answer.
     pub response: String,
 }
@@ -57,6 +63,11 @@ impl Cassette {
 
     /// The recorded answer to `req`, if there is one.
     pub fn get(&self, req: &ChatRequest) -> Result<Option<String>, LlmError> {
+        Ok(self.exchange(req)?.map(|ex| ex.response))
+    }
+
+    /// The whole recorded exchange for `req`, if there is one.
+    pub fn exchange(&self, req: &ChatRequest) -> Result<Option<Exchange>, LlmError> {
         let path = self.path(req);
         let text = match std::fs::read_to_string(&path) {
             Ok(t) => t,
@@ -65,11 +76,11 @@ impl Cassette {
         };
         let ex: Exchange = serde_json::from_str(&text)
             .map_err(|e| LlmError::Cassette { path: path.clone(), message: e.to_string() })?;
-        Ok(Some(ex.response))
+        Ok(Some(ex))
     }
 
-    /// Records an exchange (written to a temporary file, then renamed into place).
-    pub fn put(&self, req: &ChatRequest, response: &str) -> Result<(), LlmError> {
+    /// Records an exchange and how long it took (written to a temporary file, then renamed into place).
+    pub fn put(&self, req: &ChatRequest, response: &str, seconds: Option<f64>) -> Result<(), LlmError> {
         let path = self.path(req);
         let ex = Exchange {
             key: req.key(),
@@ -77,6 +88,8 @@ impl Cassette {
             model: req.model.clone(),
             temperature: req.temperature,
             messages: req.messages.clone(),
+            response_format: req.response_format.clone(),
+            seconds,
             response: response.to_string(),
         };
         let text = serde_json::to_string_pretty(&ex)

@@ -3,6 +3,7 @@
 //! after the list) and never panic; what they cannot read they report with a reason.
 
 mod calls;
+mod json;
 mod plan;
 mod tasks;
 mod text;
@@ -11,6 +12,7 @@ mod verdict;
 use serde::{Deserialize, Serialize};
 
 pub use calls::parse_calls;
+pub use json::{parse_plan_json, parse_tasks_json, parse_verdict_json};
 pub use plan::parse_plan;
 pub use tasks::{parse_tasks, task_rejection};
 pub use verdict::parse_verdict;
