@@ -520,3 +520,55 @@ fn the_local_models_json_table_3_collection_replays_offline_with_its_verdicts() 
     assert_eq!(replayed, recorded, "the recorded plans, verdicts and outcomes, reproduced offline");
     assert!(replayed.iter().any(|r| r["verdict"] != ""), "the judge's recorded verdicts were used");
 }
+
+#[test]
+fn the_brain_analysis_of_the_local_model_replays_offline_to_the_same_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let suite = repo().join("suites/table3.json");
+    let suite = suite.to_str().unwrap();
+    // The episodes judged: the primitives' and the idle arm's, one per task (deterministic) ...
+    let out = crate::util::bbsea(
+        dir.path(),
+        &[
+            "eval",
+            "--primitives",
+            "--baseline",
+            "idle",
+            "--tasks",
+            suite,
+            "--episodes",
+            "1",
+            "--record",
+            "--out",
+            "eps",
+        ],
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // ... eight of them: the idle arm on the first four tasks, the primitives on the last four.
+    let mut episodes = Vec::new();
+    for (who, range) in [("idle", 0..4), ("primitives", 4..8)] {
+        let d = dir.path().join(format!("eps/rollouts/{who}/episodes"));
+        let mut found: Vec<String> = std::fs::read_dir(&d)
+            .unwrap()
+            .filter_map(|e| e.ok().map(|e| e.path().to_string_lossy().into_owned()))
+            .collect();
+        found.sort();
+        episodes.extend(found[range].iter().cloned());
+    }
+    let cassette = repo().join("tests/fixtures/cassettes/qwen-analysis");
+    let scenes: Vec<String> = ["table3_suite", "default", "drawer"]
+        .iter()
+        .map(|s| repo().join(format!("scenes/{s}.json")).to_string_lossy().into_owned())
+        .collect();
+    let mut args = vec!["analyze", "brain", "--llm", "replay", "--cassette", cassette.to_str().unwrap()];
+    args.extend(["--llm-format", "json", "--compare-formats", "--model", "qwen2.5-coder-1.5b-instruct"]);
+    args.extend(["--tasks", suite, "--seeds", "1", "--out", "analysis", "--scenes"]);
+    args.extend(scenes.iter().map(String::as_str));
+    args.push("--episodes");
+    args.extend(episodes.iter().map(String::as_str));
+    let out = crate::util::bbsea(dir.path(), &args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = std::fs::read_to_string(dir.path().join("analysis/brain_analysis.md")).unwrap();
+    let recorded = std::fs::read_to_string(repo().join("tests/fixtures/cassettes/qwen-analysis.expected.md")).unwrap();
+    assert_eq!(table, recorded, "the README's text-against-JSON table, reproduced offline");
+}

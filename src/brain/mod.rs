@@ -217,9 +217,13 @@ impl Brain {
         self.backend.name()
     }
 
-    /// The backend and model, as reports and episode files name the brain.
+    /// The backend and model (and `(json)` when it answers in JSON), as reports, episode files
+    /// and a collect run's identity name the brain.
     pub fn label(&self) -> String {
-        format!("{} {}", self.backend.name(), self.config.model)
+        match self.config.format {
+            LlmFormat::Text => format!("{} {}", self.backend.name(), self.config.model),
+            LlmFormat::Json => format!("{} {} (json)", self.backend.name(), self.config.model),
+        }
     }
 
     /// The settings.

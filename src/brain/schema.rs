@@ -40,11 +40,20 @@ pub fn proposal() -> String {
     object(&[("tasks", array(&string()))])
 }
 
+/// A push direction: one of the eight compass directions of the table plane (+x front, +y right),
+/// so that a model cannot write the zero vector or a position where a direction goes.
+fn directions() -> String {
+    let d = std::f64::consts::FRAC_1_SQRT_2;
+    let dirs = [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [d, d], [d, -d], [-d, d], [-d, -d]];
+    let items: Vec<String> = dirs.iter().map(|[x, y]| format!("[{x:.2},{y:.2}]")).collect();
+    format!(r#"{{"enum":[{}]}}"#, items.join(","))
+}
+
 /// The decomposition: `{"reasoning", "subtasks": [{"description", "calls": [{"primitive", "args"}]}]}`.
 /// Each call is one of the primitives' shapes, its arguments a tuple: an object name taken from
 /// this graph's nodes that the primitive can act on (an enum, so the model can neither invent an
-/// object nor pick one the primitive refuses), `[x, y, z]` for `PlaceAt`, `object, [x, y],
-/// distance` for `Push`. A primitive with nothing to act on in this scene is left out.
+/// object nor pick one the primitive refuses), `[x, y, z]` for `PlaceAt`, `object, direction,
+/// distance` for `Push` (one of eight directions). A primitive with nothing to act on in this scene is left out.
 pub fn decomposition(graph: &SceneGraph) -> String {
     let number = r#"{"type":"number"}"#;
     let numbers = |n: usize| format!(r#"{{"type":"array","items":{number},"minItems":{n},"maxItems":{n}}}"#);
@@ -66,7 +75,7 @@ pub fn decomposition(graph: &SceneGraph) -> String {
                 continue;
             }
             let object = one_of_words(&objects);
-            if name == "Push" { tuple(&[object, numbers(2), number.to_string()]) } else { tuple(&[object]) }
+            if name == "Push" { tuple(&[object, directions(), number.to_string()]) } else { tuple(&[object]) }
         };
         shapes.push(object(&[("primitive", one_of_words(&[name])), ("args", args)]));
     }

@@ -259,12 +259,13 @@ fn episode_files(dir: &Path) -> Result<Vec<PathBuf>, EvalError> {
 }
 
 impl BrainAnalysis {
-    /// The side-by-side table.
+    /// The side-by-side table, a column per format (the backend is left out, so a replay prints
+    /// the table its recording printed).
     pub fn to_markdown(&self) -> String {
         let mut s = String::from("| measure |");
         let mut rule = String::from("|---|");
         for b in &self.brains {
-            s.push_str(&format!(" {} ({}) |", b.brain, b.format));
+            s.push_str(&format!(" {} |", b.format));
             rule.push_str("---:|");
         }
         s.push('\n');
