@@ -8,8 +8,7 @@ use serde_json::Value;
 
 use super::calls::parse_calls;
 use super::tasks::task_rejection;
-use super::{Answer, Plan, PlanError, Step, TaskList, Verdict};
-use crate::brain::primitive::validate;
+use super::{Answer, Plan, PlanError, Step, TaskList, Verdict, validate_steps};
 use crate::graph::SceneGraph;
 
 /// The outermost JSON object of an answer.
@@ -112,16 +111,7 @@ pub fn parse_plan_json(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError
         }
         steps.push(Step { description: s.description.trim().to_string(), calls });
     }
-    let mut all: Vec<_> = steps.iter().flat_map(|s| s.calls.clone()).collect();
-    validate(&mut all, graph).map_err(PlanError::Invalid)?;
-    let mut it = all.into_iter();
-    for s in &mut steps {
-        for c in &mut s.calls {
-            if let Some(v) = it.next() {
-                *c = v;
-            }
-        }
-    }
+    validate_steps(&mut steps, graph)?;
     Ok(Plan { reasoning: answer.reasoning.trim().to_string(), steps })
 }
 

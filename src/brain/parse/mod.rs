@@ -17,7 +17,22 @@ pub use plan::parse_plan;
 pub use tasks::{parse_tasks, task_rejection};
 pub use verdict::parse_verdict;
 
-use super::primitive::PrimitiveCall;
+use super::primitive::{PrimitiveCall, validate};
+use crate::graph::SceneGraph;
+
+/// Checks a plan's calls against the graph, all steps as one sequence, and writes the graph's
+/// spelling of every name back into the steps.
+fn validate_steps(steps: &mut [Step], graph: &SceneGraph) -> Result<(), PlanError> {
+    let mut all: Vec<PrimitiveCall> = steps.iter().flat_map(|s| s.calls.clone()).collect();
+    validate(&mut all, graph).map_err(PlanError::Invalid)?;
+    let mut checked = all.into_iter();
+    for c in steps.iter_mut().flat_map(|s| s.calls.iter_mut()) {
+        if let Some(v) = checked.next() {
+            *c = v;
+        }
+    }
+    Ok(())
+}
 
 /// Tasks read from a proposal answer.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -2,8 +2,8 @@
 
 use super::calls::parse_calls;
 use super::text::{after_answer, after_marker, is_fence, strip_item};
-use super::{Plan, PlanError, Step};
-use crate::brain::primitive::{PRIMITIVE_NAMES, PrimitiveCall, validate};
+use super::{Plan, PlanError, Step, validate_steps};
+use crate::brain::primitive::PRIMITIVE_NAMES;
 use crate::graph::SceneGraph;
 
 /// Words that mean the model judged the task impossible.
@@ -84,16 +84,7 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
         }
         return Err(PlanError::Empty);
     }
-    let mut all: Vec<PrimitiveCall> = steps.iter().flat_map(|s| s.calls.clone()).collect();
-    validate(&mut all, graph).map_err(PlanError::Invalid)?;
-    let mut it = all.into_iter();
-    for s in &mut steps {
-        for c in &mut s.calls {
-            if let Some(v) = it.next() {
-                *c = v;
-            }
-        }
-    }
+    validate_steps(&mut steps, graph)?;
     Ok(Plan { reasoning, steps })
 }
 
@@ -108,6 +99,7 @@ fn sentence_with(text: &str, word: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::brain::primitive::PrimitiveCall;
     use crate::graph::Node;
     use crate::math::Aabb;
     use crate::sim::{ObjectId, ObjectKind};
