@@ -1,7 +1,9 @@
 //! Policy benchmarks: training throughput (samples/s: sampling with augmentation, forward,
 //! backward, AdamW step) with two and with three (wrist) 64×64 RGB-D views at batch 64 on
-//! synthetic episodes, and the wall time of one closed-loop episode (100 control steps, the
-//! cameras rendered each time the policy looks) on the Table 3 scene. `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
+//! synthetic episodes (and, with three views, with the full-frame crop and with FiLM), and the
+//! wall time of one closed-loop episode (100 control steps, the cameras rendered each time the
+//! policy looks) on the Table 3 scene. `cargo bench --bench train` (release;
+//! OMP_WAIT_POLICY=PASSIVE).
 
 use std::time::Instant;
 
@@ -19,13 +21,15 @@ fn main() {
         tch::get_num_threads(),
         std::env::var("OMP_WAIT_POLICY").unwrap_or_default()
     );
-    bench(&["front", "top"]);
-    bench(&["front", "top", "wrist"]);
+    bench(&["front", "top"], PolicyConfig::default());
+    bench(&["front", "top", "wrist"], PolicyConfig::default());
+    bench(&["front", "top", "wrist"], PolicyConfig { crop: 64, ..PolicyConfig::default() });
+    bench(&["front", "top", "wrist"], PolicyConfig { film: true, ..PolicyConfig::default() });
 }
 
-/// Training throughput and closed-loop episodes with these cameras.
-fn bench(cameras: &[&str]) {
-    let cfg = PolicyConfig { cameras: cameras.iter().map(|c| c.to_string()).collect(), ..PolicyConfig::default() };
+/// Training throughput and closed-loop episodes with these cameras and this network.
+fn bench(cameras: &[&str], base: PolicyConfig) {
+    let cfg = PolicyConfig { cameras: cameras.iter().map(|c| c.to_string()).collect(), ..base };
     let channels = 4 * cameras.len();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let tasks: Vec<String> = (0..8).map(|i| format!("push the block number {i} towards the right")).collect();
@@ -58,7 +62,7 @@ fn bench(cameras: &[&str]) {
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");
     let batch = 64;
     let mut step = |policy: &mut Policy| {
-        let b = sample_batch(&data, &cfg, &mut rng, batch, false, true).expect("batch");
+        let b = sample_batch(&data, &cfg, &mut rng, batch, false, true, 0.0).expect("batch");
         let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
         let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, cfg.regression_loss);
         opt.backward_step_clip_norm(&l, 1.0);
@@ -73,8 +77,10 @@ fn bench(cameras: &[&str]) {
     }
     let s = t.elapsed().as_secs_f64();
     println!(
-        "training, batch {batch}, chunk {}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
+        "training, batch {batch}, chunk {}, crop {}, film {}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
         cfg.chunk,
+        cfg.crop,
+        cfg.film,
         (n * batch) as f64 / s,
         1e3 * s / n as f64
     );

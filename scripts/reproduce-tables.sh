@@ -2,8 +2,9 @@
 # Reproduces paper Tables 3, 4 and 5 with the scripted brain (offline): collect, train, evaluate.
 # Usage: scripts/reproduce-tables.sh [3|4|5|all] [OUT_DIR] (default: all, tables/). Every stage
 # resumes when run again. Sizes by environment:
-#   DEMOS3 (200 demonstrations per task, the paper's), EPISODES3 (40 per task, the paper's) and
-#   STEPS3 (gradient steps of Table 3's policy, 20000) for Table 3;
+#   DEMOS3 (200 demonstrations per task, the paper's), EPISODES3 (40 per task, the paper's),
+#   STEPS3 (gradient steps of Table 3's policy, 8000) and SELECT3 (validation rollouts per task
+#   that choose Table 3's checkpoint among the last 5 epochs, 10; 0: the last epoch) for Table 3;
 #   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
 #   NOISE (0.01 rad of DART set-point noise while collecting).
 set -euo pipefail
@@ -13,7 +14,8 @@ out=${2:-tables}
 case "$which" in 3 | 4 | 5 | all) ;; *) echo "usage: $0 [3|4|5|all] [OUT_DIR]" >&2; exit 2 ;; esac
 demos3=${DEMOS3:-200}
 episodes3=${EPISODES3:-40}
-steps3=${STEPS3:-20000}
+steps3=${STEPS3:-8000}
+select3=${SELECT3:-10}
 demos=${DEMOS:-50}
 episodes=${EPISODES:-20}
 steps=${STEPS:-8000}
@@ -33,15 +35,22 @@ train() {
 
 collect() {
   local suite=$1 dir=$2 n=$3
-  $b collect --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 2)) --noise "$noise" --wrist --out "$dir"
+  $b collect --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 3)) --noise "$noise" --wrist --out "$dir"
 }
 
 if [[ $which == 3 || $which == all ]]; then
   # Table 3: the eight tasks, the distilled policy against the data-collection policy on the
   # same evaluation seeds (1,000,000 on; collection uses 0 on).
   collect suites/table3.json "$out/table3/demos" "$demos3"
-  train "$out/table3/demos" "$out/table3/policy" "$steps3"
-  $b eval --policy "$out/table3/policy" --primitives --tasks suites/table3.json --episodes "$episodes3" \
+  policy3=$out/table3/policy
+  if [[ $select3 != 0 ]]; then
+    # The checkpoint is chosen by rollouts on validation seeds (2,000,000 on), never these.
+    train "$out/table3/demos" "$policy3" "$steps3" --select suites/table3.json --select-episodes "$select3"
+    policy3=$policy3/best
+  else
+    train "$out/table3/demos" "$policy3" "$steps3"
+  fi
+  $b eval --policy "$policy3" --primitives --tasks suites/table3.json --episodes "$episodes3" \
     --out "$out/table3/eval"
 fi
 

@@ -7,8 +7,13 @@ use std::path::PathBuf;
 
 use crate::brain::{BrainError, Proposal};
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
-use crate::eval::{EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, run_suite};
-use crate::policy::{Dataset, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress, train};
+use crate::eval::{
+    EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, VALIDATION_SEED_BASE, policy_success, run_suite,
+};
+use crate::policy::{
+    BEST_DIR, Dataset, EpochScorer, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress,
+    train,
+};
 use crate::sense::Camera;
 use crate::sim::{SceneSpec, SimError};
 use crate::tasks::{SceneRef, Suite, SuiteTask};
@@ -32,6 +37,9 @@ pub struct PipelineConfig {
     pub eval: EvalConfig,
     /// The ground-truth suite the policy is evaluated on; none skips the evaluation.
     pub suite: Option<Suite>,
+    /// Rollouts per suite task that score each of the last epochs' checkpoints on validation
+    /// seeds; the best is evaluated (0: the last epoch's).
+    pub select_episodes: usize,
 }
 
 impl PipelineConfig {
@@ -47,6 +55,8 @@ impl PipelineConfig {
     pub const STEPS_PER_EPOCH: usize = 200;
     /// Evaluation episodes per task.
     pub const EPISODES: usize = 5;
+    /// Validation rollouts per suite task that choose the checkpoint.
+    pub const SELECT_EPISODES: usize = 5;
 
     /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
     /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, 20 × 200 gradient
@@ -75,6 +85,7 @@ impl PipelineConfig {
             },
             eval: EvalConfig { episodes: Self::EPISODES, ..EvalConfig::default() },
             suite: None,
+            select_episodes: Self::SELECT_EPISODES,
         }
     }
 }
@@ -162,12 +173,21 @@ pub fn run_pipeline(
     on(Event::Collected(&collect));
     let pcfg = cfg.policy.clone();
     let data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
-    let policy = train(&data, pcfg, &cfg.train, &cfg.out.join("policy"), &|p| on(Event::Training(p)))?;
+    let dir = cfg.out.join("policy");
+    let mut score = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
+        let suite = cfg.suite.as_ref().ok_or("no suite")?;
+        Ok(policy_success(p, suite, cfg.select_episodes, VALIDATION_SEED_BASE, judge)?)
+    };
+    let scorer: Option<&mut EpochScorer<'_>> =
+        if cfg.suite.is_some() && cfg.select_episodes > 0 { Some(&mut score) } else { None };
+    let mut policy = train(&data, pcfg, &cfg.train, &dir, &|p| on(Event::Training(p)), scorer)?;
+    if policy.state.best_epoch.is_some() {
+        policy = Policy::load_on(&dir.join(BEST_DIR), cfg.train.device)?;
+    }
     on(Event::Trained(&policy));
     let Some(suite) = &cfg.suite else { return Ok(PipelineReport { collect, eval: None }) };
-    let max_steps = (policy.state.max_steps as f64 * 1.5).ceil() as usize;
     let controllers = [
-        EvalController::Policy { policy: &policy, max_steps, options: RolloutOptions::default() },
+        EvalController::Policy { policy: &policy, max_steps: policy.horizon(), options: RolloutOptions::default() },
         EvalController::Primitives,
     ];
     let report = run_suite(suite, &controllers, judge, &cfg.eval, &|p| on(Event::Evaluating(p)))?;

@@ -52,7 +52,7 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     assert_eq!((data.tasks.len(), data.demos.len()), (1, 4));
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 25, steps_per_epoch: Some(8), ..TrainConfig::default() };
-    let policy = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    let policy = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
     let l = &policy.state.train_loss;
     assert!(l[0] > 10.0 * l[l.len() - 1], "the training loss falls at least 10x: {l:?}");
     // Closed loop from the demonstrations' own seeds, judged by the ground-truth predicate.
@@ -96,7 +96,7 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
         .unwrap();
     assert_eq!(r.results[0].tasks[0].episodes[0].steps, 20);
     // A killed (here: finished) run restarted on the directory resumes instead of retraining.
-    let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again")).unwrap();
+    let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again"), None).unwrap();
     assert_eq!(again.state.train_loss, policy.state.train_loss);
 }
 
@@ -155,7 +155,7 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
     assert_eq!(data.demos[0].frame(0).size(), [12, 64, 64]);
     let tcfg = TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() };
-    let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}).unwrap();
+    let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}, None).unwrap();
     let d = &data.demos[0];
     let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task);
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
@@ -181,11 +181,11 @@ fn ema_weights_are_saved_returned_and_resumed() {
     let cfg = TrainConfig { epochs: 2, steps_per_epoch: Some(4), ema: Some(0.9), ..TrainConfig::default() };
     // Stop the run in its second epoch, as a kill would.
     let stopped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        train(&data, PolicyConfig::default(), &cfg, &ckpt, &|p| assert!(p.epoch < 2, "killed"))
+        train(&data, PolicyConfig::default(), &cfg, &ckpt, &|p| assert!(p.epoch < 2, "killed"), None)
     }));
     assert!(stopped.is_err(), "{:?}", stopped.map(|r| r.map(|p| p.state.epoch)));
     assert!(ckpt.join("train_weights.safetensors").exists());
-    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
     assert_eq!(trained.state.epoch, 2);
     let loaded = Policy::load(&ckpt).unwrap();
     let d = &data.demos[0];
@@ -199,12 +199,66 @@ fn ema_weights_are_saved_returned_and_resumed() {
     assert_ne!(raw, avg, "the average is not the raw weights");
 }
 
+/// Checkpoint selection: the last epochs are scored (here by a scorer that reads out a fixed
+/// list, then by real rollouts on validation seeds), the best — the later one on a tie — is
+/// written to `best/` and loads with that epoch's actions; a FiLM network with the full-frame
+/// crop trains, saves and loads the same actions.
+#[test]
+fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
+    use bbsea::eval::{VALIDATION_SEED_BASE, policy_success};
+    use bbsea::policy::BEST_DIR;
+    let (tmp, data) = one_demonstration();
+    let task = "push the red block towards the right";
+    let pc = PolicyConfig { film: true, crop: 64, ..PolicyConfig::default() };
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 4, steps_per_epoch: Some(2), select_last: 3, ..TrainConfig::default() };
+    let scores = [0.25, 0.75, 0.75];
+    let mut k = 0;
+    let mut after_epoch = Vec::new();
+    let d = &data.demos[0];
+    let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
+        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task));
+        k += 1;
+        Ok(scores[k - 1])
+    };
+    let last = train(&data, pc.clone(), &cfg, &ckpt, &|_| {}, Some(&mut scorer)).unwrap();
+    assert_eq!(last.state.selection, vec![(2, 0.25), (3, 0.75), (4, 0.75)]);
+    assert_eq!(last.state.best_epoch, Some(4));
+    let best = Policy::load(&ckpt.join(BEST_DIR)).unwrap();
+    assert_eq!(best.net.config, pc);
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), after_epoch[2]);
+    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), after_epoch[2]);
+    // An earlier best stays in best/ while later epochs score lower.
+    let ckpt2 = tmp.path().join("ckpt2");
+    let scores = [0.5, 0.25];
+    let mut k = 0;
+    let mut firsts = Vec::new();
+    let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
+        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task));
+        k += 1;
+        Ok(scores[k - 1])
+    };
+    let cfg2 = TrainConfig { epochs: 2, select_last: 2, ..cfg.clone() };
+    train(&data, pc.clone(), &cfg2, &ckpt2, &|_| {}, Some(&mut scorer)).unwrap();
+    let best = Policy::load(&ckpt2.join(BEST_DIR)).unwrap();
+    assert_eq!((best.state.best_epoch, best.state.epoch), (Some(1), 1));
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), firsts[0]);
+    assert_ne!(firsts[0], firsts[1]);
+    // The real score: rollouts of the one task on validation seeds, by ground truth.
+    let suite = Suite::from_file(&one_task_suite(tmp.path())).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = bbsea::collect::Judge { brain: &brain, rt: rt.handle() };
+    let s = policy_success(&best, &suite, 2, VALIDATION_SEED_BASE, judge).unwrap();
+    assert!(s == 0.0 || s == 0.5 || s == 1.0, "{s}");
+}
+
 #[test]
 fn save_then_load_gives_identical_actions() {
     let (tmp, data) = one_demonstration();
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
-    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}).unwrap();
+    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
     let d = &data.demos[0];
     let hist = [d.tcp[3], d.tcp[4]];

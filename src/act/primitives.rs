@@ -353,13 +353,19 @@ fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Res
 }
 
 /// Presses the node (a button) 9 mm down from its top with the closed fingers.
+/// How far `Press` pushes a button down, metres: 1 mm short of the catapult button's 12 mm
+/// travel and 3.8 mm past its trigger point, so a policy that imitates it with a few
+/// millimetres of error still fires the catapult.
+const PRESS_M: f64 = 0.011;
+
 fn press(m: &mut Motion<'_>, n: &Node) -> Result<(), ActError> {
     let (c, top) = top_surface(n);
     m.world.set_gripper(GripperCommand::Close);
     m.transit(c, 0.0)?;
     m.go([c[0], c[1], top + 0.06], 0.0, FAST)?;
-    // The fingertips are 1 cm below the TCP: this presses 9 mm down.
-    m.go([c[0], c[1], top + 0.01 - 0.009], 0.0, 0.05)?;
+    // The fingertips are 1 cm below the TCP: this presses the button PRESS_M down, most of its
+    // travel, well past the trigger point.
+    m.go([c[0], c[1], top + 0.01 - PRESS_M], 0.0, 0.05)?;
     m.hold(0.2);
     m.go([c[0], c[1], top + 0.10], 0.0, FAST)?;
     m.world.set_gripper(GripperCommand::Open);

@@ -80,7 +80,7 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     if let (true, Some(p)) = (a.zero_shot, &policy) {
         zero_shot_check(p, &suite)?;
     }
-    let horizon = policy.as_ref().map_or(100, |p| (p.state.max_steps as f64 * 1.5).ceil() as usize);
+    let horizon = policy.as_ref().map_or(100, Policy::horizon);
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
     if let Some(p) = &policy {

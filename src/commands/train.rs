@@ -7,9 +7,14 @@ use clap::Args;
 
 use anyhow::Context;
 
+use crate::brain::{Backend, Brain, BrainConfig};
+use crate::collect::Judge;
+use crate::eval::{VALIDATION_SEED_BASE, policy_success};
 use crate::policy::{
-    ActionScaling, DataSelection, Dataset, DeviceChoice, PolicyConfig, RegressionLoss, TrainConfig, open_loop, train,
+    ActionScaling, BEST_DIR, DataSelection, Dataset, DeviceChoice, EpochScorer, Policy, PolicyConfig, RegressionLoss,
+    TrainConfig, open_loop, train,
 };
+use crate::tasks::Suite;
 
 /// Arguments of `bbsea train`.
 #[derive(Debug, Args)]
@@ -64,6 +69,21 @@ pub struct TrainArgs {
     /// Actions of each predicted chunk executed before predicting again at run time.
     #[arg(long, default_value_t = PolicyConfig::default().execute)]
     pub execute: i64,
+    /// Side of the square crop the encoders see, pixels, of the recorded 64×64 frames: random
+    /// at training (the shift augmentation: `64 − crop` pixels of play), central at run time.
+    #[arg(long, default_value_t = PolicyConfig::default().crop)]
+    pub crop: i64,
+    /// Fraction of training samples drawn from the 16 steps before a gripper close (the
+    /// observations whose chunk holds the grasp) instead of uniformly.
+    #[arg(long, default_value_t = TrainConfig::default().grasp_focus)]
+    pub grasp_focus: f64,
+    /// Stride of each camera encoder's second convolution: 2 (a 10×10 keypoint map) or 1 (22×22,
+    /// finer, about 3× the encoder's work).
+    #[arg(long, default_value_t = PolicyConfig::default().conv2_stride, value_parser = clap::value_parser!(i64).range(1..=2))]
+    pub conv2_stride: i64,
+    /// Condition the camera encoders on the task vector (FiLM), not only the head.
+    #[arg(long)]
+    pub film: bool,
     /// Keep an exponential moving average of the weights (decay per step, e.g. 0.999) and
     /// save it as the checkpoint.
     #[arg(long)]
@@ -71,6 +91,21 @@ pub struct TrainArgs {
     /// Where the network trains: `cpu`, `cuda` or `auto`.
     #[arg(long, value_enum, default_value_t)]
     pub device: DeviceChoice,
+    /// Choose the checkpoint by rollouts: after each of the last `--select-last` epochs, run the
+    /// policy on this suite's tasks (each needs a `success` predicate) on validation seeds and
+    /// keep the best epoch's checkpoint in `OUT/best/`.
+    #[arg(long, value_name = "SUITE")]
+    pub select: Option<PathBuf>,
+    /// Epochs scored, the last ones.
+    #[arg(long, default_value_t = TrainConfig::default().select_last)]
+    pub select_last: usize,
+    /// Rollouts per task and scored epoch.
+    #[arg(long, default_value_t = 5)]
+    pub select_episodes: usize,
+    /// Rollout `k` resets with seed `select-seed-base + k` (keep it apart from collection's 0.. and
+    /// evaluation's 1,000,000..).
+    #[arg(long, default_value_t = VALIDATION_SEED_BASE)]
+    pub select_seed_base: u64,
     /// Seed of the weights and of the sampling.
     #[arg(long, default_value_t = TrainConfig::default().seed)]
     pub seed: u64,
@@ -88,6 +123,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         val_fraction: a.val_fraction,
         device: a.device.device()?,
         ema: a.ema,
+        select_last: a.select_last,
+        grasp_focus: a.grasp_focus,
         ..TrainConfig::default()
     };
     cfg.validate()?;
@@ -95,8 +132,16 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let base = PolicyConfig::default();
     anyhow::ensure!((1..=64).contains(&a.chunk), "--chunk must be in 1..=64");
     anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
+    anyhow::ensure!(
+        (16..=base.image_size).contains(&a.crop),
+        "--crop must be in 16..={} (the recorded image side)",
+        base.image_size
+    );
     let config = PolicyConfig {
         history: a.history,
+        crop: a.crop,
+        film: a.film,
+        conv2_stride: a.conv2_stride,
         action_scaling: a.action_scaling,
         regression_loss: a.regression_loss,
         chunk: a.chunk,
@@ -116,8 +161,18 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         data.frame_bytes() as f64 / 1e6,
         t0.elapsed().as_secs_f64()
     );
+    let suite = a.select.as_ref().map(|p| Suite::from_file(p)).transpose()?;
+    // The scored rollouts count ground truth only; the rule-based judge answers beside it.
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = super::llm_args::runtime()?;
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let mut score = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
+        let suite = suite.as_ref().ok_or("no suite")?;
+        Ok(policy_success(p, suite, a.select_episodes, a.select_seed_base, judge)?)
+    };
+    let scorer: Option<&mut EpochScorer<'_>> = if suite.is_some() { Some(&mut score) } else { None };
     let bars = super::progress::StageBars::default();
-    let policy = train(&data, config, &cfg, &a.out, &|p| bars.train(p))?;
+    let policy = train(&data, config, &cfg, &a.out, &|p| bars.train(p), scorer)?;
     bars.finish();
     let s = &policy.state;
     for (i, l) in s.train_loss.iter().enumerate() {
@@ -125,6 +180,15 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         outln!("epoch {:>3}: loss {l:.4}{val}", i + 1);
     }
     outln!("checkpoint: {} ({:.0} samples/s in the last epoch)", a.out.display(), s.samples_per_s);
+    if let Some(best) = s.best_epoch {
+        let scores: Vec<String> = s.selection.iter().map(|(e, v)| format!("epoch {e} {:.1} %", 100.0 * v)).collect();
+        outln!(
+            "chosen by rollouts on seeds {}..: epoch {best}, in {} ({})",
+            a.select_seed_base,
+            a.out.join(BEST_DIR).display(),
+            scores.join(", ")
+        );
+    }
     if !data.val.is_empty() {
         let report = open_loop(&policy, &data);
         let md = report.to_markdown();

@@ -13,7 +13,10 @@ pub use audit::{Audit, Confusion, TaskAudit, audit};
 pub use brain_analysis::{AnswerSample, BrainAnalysis, BrainAnalysisConfig, BrainFigures, StageFigures, analyze_brain};
 pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
-pub use run::{Baseline, EvalConfig, EvalController, EvalProgress, failure_kind, run_suite, zero_shot_check};
+pub use run::{
+    Baseline, EvalConfig, EvalController, EvalProgress, VALIDATION_SEED_BASE, failure_kind, policy_success, run_suite,
+    zero_shot_check,
+};
 
 use std::path::PathBuf;
 

@@ -178,6 +178,27 @@ pub fn failure_kind(task: &SuiteTask, r: &EpisodeResult) -> Option<String> {
     Some(kind.to_string())
 }
 
+/// Seeds of the rollouts that choose a checkpoint: away from collection (0 on) and from
+/// evaluation (1,000,000 on).
+pub const VALIDATION_SEED_BASE: u64 = 2_000_000;
+
+/// The distilled policy's mean ground-truth success (0–1) on `suite`, `episodes` per task from
+/// seed `seed_base`, with the policy's own rollout options and horizon: the score that chooses a
+/// checkpoint (give validation seeds, never the evaluation ones).
+pub fn policy_success(
+    policy: &Policy,
+    suite: &Suite,
+    episodes: usize,
+    seed_base: u64,
+    judge: Judge<'_>,
+) -> Result<f64, EvalError> {
+    let controllers =
+        [EvalController::Policy { policy, max_steps: policy.horizon(), options: RolloutOptions::default() }];
+    let cfg = EvalConfig { episodes, seed_base, record: None };
+    let report = run_suite(suite, &controllers, judge, &cfg, &|_| {})?;
+    Ok(report.results.first().map_or(0.0, |c| c.mean_success()))
+}
+
 /// Refuses a zero-shot evaluation on tasks the policy was trained on, naming them.
 pub fn zero_shot_check(policy: &Policy, suite: &Suite) -> Result<(), EvalError> {
     let seen: Vec<&str> = suite

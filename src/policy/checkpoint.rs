@@ -29,13 +29,25 @@ pub struct TrainState {
     pub max_steps: usize,
     /// Training throughput of the last epoch, samples/s.
     pub samples_per_s: f64,
+    /// The rollout success (0–1) of each scored epoch's checkpoint on validation seeds, as
+    /// (epoch, success), when the run chose its checkpoint.
+    #[serde(default)]
+    pub selection: Vec<(usize, f64)>,
+    /// The epoch whose checkpoint is in `best/` (the highest score; the later one on a tie).
+    #[serde(default)]
+    pub best_epoch: Option<usize>,
 }
 
 impl TrainState {
-    /// One line: the loss of the first and last epochs and the last epoch's throughput.
+    /// One line: the loss of the first and last epochs, the last epoch's throughput and the
+    /// epoch chosen by rollouts, if any.
     pub fn summary(&self) -> String {
         let (first, last) = (self.train_loss.first().unwrap_or(&0.0), self.train_loss.last().unwrap_or(&0.0));
-        format!("loss {first:.4} -> {last:.4}, {:.0} samples/s", self.samples_per_s)
+        let chosen = match (self.best_epoch, self.selection.iter().find(|(e, _)| Some(*e) == self.best_epoch)) {
+            (Some(e), Some((_, s))) => format!("; epoch {e} chosen by validation rollouts ({:.1} %)", 100.0 * s),
+            _ => String::new(),
+        };
+        format!("loss {first:.4} -> {last:.4}, {:.0} samples/s{chosen}", self.samples_per_s)
     }
 }
 
@@ -129,6 +141,11 @@ impl Policy {
         write_json(dir, "norm.json", &self.norm)?;
         write_json(dir, "tasks.json", &self.tasks)?;
         write_json(dir, "train_state.json", &self.state)
+    }
+
+    /// The closed-loop horizon of an episode: 1.5× the longest training episode, control steps.
+    pub fn horizon(&self) -> usize {
+        (self.state.max_steps as f64 * 1.5).ceil() as usize
     }
 
     /// The action chunk for one observation: `images` [4·cameras, S, S] u8 as recorded, the

@@ -377,8 +377,19 @@ pub fn proprio_row(norm: &Norm, history: &[[f32; 10]]) -> Vec<f32> {
         .collect()
 }
 
+/// Steps before a gripper close that `grasp_focus` draws from: the observations whose chunk
+/// holds the grasp.
+pub const GRASP_WINDOW: usize = 16;
+
+/// The steps at which the recorded gripper command goes from open to closed.
+fn closes(demo: &Demo) -> Vec<usize> {
+    demo.actions.windows(2).enumerate().filter(|(_, w)| w[0][9] <= 0.5 && w[1][9] > 0.5).map(|(i, _)| i + 1).collect()
+}
+
 /// Draws a batch: a task uniformly, then an episode and a step of it (`val`: from the
-/// validation episodes). `augment` crops at random and jitters colours.
+/// validation episodes). `augment` crops at random and jitters colours. A fraction
+/// `grasp_focus` of the samples (of episodes with a grasp) is drawn from the [`GRASP_WINDOW`]
+/// steps before a gripper close instead of uniformly.
 pub fn sample_batch(
     d: &Dataset,
     cfg: &PolicyConfig,
@@ -386,6 +397,7 @@ pub fn sample_batch(
     batch: usize,
     val: bool,
     augment: bool,
+    grasp_focus: f64,
 ) -> Option<Batch> {
     let tasks_with: Vec<usize> = (0..d.tasks.len()).filter(|&t| !d.train[t].is_empty()).collect();
     if tasks_with.is_empty() || (val && d.val.is_empty()) {
@@ -407,7 +419,14 @@ pub fn sample_batch(
         };
         let demo = &d.demos[di];
         let n = demo.tcp.len();
-        let t = rng.random_range(0..n);
+        let focus = if grasp_focus > 0.0 && rng.random_bool(grasp_focus.min(1.0)) { closes(demo) } else { Vec::new() };
+        let t = match focus.as_slice() {
+            [] => rng.random_range(0..n),
+            c => {
+                let close = c[rng.random_range(0..c.len())];
+                rng.random_range(close.saturating_sub(GRASP_WINDOW)..close.min(n))
+            }
+        };
         let (ox, oy) = if augment {
             (rng.random_range(0..=s - c), rng.random_range(0..=s - c))
         } else {

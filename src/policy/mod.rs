@@ -16,7 +16,7 @@ pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
 pub use net::{ActionScaling, PolicyConfig, PolicyNet, RegressionLoss};
 pub use openloop::{OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{RolloutOptions, RolloutResult, observe_u8, rollout};
-pub use train::{TrainConfig, TrainProgress, loss, train};
+pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};
 
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
@@ -37,6 +37,15 @@ pub enum PolicyError {
     /// The settings cannot train.
     #[error("{0}")]
     Config(String),
+    /// Scoring an epoch's checkpoint by rollouts failed.
+    #[error("choosing the checkpoint: scoring epoch {epoch}")]
+    Selection {
+        /// The epoch (1-based).
+        epoch: usize,
+        /// What failed.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
 
 /// Where the network trains and runs.

@@ -1,6 +1,7 @@
-//! The network: per camera a small conv encoder ending in spatial-softmax keypoints, the task
-//! vector and the proprioception history concatenated, an MLP head predicting a chunk of
-//! future 10-D actions (position and rotation rows regressed, the gripper as a logit).
+//! The network: per camera a small conv encoder ending in spatial-softmax keypoints (its
+//! channels optionally modulated by the task vector, FiLM), the task vector and the
+//! proprioception history concatenated, an MLP head predicting a chunk of future 10-D actions
+//! (position and rotation rows regressed, the gripper as a logit).
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
@@ -41,6 +42,18 @@ pub struct PolicyConfig {
     /// The loss on the regressed action values (`mse` in checkpoints older than the field).
     #[serde(default)]
     pub regression_loss: RegressionLoss,
+    /// FiLM: the task vector scales and shifts the channels of every camera encoder's first two
+    /// layers, so what the keypoints track can depend on the task (`false` in older checkpoints).
+    #[serde(default)]
+    pub film: bool,
+    /// Stride of the encoder's second convolution: 2 gives a 10×10 keypoint map on a 56 crop,
+    /// 1 a 22×22 one (finer localisation, about 3× the encoder's work; 2 in older checkpoints).
+    #[serde(default = "default_conv2_stride")]
+    pub conv2_stride: i64,
+}
+
+fn default_conv2_stride() -> i64 {
+    2
 }
 
 /// How regressed action values are scaled before the network sees them as targets.
@@ -81,6 +94,8 @@ impl Default for PolicyConfig {
             control_hz: 10.0,
             action_scaling: ActionScaling::Range,
             regression_loss: RegressionLoss::L1,
+            film: false,
+            conv2_stride: 2,
         }
     }
 }
@@ -90,26 +105,62 @@ pub const PROPRIO: i64 = 10;
 /// Action size.
 pub const ACTION: i64 = 10;
 
+/// Channels of the encoder's first two convolutions.
+const ENCODER_CHANNELS: [i64; 2] = [16, 32];
+
+/// A task-conditioned scale and shift per channel (FiLM), starting as the identity.
+#[derive(Debug)]
+struct Film {
+    gamma: nn::Linear,
+    beta: nn::Linear,
+}
+
+impl Film {
+    fn new(p: nn::Path, text_dim: i64, channels: i64) -> Film {
+        let zero = nn::LinearConfig { ws_init: nn::Init::Const(0.0), bs_init: Some(nn::Init::Const(0.0)), bias: true };
+        Film {
+            gamma: nn::linear(&p / "gamma", text_dim, channels, zero),
+            beta: nn::linear(&p / "beta", text_dim, channels, zero),
+        }
+    }
+
+    /// `x` [B, C, H, W] modulated by the task vectors `t` [B, text_dim].
+    fn apply(&self, x: &Tensor, t: &Tensor) -> Tensor {
+        let g = t.apply(&self.gamma).unsqueeze(-1).unsqueeze(-1);
+        let b = t.apply(&self.beta).unsqueeze(-1).unsqueeze(-1);
+        x * (g + 1.0) + b
+    }
+}
+
 #[derive(Debug)]
 struct Encoder {
     c1: nn::Conv2D,
     c2: nn::Conv2D,
     c3: nn::Conv2D,
+    film: Option<[Film; 2]>,
 }
 
 impl Encoder {
-    fn new(p: nn::Path, keypoints: i64) -> Encoder {
+    fn new(p: nn::Path, keypoints: i64, conv2_stride: i64, film_text_dim: Option<i64>) -> Encoder {
         let s2 = nn::ConvConfig { stride: 2, ..Default::default() };
+        let [a, b] = ENCODER_CHANNELS;
         Encoder {
-            c1: nn::conv2d(&p / "c1", 4, 16, 5, s2),
-            c2: nn::conv2d(&p / "c2", 16, 32, 3, s2),
-            c3: nn::conv2d(&p / "c3", 32, keypoints, 3, Default::default()),
+            c1: nn::conv2d(&p / "c1", 4, a, 5, s2),
+            c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: conv2_stride, ..Default::default() }),
+            c3: nn::conv2d(&p / "c3", b, keypoints, 3, Default::default()),
+            film: film_text_dim.map(|d| [Film::new(&p / "film1", d, a), Film::new(&p / "film2", d, b)]),
         }
     }
 
-    /// [B, 4, S, S] → [B, 2K] expected keypoint coordinates in [-1, 1].
-    fn forward(&self, x: &Tensor) -> Tensor {
-        let f = x.apply(&self.c1).relu().apply(&self.c2).relu().apply(&self.c3);
+    /// [B, 4, S, S] and the task vectors [B, text_dim] → [B, 2K] expected keypoint coordinates
+    /// in [-1, 1].
+    fn forward(&self, x: &Tensor, task: &Tensor) -> Tensor {
+        let modulate = |k: usize, y: Tensor| match &self.film {
+            Some(f) => f[k].apply(&y, task),
+            None => y,
+        };
+        let f = modulate(0, x.apply(&self.c1)).relu();
+        let f = modulate(1, f.apply(&self.c2)).relu().apply(&self.c3);
         let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
         let p = f.view([b, k, h * w]).softmax(-1, Kind::Float);
         let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, f.device())).repeat([h]);
@@ -140,8 +191,10 @@ pub struct PolicyNet {
 impl PolicyNet {
     /// A fresh network under `root`.
     pub fn new(root: &nn::Path, config: PolicyConfig, vocab: Vec<String>) -> PolicyNet {
-        let encoders =
-            (0..config.cameras.len()).map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints)).collect();
+        let film = config.film.then_some(config.text_dim);
+        let encoders = (0..config.cameras.len())
+            .map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints, config.conv2_stride, film))
+            .collect();
         let text = WordBag::new(root / "text", vocab, config.text_dim);
         let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
         let h = config.hidden;
@@ -154,10 +207,15 @@ impl PolicyNet {
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
     /// [B, chunk, 10] (9 regressed values, then the gripper's logit).
     pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str]) -> Tensor {
-        let mut feats: Vec<Tensor> =
-            self.encoders.iter().enumerate().map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4))).collect();
+        let task = self.text.encode(tasks);
+        let mut feats: Vec<Tensor> = self
+            .encoders
+            .iter()
+            .enumerate()
+            .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), &task))
+            .collect();
         feats.push(proprio.shallow_clone());
-        feats.push(self.text.encode(tasks));
+        feats.push(task);
         let x = Tensor::cat(&feats, 1);
         let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
         self.l3.forward(&y).view([-1, self.config.chunk, ACTION])

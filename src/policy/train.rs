@@ -38,7 +38,19 @@ pub struct TrainConfig {
     /// Keep an exponential moving average of the weights with this decay per step and save it
     /// as the checkpoint's weights (the raw ones go to `train_weights.safetensors` to resume).
     pub ema: Option<f64>,
+    /// With a scorer, the last this many epochs' checkpoints are scored and the best is kept
+    /// in `OUT/best/`.
+    pub select_last: usize,
+    /// Fraction of training samples drawn from the steps before a gripper close (0: uniform).
+    pub grasp_focus: f64,
 }
+
+/// Where `train` keeps the checkpoint chosen by the scorer, under its output directory.
+pub const BEST_DIR: &str = "best";
+
+/// Scores an epoch's checkpoint (higher is better: the success of rollouts on validation
+/// seeds, never evaluation seeds); `train` keeps the best in `OUT/best/`.
+pub type EpochScorer<'a> = dyn FnMut(&Policy) -> Result<f64, Box<dyn std::error::Error + Send + Sync>> + 'a;
 
 /// The raw training weights of a run with EMA, beside the checkpoint's averaged ones.
 const TRAIN_WEIGHTS: &str = "train_weights.safetensors";
@@ -98,6 +110,8 @@ impl Default for TrainConfig {
             val_fraction: 0.1,
             device: tch::Device::Cpu,
             ema: None,
+            select_last: 5,
+            grasp_focus: 0.0,
         }
     }
 }
@@ -111,6 +125,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--val-fraction must be in [0, 0.5)".into()))
         } else if !(self.lr.is_finite() && self.lr > 0.0) {
             Err(PolicyError::Config("--lr must be positive".into()))
+        } else if !(0.0..=1.0).contains(&self.grasp_focus) {
+            Err(PolicyError::Config("--grasp-focus must be in [0, 1]".into()))
         } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
             Err(PolicyError::Config("--ema must be in [0, 1)".into()))
         } else {
@@ -178,13 +194,16 @@ fn copy_matching(to: &mut Policy, from: &Policy) -> usize {
     n
 }
 
-/// Trains on `data` into the checkpoint directory `out`, resuming a run found there.
+/// Trains on `data` into the checkpoint directory `out`, resuming a run found there. With a
+/// `scorer`, the checkpoints of the last `cfg.select_last` epochs are scored after they are
+/// saved and the best-scoring one is also written to `out/best/` (its epoch in the state).
 pub fn train(
     data: &Dataset,
     config: PolicyConfig,
     cfg: &TrainConfig,
     out: &Path,
     on_progress: &dyn Fn(&TrainProgress),
+    mut scorer: Option<&mut EpochScorer<'_>>,
 ) -> Result<Policy, PolicyError> {
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&data.tasks);
@@ -212,6 +231,7 @@ pub fn train(
         policy = old;
         policy.state.train_loss.truncate(start_epoch);
         policy.state.val_loss.truncate(start_epoch);
+        policy.state.selection.retain(|&(e, _)| e <= start_epoch);
         if start_epoch >= cfg.epochs {
             return Ok(policy);
         }
@@ -259,7 +279,7 @@ pub fn train(
         for k in 0..per_epoch {
             let step = epoch * per_epoch + k;
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
-            let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true) else { break };
+            let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true, cfg.grasp_focus) else { break };
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
             let l = loss(
                 &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
@@ -296,7 +316,7 @@ pub fn train(
         }
         let mut vrng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xA5A5);
         let val = (0..4)
-            .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false))
+            .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false, 0.0))
             .map(|b| {
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
                 tch::no_grad(|| {
@@ -313,6 +333,16 @@ pub fn train(
             policy.state.val_loss.push(val.iter().sum::<f64>() / val.len() as f64);
         }
         policy.state.epoch = epoch + 1;
+        if let Some(score) = scorer.as_deref_mut().filter(|_| epoch + cfg.select_last >= cfg.epochs) {
+            let s = score(&policy).map_err(|source| PolicyError::Selection { epoch: epoch + 1, source })?;
+            let best = policy.state.selection.iter().map(|&(_, v)| v).fold(f64::NEG_INFINITY, f64::max);
+            policy.state.selection.push((epoch + 1, s));
+            tracing::info!("epoch {}: rollout success {:.1} %", epoch + 1, 100.0 * s);
+            if s >= best {
+                policy.state.best_epoch = Some(epoch + 1);
+                policy.save(&out.join(BEST_DIR))?;
+            }
+        }
         policy.save(out)?;
         if let Some(e) = &mut ema {
             e.swap();
