@@ -10,6 +10,7 @@ use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset
 use crate::eval::{
     EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, VALIDATION_SEED_BASE, policy_success, run_suite,
 };
+use crate::policy::text::WordOrder;
 use crate::policy::{
     BEST_DIR, Dataset, EpochScorer, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress,
     train,
@@ -59,11 +60,18 @@ impl PipelineConfig {
     pub const SELECT_EPISODES: usize = 5;
 
     /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
-    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, 20 × 200 gradient
-    /// steps, 5 evaluation episodes per task from seed 1,000,000.
+    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, FiLM and the
+    /// ordered word encoder, 20 × 200 gradient steps with the last 5 epochs scored by
+    /// validation rollouts, 5 evaluation episodes per task from seed 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
-        let policy =
-            PolicyConfig { cameras: vec!["front".into(), "top".into(), "wrist".into()], ..PolicyConfig::default() };
+        // Many tasks over the same objects: the task must pick the object (FiLM) and the words'
+        // order matters ("the red block onto the blue block" and its swap are both proposed).
+        let policy = PolicyConfig {
+            cameras: vec!["front".into(), "top".into(), "wrist".into()],
+            film: true,
+            word_order: WordOrder::Gru,
+            ..PolicyConfig::default()
+        };
         let mut collect = CollectConfig {
             demos_per_task: Self::DEMOS_PER_TASK,
             max_attempts: Self::MAX_ATTEMPTS,

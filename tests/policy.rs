@@ -430,3 +430,25 @@ fn a_killed_training_resumes_from_its_last_epoch() {
     let p = Policy::load(&ckpt).unwrap();
     assert_eq!((p.state.epoch, p.state.train_loss.len()), (4, 4), "resumed after epoch {done} and finished");
 }
+
+/// The bag of words cannot tell a task from its swap; the GRU reads the words in order and can.
+/// Unknown words are dropped by both; a task of only unknown words is the zero vector.
+#[test]
+fn the_ordered_word_encoder_tells_a_task_from_its_swap() {
+    use bbsea::policy::text::{TextEncoder, WordBag, WordOrder, vocabulary};
+    let tasks = ["move the red block onto the blue block".to_string(), "move the blue block onto the red block".into()];
+    let vocab = vocabulary(&tasks);
+    for order in [WordOrder::Bag, WordOrder::Gru] {
+        let vs = tch::nn::VarStore::new(tch::Device::Cpu);
+        let enc = WordBag::new(vs.root(), vocab.clone(), 32, order);
+        let v = enc.encode(&[&tasks[0], &tasks[1], "move the red zorp block onto the blue block", "zorp qux"]);
+        assert_eq!(v.size(), [4, 32]);
+        let diff = |i: i64, j: i64| (v.get(i) - v.get(j)).abs().max().double_value(&[]);
+        match order {
+            WordOrder::Bag => assert!(diff(0, 1) < 1e-6, "the bag loses order"),
+            WordOrder::Gru => assert!(diff(0, 1) > 1e-3, "the GRU keeps it"),
+        }
+        assert!(diff(0, 2) < 1e-6, "{order:?}: an unknown word is dropped");
+        assert!(v.get(3).abs().max().double_value(&[]) == 0.0, "{order:?}: all unknown is zero");
+    }
+}

@@ -10,6 +10,7 @@ use anyhow::Context;
 use crate::brain::{Backend, Brain, BrainConfig};
 use crate::collect::Judge;
 use crate::eval::{VALIDATION_SEED_BASE, policy_success};
+use crate::policy::text::WordOrder;
 use crate::policy::{
     ActionScaling, BEST_DIR, DataSelection, Dataset, DeviceChoice, EpochScorer, Policy, PolicyConfig, RegressionLoss,
     TrainConfig, open_loop, train,
@@ -81,6 +82,10 @@ pub struct TrainArgs {
     /// finer, about 3× the encoder's work).
     #[arg(long, default_value_t = PolicyConfig::default().conv2_stride, value_parser = clap::value_parser!(i64).range(1..=2))]
     pub conv2_stride: i64,
+    /// How the task's word embeddings are combined: `bag` (their mean) or `gru` (read in order,
+    /// so "the red block onto the blue block" differs from its swap).
+    #[arg(long, value_enum, default_value_t = PolicyConfig::default().word_order)]
+    pub words: WordOrder,
     /// Condition the camera encoders on the task vector (FiLM), not only the head.
     #[arg(long)]
     pub film: bool,
@@ -142,6 +147,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         crop: a.crop,
         film: a.film,
         conv2_stride: a.conv2_stride,
+        word_order: a.words,
         action_scaling: a.action_scaling,
         regression_loss: a.regression_loss,
         chunk: a.chunk,

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::text::{TextEncoder, WordBag};
+use super::text::{TextEncoder, WordBag, WordOrder};
 
 /// The architecture and the data layout it expects; saved with every checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,6 +50,9 @@ pub struct PolicyConfig {
     /// 1 a 22×22 one (finer localisation, about 3× the encoder's work; 2 in older checkpoints).
     #[serde(default = "default_conv2_stride")]
     pub conv2_stride: i64,
+    /// How the task's word embeddings are combined (`bag` in older checkpoints).
+    #[serde(default)]
+    pub word_order: WordOrder,
 }
 
 fn default_conv2_stride() -> i64 {
@@ -96,6 +99,7 @@ impl Default for PolicyConfig {
             regression_loss: RegressionLoss::L1,
             film: false,
             conv2_stride: 2,
+            word_order: WordOrder::Bag,
         }
     }
 }
@@ -195,7 +199,7 @@ impl PolicyNet {
         let encoders = (0..config.cameras.len())
             .map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints, config.conv2_stride, film))
             .collect();
-        let text = WordBag::new(root / "text", vocab, config.text_dim);
+        let text = WordBag::new(root / "text", vocab, config.text_dim, config.word_order);
         let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());

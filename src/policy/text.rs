@@ -1,7 +1,7 @@
 //! Task text encoders. The shipped one is a bag of learned word embeddings over the training
-//! vocabulary: an unseen wording that recombines training words gets the mean of their
-//! embeddings, and words never seen in training are left out. A stronger frozen encoder can
-//! replace it behind [`TextEncoder`].
+//! vocabulary (or a GRU over them, which keeps their order): an unseen wording that recombines
+//! training words gets a vector from their embeddings, and words never seen in training are
+//! left out. A stronger frozen encoder can replace it behind [`TextEncoder`].
 
 use tch::nn;
 use tch::{Kind, Tensor};
@@ -27,19 +27,35 @@ pub fn vocabulary(tasks: &[String]) -> Vec<String> {
     v
 }
 
-/// Mean of learned word embeddings; unknown words are dropped (all unknown: the zero vector).
+/// How the learned word embeddings of a task become its vector.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum WordOrder {
+    /// Their mean: order is lost, so "move the red block onto the blue block" and its swap get
+    /// the same vector.
+    #[default]
+    Bag,
+    /// A GRU reads them in order; its state after the last known word is the vector.
+    Gru,
+}
+
+/// Learned word embeddings, averaged or read in order (see [`WordOrder`]); unknown words are
+/// dropped (all unknown: the zero vector).
 #[derive(Debug)]
 pub struct WordBag {
     vocab: Vec<String>,
     emb: nn::Embedding,
     dim: i64,
+    gru: Option<nn::GRU>,
 }
 
 impl WordBag {
-    /// Embeddings for `vocab` under `path`.
-    pub fn new(path: nn::Path, vocab: Vec<String>, dim: i64) -> WordBag {
-        let emb = nn::embedding(path / "words", vocab.len().max(1) as i64 + 1, dim, Default::default());
-        WordBag { vocab, emb, dim }
+    /// Embeddings for `vocab` under `path`, combined by `order`.
+    pub fn new(path: nn::Path, vocab: Vec<String>, dim: i64, order: WordOrder) -> WordBag {
+        let emb = nn::embedding(&path / "words", vocab.len().max(1) as i64 + 1, dim, Default::default());
+        let gru = (order == WordOrder::Gru)
+            .then(|| nn::gru(&path / "gru", dim, dim, nn::RNNConfig { batch_first: true, ..Default::default() }));
+        WordBag { vocab, emb, dim, gru }
     }
 
     /// The vocabulary.
@@ -80,7 +96,16 @@ impl TextEncoder for WordBag {
         let idx = Tensor::from_slice(&flat).view([b, len as i64]).to_device(dev);
         let m = Tensor::from_slice(&mask).view([b, len as i64, 1]).to_device(dev);
         let e = idx.apply(&self.emb) * &m;
-        let count = m.sum_dim_intlist([1i64].as_slice(), false, Kind::Float).clamp_min(1.0);
-        e.sum_dim_intlist([1i64].as_slice(), false, Kind::Float) / count
+        let count = m.sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+        match &self.gru {
+            None => e.sum_dim_intlist([1i64].as_slice(), false, Kind::Float) / count.clamp_min(1.0),
+            Some(gru) => {
+                use tch::nn::RNN;
+                let (out, _) = gru.seq(&e);
+                let last: Vec<i64> = ids.iter().map(|r| r.len().saturating_sub(1) as i64).collect();
+                let at = Tensor::from_slice(&last).to_device(dev).view([b, 1, 1]).expand([b, 1, self.dim], false);
+                out.gather(1, &at, false).squeeze_dim(1) * count.clamp_max(1.0)
+            }
+        }
     }
 }

@@ -195,8 +195,8 @@ fn copy_matching(to: &mut Policy, from: &Policy) -> usize {
 }
 
 /// Trains on `data` into the checkpoint directory `out`, resuming a run found there. With a
-/// `scorer`, the checkpoints of the last `cfg.select_last` epochs are scored after they are
-/// saved and the best-scoring one is also written to `out/best/` (its epoch in the state).
+/// `scorer`, the checkpoints of the last `cfg.select_last` epochs are scored and the
+/// best-scoring one is also written to `out/best/` (its epoch and every score in the state).
 pub fn train(
     data: &Dataset,
     config: PolicyConfig,
