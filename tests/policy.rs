@@ -332,6 +332,31 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.code() == Some(1) && e.contains("another configuration"), "{e}");
 
+    // A selection suite without predicates is refused before any training, naming the field.
+    let unjudged = dir.join("unjudged.json");
+    let scene = repo().join("scenes/table3_suite.json");
+    std::fs::write(
+        &unjudged,
+        format!(r#"{{ "name": "u", "tasks": [ {{ "task": "t", "scene": "{}" }} ] }}"#, scene.display()),
+    )
+    .unwrap();
+    let fresh = dir.join("fresh");
+    let o = bbsea(
+        dir,
+        &[
+            "train",
+            "--data",
+            demos.to_str().unwrap(),
+            "--out",
+            fresh.to_str().unwrap(),
+            "--select",
+            unjudged.to_str().unwrap(),
+        ],
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(1) && e.contains("tasks[0].success"), "{e}");
+    assert!(!fresh.join("train_state.json").exists(), "nothing was trained");
+
     // Zero-shot refuses a task the policy was trained on, by name.
     let o = bbsea(
         dir,

@@ -168,6 +168,17 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         t0.elapsed().as_secs_f64()
     );
     let suite = a.select.as_ref().map(|p| Suite::from_file(p)).transpose()?;
+    if let (Some(suite), Some(path)) = (&suite, &a.select) {
+        // Refused before training, not after the first scored epoch.
+        anyhow::ensure!(a.select_episodes >= 1, "--select-episodes must be at least 1");
+        if let Some((i, t)) = suite.tasks.iter().enumerate().find(|(_, t)| t.success.is_none()) {
+            anyhow::bail!(
+                "--select {}: field `tasks[{i}].success`: task '{}' has no success predicate to score rollouts by",
+                path.display(),
+                t.task
+            );
+        }
+    }
     // The scored rollouts count ground truth only; the rule-based judge answers beside it.
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = super::llm_args::runtime()?;
