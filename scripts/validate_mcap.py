@@ -62,6 +62,9 @@ def check(path):
                 if len(step["q"]) != 6 or len(step["action"]) != 10:
                     raise ValueError("a step without 6 joints or a 10-D action")
                 steps += 1
+            elif schema.name == "bbsea.Episode":
+                if json.loads(message.data)["task"] != episode["task"]:
+                    raise ValueError("the /bbsea/episode message names another task than the metadata")
             else:
                 raise ValueError(f"unknown schema {schema.name}")
             counts[schema.name] = counts.get(schema.name, 0) + 1

@@ -12,6 +12,7 @@ pub mod graph;
 pub mod math;
 pub mod pipeline;
 pub mod policy;
+pub mod report;
 pub mod sense;
 pub mod sim;
 pub mod tasks;

@@ -175,7 +175,7 @@ pub fn run_pipeline(
         ));
     }
     on(Event::Proposed { proposal: &proposal, plans: &plans });
-    let suite = proposed_suite(&cfg.scene, &proposal);
+    let suite = proposed_suite(&cfg.scene, &proposal, &graph.to_text(crate::graph::Detail::Full));
     let ccfg = CollectConfig { out: cfg.out.join("demos"), seed_base: cfg.seed, ..cfg.collect.clone() };
     let collect = run_collect(&suite, judge, &ccfg, &|p| on(Event::Collecting(p)))?;
     on(Event::Collected(&collect));
@@ -220,8 +220,10 @@ pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, 
     s
 }
 
-/// The proposed tasks as a suite on the scene (without predicates: they are proposals).
-fn proposed_suite(scene: &SceneSpec, proposal: &Proposal) -> Suite {
+/// The proposed tasks as a suite on the scene, each with the predicate the scripted brain's task
+/// reader gives it on the sensed graph `graph_text` (none where it cannot tell), so collection
+/// checks the judge against ground truth.
+fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> Suite {
     let tasks = proposal
         .tasks
         .tasks
@@ -229,7 +231,7 @@ fn proposed_suite(scene: &SceneSpec, proposal: &Proposal) -> Suite {
         .map(|t| SuiteTask {
             task: t.clone(),
             scene: SceneRef::Inline(Box::new(scene.clone())),
-            success: None,
+            success: crate::brain::scripted::truth::predicate_for(t, graph_text).ok(),
             paper: Default::default(),
         })
         .collect();

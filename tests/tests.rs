@@ -10,6 +10,7 @@ mod corpus;
 mod fuzz;
 mod policy;
 mod primitives;
+mod report;
 mod scenes;
 mod sense;
 mod sim;

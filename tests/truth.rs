@@ -513,3 +513,54 @@ fn failed_episodes_say_why() {
     assert_eq!(kind("launch the green block using the catapult"), "never grasped");
     assert!(report.to_markdown().contains("Why the idle baseline failed"), "the table lists the kinds");
 }
+
+/// The sensed graph text (full view) of a shipped scene at seed 0, and its settled truth.
+fn sensed(scene_file: &str) -> (String, GroundTruth) {
+    let spec = bbsea::sim::SceneSpec::from_file(&repo().join("scenes").join(scene_file)).expect("scene");
+    let w = bbsea::collect::reset_settled(&spec, 0, bbsea::collect::SETTLE_S).expect("loads");
+    let g = bbsea::collect::sense_graph(&w, &EpisodeConfig::default().sense_cameras);
+    (g.to_text(bbsea::graph::Detail::Full), w.ground_truth())
+}
+
+#[test]
+fn the_task_reader_gives_every_proposed_task_a_predicate_doing_nothing_fails_or_a_reason() {
+    use bbsea::brain::scripted::truth::{Unjudged, predicate_for};
+    let mut judged = 0;
+    for file in
+        ["default.json", "drawer.json", "catapult_loaded.json", "cupboard.json", "table3.json", "red_blocks.json"]
+    {
+        let (text, t0) = sensed(file);
+        let g = bbsea::brain::scripted::scene::parse_graph(&text);
+        let tasks = bbsea::brain::scripted::intent::propose(&g);
+        assert!(!tasks.is_empty(), "{file}: the scripted brain proposes tasks");
+        for task in tasks {
+            match predicate_for(&task, &text) {
+                Ok(p) => {
+                    p.check_names(&t0).unwrap_or_else(|e| panic!("{file}: '{task}': {e}"));
+                    assert!(!holds(&p, &t0, &t0), "{file}: '{task}' passes by doing nothing: {p:?}");
+                    judged += 1;
+                }
+                Err(Unjudged::NoEndState) => assert!(task.contains(" then "), "{file}: '{task}'"),
+                Err(Unjudged::Instance(name)) => {
+                    assert!(name.chars().last().is_some_and(|c| c.is_ascii_digit()), "{file}: '{task}': {name}")
+                }
+                Err(e) => panic!("{file}: the reader declines its own proposal '{task}': {e}"),
+            }
+        }
+    }
+    assert!(judged >= 100, "{judged} proposals judged");
+    let (text, _) = sensed("default.json");
+    // The reader's predicates are the suites' where the suites say the same thing.
+    let suite = Suite::from_file(&repo().join("suites/default.json")).expect("suite");
+    for t in &suite.tasks {
+        let got = predicate_for(&t.task, &text).expect("read");
+        let got = match got {
+            Predicate::Changed(p) => *p,
+            p => p,
+        };
+        assert_eq!(Some(&got), t.success.as_ref(), "'{}'", t.task);
+    }
+    assert_eq!(predicate_for("juggle the bowl", &text), Err(Unjudged::Unread));
+    let (drawer, _) = sensed("drawer.json");
+    assert_eq!(predicate_for("open the drawer and then close it", &drawer), Err(Unjudged::NoEndState));
+}

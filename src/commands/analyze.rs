@@ -8,8 +8,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Args, Subcommand};
 
-use crate::brain::LlmFormat;
-use crate::eval::BrainAnalysisConfig;
+use crate::brain::{Backend, Brain, BrainConfig, LlmFormat};
+use crate::eval::{BrainAnalysisConfig, FeasibilityConfig};
+use crate::graph::Detail;
 
 /// Arguments of `bbsea analyze`.
 #[derive(Debug, Args)]
@@ -24,6 +25,53 @@ pub struct AnalyzeArgs {
 pub enum AnalyzeWhat {
     /// The brain stage by stage: proposals, decompositions, verdicts against ground truth.
     Brain(BrainArgs),
+    /// Feasibility of proposed tasks by scene-graph view (paper Table 1): proposed, planned and
+    /// executed by the data-collection policy, checked by ground truth.
+    Feasibility(FeasibilityArgs),
+    /// Diversity of task descriptions (appendix B): pairwise distances, k-means, an MDS plot.
+    Diversity(DiversityArgs),
+}
+
+/// Arguments of `bbsea analyze diversity`.
+#[derive(Debug, Args)]
+pub struct DiversityArgs {
+    /// Task files: suites (`suites/*.json`), `bbsea propose` output, a collection's `run.json`.
+    #[arg(required = true, num_args = 1..)]
+    files: Vec<PathBuf>,
+    /// k-means clusters.
+    #[arg(long, default_value_t = 6)]
+    clusters: usize,
+    /// Seed of the k-means seeding.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Where `diversity.md`, `diversity.json` and `diversity.svg` go.
+    #[arg(long, default_value = "analysis")]
+    out: PathBuf,
+}
+
+/// Arguments of `bbsea analyze feasibility`.
+#[derive(Debug, Args)]
+pub struct FeasibilityArgs {
+    #[command(flatten)]
+    llm: super::llm_args::LlmArgs,
+    /// Scene files to propose on.
+    #[arg(long, num_args = 1.., required = true)]
+    scenes: Vec<PathBuf>,
+    /// Reset seeds 0..N per scene.
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    /// The graph views the brain reads (rows of the table).
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [Detail::Full, Detail::NoBbox, Detail::NoBboxPosition])]
+    views: Vec<Detail>,
+    /// Attempts per task at most; feasible when the truth holds after one of them.
+    #[arg(long, default_value_t = 3)]
+    attempts: u64,
+    /// Check at most this many tasks of each proposal (0: all).
+    #[arg(long, default_value_t = 0)]
+    max_tasks: usize,
+    /// Where `feasibility.md` and `feasibility.json` go.
+    #[arg(long, default_value = "analysis")]
+    out: PathBuf,
 }
 
 /// Arguments of `bbsea analyze brain`.
@@ -58,7 +106,48 @@ pub struct BrainArgs {
 pub fn run(a: &AnalyzeArgs) -> anyhow::Result<ExitCode> {
     match &a.what {
         AnalyzeWhat::Brain(b) => brain(b),
+        AnalyzeWhat::Feasibility(f) => feasibility(f),
+        AnalyzeWhat::Diversity(d) => diversity(d),
     }
+}
+
+fn diversity(a: &DiversityArgs) -> anyhow::Result<ExitCode> {
+    let tasks = crate::eval::load_tasks(&a.files).context("reading the task files")?;
+    let d = crate::eval::diversity(tasks, a.clusters, a.seed).context("analyze diversity")?;
+    out!("{}", d.to_markdown());
+    d.write(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    let title = format!("Task diversity: {} tasks, mean distance {:.3}", d.tasks.len(), d.overall);
+    let svg = crate::report::plot::scatter(&title, &d.points(), &d.cluster_names).context("the MDS plot")?;
+    let p = a.out.join("diversity.svg");
+    std::fs::write(&p, svg).with_context(|| format!("writing {}", p.display()))?;
+    outln!("written: {}/diversity.md, diversity.json, diversity.svg", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn feasibility(a: &FeasibilityArgs) -> anyhow::Result<ExitCode> {
+    let mut brains = Vec::new();
+    for v in &a.views {
+        brains.push(a.llm.brain_with(a.llm.llm_format, *v)?);
+    }
+    let truth_judge = Brain::new(Backend::Scripted, BrainConfig::default());
+    let cfg = FeasibilityConfig {
+        scenes: a.scenes.clone(),
+        seeds: a.seeds,
+        views: a.views.clone(),
+        attempts: a.attempts,
+        max_tasks: a.max_tasks,
+        ..FeasibilityConfig::default()
+    };
+    let rt = super::llm_args::runtime()?;
+    let bars = super::progress::StageBars::default();
+    let report =
+        crate::eval::analyze_feasibility(&cfg, &brains, &truth_judge, rt.handle(), |d, t, m| bars.answers(d, t, m));
+    bars.finish();
+    let report = report.context("analyze feasibility")?;
+    out!("{}", report.to_markdown());
+    report.write(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    outln!("written: {}/feasibility.md, feasibility.json", a.out.display());
+    Ok(ExitCode::SUCCESS)
 }
 
 fn brain(a: &BrainArgs) -> anyhow::Result<ExitCode> {

@@ -65,6 +65,12 @@ impl LlmArgs {
 
     /// The brain these flags describe, asking for answers in `format`.
     pub fn brain_with_format(&self, format: LlmFormat) -> anyhow::Result<Brain> {
+        self.brain_with(format, self.detail)
+    }
+
+    /// The brain these flags describe, asking for answers in `format` from graphs rendered with
+    /// `detail`.
+    pub fn brain_with(&self, format: LlmFormat, detail: Detail) -> anyhow::Result<Brain> {
         let api_key =
             std::env::var("BBSEA_LLM_API_KEY").or_else(|_| std::env::var("OPENAI_API_KEY")).ok().and_then(ApiKey::new);
         let server = OpenAiConfig {
@@ -80,7 +86,7 @@ impl LlmArgs {
             model: self.model.clone(),
             temperature: self.temperature,
             max_tokens: Some(self.max_tokens),
-            detail: self.detail,
+            detail,
             format,
         };
         let spec = BrainSpec {

@@ -20,6 +20,7 @@ mod llm_args;
 mod progress;
 mod propose;
 mod render;
+mod report;
 mod run;
 mod scene;
 mod sensing;
@@ -66,10 +67,13 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Evaluate a policy (and/or the primitives) on a task suite by ground truth.
     Eval(eval::EvalArgs),
-    /// Measure a part of the pipeline (`analyze brain`: parse rates, valid plans, judge accuracy).
+    /// Measure a part of the pipeline (`analyze brain`: parse rates, valid plans, judge accuracy;
+    /// `analyze feasibility`: paper Table 1; `analyze diversity`: appendix B).
     Analyze(analyze::AnalyzeArgs),
     /// The judge's verdicts against ground truth over collect and eval runs (paper Tables 2, 6).
     Audit(audit::AuditArgs),
+    /// Write a run directory's report: one self-contained `report.html` and `report.md`.
+    Report(report::ReportArgs),
     /// Check that libtorch loads and trains, and print what the build links.
     Doctor,
 }
@@ -91,6 +95,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(a) => eval::run(&a),
         Command::Analyze(a) => analyze::run(&a),
         Command::Audit(a) => audit::run(&a),
+        Command::Report(a) => report::run(&a),
         Command::Doctor => doctor::run(),
     }
 }

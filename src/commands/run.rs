@@ -89,8 +89,12 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         Some(e) => out!("{}", e.to_markdown()),
         None => outln!("== no ground-truth suite for this scene: run `bbsea eval --policy {}/policy`", a.out.display()),
     }
+    match crate::report::build_report(&a.out).and_then(|r| r.write(&a.out)) {
+        Ok(page) => outln!("== the run report: {}", page.display()),
+        Err(e) => tracing::warn!("the run report was not written: {}", crate::error_chain(&e)),
+    }
     outln!(
-        "== done in {:.1} s; {} holds the demos, the policy and eval.md",
+        "== done in {:.1} s; {} holds the demos, the policy, eval.md and report.html",
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );

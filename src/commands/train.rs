@@ -70,10 +70,13 @@ pub struct TrainArgs {
     /// Actions of each predicted chunk executed before predicting again at run time.
     #[arg(long, default_value_t = PolicyConfig::default().execute)]
     pub execute: i64,
-    /// Side of the square crop the encoders see, pixels, of the recorded 64×64 frames: random
-    /// at training (the shift augmentation: `64 − crop` pixels of play), central at run time.
+    /// Side of the square crop the encoders see, pixels, of the recorded frames: random at
+    /// training (the shift augmentation: `image-size − crop` pixels of play), central at run time.
     #[arg(long, default_value_t = PolicyConfig::default().crop)]
     pub crop: i64,
+    /// Side of the recorded frames, pixels (`collect --image-size`).
+    #[arg(long, default_value_t = PolicyConfig::default().image_size)]
+    pub image_size: i64,
     /// Fraction of training samples drawn from the 16 steps before a gripper close (the
     /// observations whose chunk holds the grasp) instead of uniformly.
     #[arg(long, default_value_t = TrainConfig::default().grasp_focus)]
@@ -134,7 +137,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     };
     cfg.validate()?;
     anyhow::ensure!((1..=8).contains(&a.history), "--history must be in 1..=8");
-    let base = PolicyConfig::default();
+    let base = PolicyConfig { image_size: a.image_size, ..PolicyConfig::default() };
+    anyhow::ensure!((16..=512).contains(&a.image_size), "--image-size must be in 16..=512");
     anyhow::ensure!((1..=64).contains(&a.chunk), "--chunk must be in 1..=64");
     anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
     anyhow::ensure!(

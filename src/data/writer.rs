@@ -17,6 +17,9 @@ use crate::math::Pose;
 use crate::sense::Camera;
 
 /// The jsonschema of the `/bbsea/step` messages.
+/// JSON schema of the one `/bbsea/episode` message: what the episode was asked and answered.
+const EPISODE_SCHEMA: &str = r#"{"title":"bbsea.Episode","type":"object","properties":{"task":{"type":"string"},"seed":{"type":"integer"},"attempt":{"type":"integer"},"brain":{"type":"string"},"plan":{"type":"array","items":{"type":"string"}},"verdict":{"type":"string"},"reasoning":{"type":"string"},"truth_success":{"type":["boolean","null"]},"graphs":{"type":"array","items":{"type":"string"}}},"required":["task","plan","verdict"]}"#;
+
 const STEP_SCHEMA: &str = r#"{"title":"bbsea.Step","type":"object","properties":{"t":{"type":"number","description":"sim time, s"},"q":{"type":"array","items":{"type":"number"},"minItems":6,"maxItems":6,"description":"arm joint angles, rad"},"tcp":{"type":"array","items":{"type":"number"},"minItems":10,"maxItems":10,"description":"measured tool pose: position, top two rotation rows, finger gap"},"gripper_width_m":{"type":"number"},"action":{"type":"array","items":{"type":"number"},"minItems":10,"maxItems":10,"description":"end-effector target: position, top two rotation rows, gripper (1 close, 0 open)"}},"required":["t","q","tcp","gripper_width_m","action"]}"#;
 
 /// Where a file is written before it is finished.
@@ -236,6 +239,24 @@ impl EpisodeWriter {
             .mcap
             .take()
             .ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
+        // The plan and the verdict also as one message at t = 0, for a Raw Messages panel (a
+        // viewer shows metadata nowhere on its timeline).
+        let summary = serde_json::json!({
+            "task": meta.task,
+            "seed": meta.seed,
+            "attempt": meta.attempt,
+            "brain": meta.brain,
+            "plan": meta.plan,
+            "verdict": meta.verdict,
+            "reasoning": meta.reasoning,
+            "truth_success": meta.truth_success,
+            "graphs": meta.graphs,
+        });
+        let schema = w.add_schema("bbsea.Episode", "jsonschema", EPISODE_SCHEMA.as_bytes()).map_err(mcap_err)?;
+        let channel = w.add_channel(schema, "/bbsea/episode", "json", &BTreeMap::new()).map_err(mcap_err)?;
+        let header =
+            mcap::records::MessageHeader { channel_id: channel, sequence: self.sequence, log_time: 0, publish_time: 0 };
+        w.write_to_known_channel(&header, summary.to_string().as_bytes()).map_err(mcap_err)?;
         let mut fields = BTreeMap::new();
         fields.insert("schema_version".to_string(), meta.schema_version.to_string());
         fields.insert("task".to_string(), meta.task.clone());

@@ -280,7 +280,7 @@ impl Dataset {
                         .ok_or_else(|| PolicyError::Data(format!("{}: no '{cam}' camera", path.display())))?;
                     if img.width as i64 != s || img.height as i64 != s {
                         return Err(PolicyError::Data(format!(
-                            "{}: {}×{} images, the policy takes {s}×{s}",
+                            "{}: {}×{} images, the policy takes {s}×{s} (train --image-size)",
                             path.display(),
                             img.width,
                             img.height

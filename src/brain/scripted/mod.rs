@@ -10,6 +10,7 @@ pub mod intent;
 pub mod judge;
 pub mod plan;
 pub mod scene;
+pub mod truth;
 
 use super::llm::{ChatRequest, Stage};
 

@@ -1,0 +1,141 @@
+//! Ground truth for a task in free words: the scripted brain's task reader turns the words into
+//! an [`Intent`] and the intent into a [`Predicate`] on the simulator's truth. This is how
+//! proposals of any brain (an LLM's included) are checked without a hand-written suite: a task
+//! it cannot read, or one whose success before/after truth cannot tell from doing nothing
+//! ("open the drawer, then close it"), has no predicate and is counted as unjudged.
+//!
+//! Every predicate that a scene could already satisfy at reset is wrapped in
+//! [`Predicate::Changed`], so an episode that does nothing never passes.
+
+use super::intent::{Dir, Intent, parse_intent};
+use super::scene::{Kind, TextGraph, parse_graph};
+use crate::tasks::Predicate;
+
+/// How far a push or a move one way must carry the object, metres (the suites' figure).
+const MOVED_M: f64 = 0.05;
+/// How much closer "towards" must bring it, metres (push: the suites' 5 cm; move closer: 3 cm).
+const PUSHED_TOWARDS_M: f64 = 0.05;
+const MOVED_CLOSER_M: f64 = 0.03;
+/// How high "pick up" must hold it, metres.
+const LIFTED_M: f64 = 0.05;
+/// Alignment tolerance off the reference's long axis, metres.
+const ALIGNED_M: f64 = 0.03;
+/// "Next to": the gap between the two boxes at most, metres.
+const NEXT_TO_M: f64 = 0.08;
+
+/// Why a task has no predicate.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Unjudged {
+    /// The reader does not understand the words on this scene.
+    #[error("the task reader does not understand it on this scene")]
+    Unread,
+    /// The reader understands it, but the end state equals the start (the before/after truth
+    /// cannot tell it from doing nothing).
+    #[error("its end state is its start state: before/after truth cannot tell it from doing nothing")]
+    NoEndState,
+    /// The scene has no object of a kind the task needs.
+    #[error("the scene has no {0}")]
+    Missing(&'static str),
+    /// It names one of several objects of the same name (`red block 2`): the truth does not
+    /// number instances, so it cannot tell which one moved.
+    #[error("it names '{0}', one of several same-named objects the truth does not tell apart")]
+    Instance(String),
+}
+
+/// The ground-truth predicate of `task` read against the scene graph text `graph` (any of the
+/// graph views; the names are the scene's object names).
+pub fn predicate_for(task: &str, graph: &str) -> Result<Predicate, Unjudged> {
+    let g = parse_graph(graph);
+    let intent = parse_intent(task, &g).ok_or(Unjudged::Unread)?;
+    predicate_of(&intent, &g)
+}
+
+fn side_word(d: Dir) -> &'static str {
+    match d {
+        Dir::Left => "left",
+        Dir::Right => "right",
+        Dir::Front => "front",
+        Dir::Rear => "behind",
+    }
+}
+
+fn changed(p: Predicate) -> Predicate {
+    Predicate::Changed(Box::new(p))
+}
+
+/// The objects an intent names one by one (a stack of all instances names none).
+fn named_objects(intent: &Intent) -> Vec<&String> {
+    match intent {
+        Intent::PickUp(x)
+        | Intent::TableSide(x, _)
+        | Intent::Push(x, _)
+        | Intent::OpenAndPlace(x)
+        | Intent::Launch(x) => vec![x],
+        Intent::Into(x, y)
+        | Intent::Onto(x, y)
+        | Intent::SideOf(x, _, y)
+        | Intent::PushToward(x, y)
+        | Intent::MoveToward(x, y)
+        | Intent::Align(x, y)
+        | Intent::NextTo(x, y) => vec![x, y],
+        Intent::GatherInto(a, b, c) => vec![a, b, c],
+        _ => Vec::new(),
+    }
+}
+
+/// The predicate of an intent read against `g` (which names the drawer, catapult or cupboard).
+pub fn predicate_of(intent: &Intent, g: &TextGraph) -> Result<Predicate, Unjudged> {
+    let named = |kind: Kind, what: &'static str| {
+        g.nodes.iter().find(|n| n.kind == kind).map(|n| n.name.clone()).ok_or(Unjudged::Missing(what))
+    };
+    let state = |kind: Kind, what: &'static str, is: &str| {
+        Ok(changed(Predicate::State { object: named(kind, what)?, is: is.into() }))
+    };
+    let s = |x: &String| x.clone();
+    let numbered = |x: &String| g.node(x).is_some_and(|n| n.name != n.base);
+    if let Intent::Push(x, d) | Intent::TableSide(x, d) = intent
+        && numbered(x)
+    {
+        let base = g.node(x).map(|n| n.base.clone()).unwrap_or_else(|| x.clone());
+        return Ok(Predicate::InstancesMoved { objects: base, direction: d.vector(), at_least_m: MOVED_M, all: false });
+    }
+    if let Some(x) = named_objects(intent).into_iter().find(|x| numbered(x)) {
+        return Err(Unjudged::Instance(x.clone()));
+    }
+    Ok(match intent {
+        Intent::PickUp(x) => Predicate::Lifted { object: s(x), at_least_m: LIFTED_M },
+        Intent::Into(x, c) => changed(Predicate::Inside { object: s(x), container: s(c) }),
+        Intent::Onto(x, c) => changed(Predicate::OnTop { object: s(x), support: s(c) }),
+        Intent::SideOf(x, d, r) => changed(Predicate::Side { object: s(x), side: side_word(*d).into(), of: s(r) }),
+        Intent::TableSide(x, d) | Intent::Push(x, d) => {
+            Predicate::Moved { object: s(x), direction: d.vector(), at_least_m: MOVED_M }
+        }
+        Intent::PushToward(x, y) => {
+            Predicate::MovedTowards { object: s(x), target: s(y), at_least_m: PUSHED_TOWARDS_M }
+        }
+        Intent::MoveToward(x, y) => Predicate::MovedTowards { object: s(x), target: s(y), at_least_m: MOVED_CLOSER_M },
+        Intent::OpenDrawer => state(Kind::Drawer, "drawer", "open")?,
+        Intent::CloseDrawer => state(Kind::Drawer, "drawer", "closed")?,
+        Intent::OpenAndPlace(x) => {
+            let drawer = named(Kind::Drawer, "drawer")?;
+            changed(Predicate::All(vec![
+                Predicate::State { object: drawer.clone(), is: "open".into() },
+                Predicate::Inside { object: s(x), container: drawer },
+            ]))
+        }
+        Intent::PressButton => state(Kind::Catapult, "catapult", "triggered")?,
+        Intent::Launch(x) => Predicate::Launched { object: s(x), catapult: named(Kind::Catapult, "catapult")? },
+        Intent::OpenDoor => state(Kind::Cupboard, "cupboard", "open")?,
+        Intent::CloseDoor => state(Kind::Cupboard, "cupboard", "closed")?,
+        Intent::OpenThenClose | Intent::CloseThenOpen | Intent::OpenThenCloseDoor | Intent::CloseThenOpenDoor => {
+            return Err(Unjudged::NoEndState);
+        }
+        Intent::Align(x, r) => changed(Predicate::Aligned { object: s(x), with: s(r), within_m: ALIGNED_M }),
+        Intent::NextTo(x, r) => changed(Predicate::NextTo { object: s(x), to: s(r), within_m: NEXT_TO_M }),
+        Intent::GatherInto(a, b, c) => changed(Predicate::All(vec![
+            Predicate::Inside { object: s(a), container: s(c) },
+            Predicate::Inside { object: s(b), container: s(c) },
+        ])),
+        Intent::StackAll(base) => changed(Predicate::Stacked { objects: vec![s(base)] }),
+    })
+}
