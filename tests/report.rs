@@ -259,3 +259,33 @@ fn the_foxglove_layout_names_only_topics_an_episode_has() {
     assert_eq!(v["verdict"], "yes");
     assert!(!v["plan"].as_array().unwrap().is_empty());
 }
+
+#[test]
+fn the_local_model_feasibility_replays_offline_to_the_recorded_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let cassette = repo().join("tests/fixtures/cassettes/qwen-feasibility");
+    let scenes: Vec<String> = ["default", "drawer", "catapult_loaded"]
+        .iter()
+        .map(|s| repo().join(format!("scenes/{s}.json")).to_str().unwrap().to_string())
+        .collect();
+    let mut args = vec!["analyze", "feasibility", "--scenes"];
+    args.extend(scenes.iter().map(String::as_str));
+    args.extend([
+        "--attempts",
+        "3",
+        "--max-tasks",
+        "2",
+        "--llm",
+        "replay",
+        "--cassette",
+        cassette.to_str().unwrap(),
+        "--model",
+        "qwen2.5-coder-1.5b-instruct",
+        "--out",
+        "f",
+    ]);
+    ok(&bbsea(dir.path(), &args));
+    let got = std::fs::read_to_string(dir.path().join("f/feasibility.md")).unwrap();
+    let want = std::fs::read_to_string(repo().join("tests/fixtures/cassettes/qwen-feasibility.expected.md")).unwrap();
+    assert_eq!(got.split_once('\n').map(|(_, rest)| rest), Some(want.as_str()), "the recorded table, offline");
+}

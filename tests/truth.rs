@@ -564,3 +564,16 @@ fn the_task_reader_gives_every_proposed_task_a_predicate_doing_nothing_fails_or_
     let (drawer, _) = sensed("drawer.json");
     assert_eq!(predicate_for("open the drawer and then close it", &drawer), Err(Unjudged::NoEndState));
 }
+
+#[test]
+fn past_a_line_needs_the_centre_beyond_it_on_the_table() {
+    let t0 = truth(STICK_AND_BLOCK);
+    let left = pred(r#"{ "past": { "object": "red block", "direction": [0, -1], "beyond_m": 0.15 } }"#);
+    let rear = pred(r#"{ "past": { "object": "red block", "direction": [-1, 0], "beyond_m": -0.38 } }"#);
+    let at = |p: &Predicate, c: [f64; 3]| holds(p, &t0, &placed(&t0, &[("red block", c)]));
+    assert!(at(&left, [0.45, -0.16, 0.02]), "1 cm past y = -0.15");
+    assert!(!at(&left, [0.45, -0.14, 0.02]), "1 cm short of it");
+    assert!(!at(&left, [0.45, -0.30, 0.10]), "past it but held in the air");
+    assert!(at(&rear, [0.37, 0.0, 0.02]), "x 0.37 < 0.38");
+    assert!(!at(&rear, [0.39, 0.0, 0.02]), "x 0.39");
+}

@@ -99,7 +99,7 @@ pub struct Diversity {
     pub method: String,
     /// The tasks, in input order.
     pub tasks: Vec<TaskText>,
-    /// Pairwise distances, `distances[i][j]`, in [0, 1].
+    /// Pairwise distances, `distances[i][j]`, in [0, 1] (to 4 decimals).
     pub distances: Vec<Vec<f64>>,
     /// Mean pairwise distance and task count per scene (scenes with at least two tasks).
     pub per_scene: Vec<(String, f64, usize)>,
@@ -336,9 +336,12 @@ pub fn diversity(tasks: Vec<TaskText>, k: usize, seed: u64) -> Result<Diversity,
                 .unwrap_or_default()
         })
         .collect();
+    let overall = mean_pairwise(&distances, &all);
+    let round = |v: f64| (v * 1e4).round() / 1e4;
+    let distances = distances.into_iter().map(|r| r.into_iter().map(round).collect()).collect();
     Ok(Diversity {
         method: METHOD.into(),
-        overall: mean_pairwise(&distances, &all),
+        overall,
         tasks,
         distances,
         per_scene,

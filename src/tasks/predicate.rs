@@ -275,6 +275,17 @@ pub enum Predicate {
         /// Metres.
         at_least_m: f64,
     },
+    /// The object rests on the table with its centre past a line across the table: its
+    /// position along `direction` (x, y) exceeds `beyond_m` ("the left side of the table":
+    /// `[0, -1]` beyond 0.15 m, i.e. y < −0.15 m).
+    Past {
+        /// What moved.
+        object: String,
+        /// The way that counts, on the table plane.
+        direction: [f64; 2],
+        /// Metres along it.
+        beyond_m: f64,
+    },
     /// The object rests on the table outside the reference's box, at most `within_m` from it.
     NextTo {
         /// What moved.
@@ -325,6 +336,7 @@ impl Predicate {
             Predicate::Side { object, of, .. } => one(&[object, of]),
             Predicate::Moved { object, .. }
             | Predicate::Lifted { object, .. }
+            | Predicate::Past { object, .. }
             | Predicate::Displaced { object, .. } => one(&[object]),
             Predicate::MovedTowards { object, target, .. } => one(&[object, target]),
             Predicate::Aligned { object, with, .. } => one(&[object, with]),
@@ -637,6 +649,11 @@ impl Predicate {
             Predicate::Displaced { object, at_least_m } => {
                 let o = get(after, object)?;
                 on_table(o) && planar(centre(o), centre(get(before, object)?)) >= *at_least_m
+            }
+            Predicate::Past { object, direction, beyond_m } => {
+                let o = get(after, object)?;
+                let c = centre(o);
+                on_table(o) && c[0] * direction[0] + c[1] * direction[1] > *beyond_m
             }
             Predicate::NextTo { object, to, within_m } => {
                 let (o, r) = (get(after, object)?, get(after, to)?);

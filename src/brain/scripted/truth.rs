@@ -59,6 +59,17 @@ fn side_word(d: Dir) -> &'static str {
     }
 }
 
+/// "The left side of the table" and the others as a line the centre must pass: the scripted
+/// judge's bounds (|y| > 0.15 m; x > 0.55 m in front, x < 0.38 m at the rear).
+fn table_side(d: Dir) -> ([f64; 2], f64) {
+    match d {
+        Dir::Left => ([0.0, -1.0], 0.15),
+        Dir::Right => ([0.0, 1.0], 0.15),
+        Dir::Front => ([1.0, 0.0], 0.55),
+        Dir::Rear => ([-1.0, 0.0], -0.38),
+    }
+}
+
 fn changed(p: Predicate) -> Predicate {
     Predicate::Changed(Box::new(p))
 }
@@ -107,9 +118,11 @@ pub fn predicate_of(intent: &Intent, g: &TextGraph) -> Result<Predicate, Unjudge
         Intent::Into(x, c) => changed(Predicate::Inside { object: s(x), container: s(c) }),
         Intent::Onto(x, c) => changed(Predicate::OnTop { object: s(x), support: s(c) }),
         Intent::SideOf(x, d, r) => changed(Predicate::Side { object: s(x), side: side_word(*d).into(), of: s(r) }),
-        Intent::TableSide(x, d) | Intent::Push(x, d) => {
-            Predicate::Moved { object: s(x), direction: d.vector(), at_least_m: MOVED_M }
+        Intent::TableSide(x, d) => {
+            let (direction, beyond_m) = table_side(*d);
+            changed(Predicate::Past { object: s(x), direction, beyond_m })
         }
+        Intent::Push(x, d) => Predicate::Moved { object: s(x), direction: d.vector(), at_least_m: MOVED_M },
         Intent::PushToward(x, y) => {
             Predicate::MovedTowards { object: s(x), target: s(y), at_least_m: PUSHED_TOWARDS_M }
         }
