@@ -144,43 +144,21 @@ fn chromium(profile: &Path, args: &[&str]) -> std::process::Output {
 fn the_run_report_opens_in_headless_chromium_with_every_image_loaded() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    std::fs::create_dir_all(&run).unwrap();
-    let suite = r#"{ "name": "two", "tasks": [
-      { "task": "push the red block towards the right", "scene": "SCENE",
-        "success": { "moved": { "object": "red block", "direction": [0, 1], "at_least_m": 0.05 } } },
-      { "task": "move the green block into the bowl", "scene": "SCENE",
-        "success": { "inside": { "object": "green block", "container": "bowl" } } } ] }"#
-        .replace("SCENE", repo().join("scenes/default.json").to_str().unwrap());
-    std::fs::write(dir.path().join("two.json"), suite).unwrap();
-    let r = |a: &str| run.join(a).to_str().unwrap().to_string();
-    ok(&bbsea(dir.path(), &["collect", "--tasks", "two.json", "--demos-per-task", "2", "--out", &r("demos")]));
-    ok(&bbsea(
-        dir.path(),
-        &[
-            "train",
-            "--data",
-            &r("demos"),
-            "--out",
-            &r("policy"),
-            "--epochs",
-            "2",
-            "--steps-per-epoch",
-            "2",
-            "--val-fraction",
-            "0.4",
-        ],
-    ));
-    ok(&bbsea(
-        dir.path(),
-        &["eval", "--policy", &r("policy"), "--tasks", "two.json", "--episodes", "1", "--primitives", "--out", &r("")],
-    ));
-    let text = ok(&bbsea(dir.path(), &["report", &r("")]));
+    // The main job, small: every proposed task once, a few gradient steps, one episode a task.
+    let args = ["run", "--out", "run", "--demos-per-task", "1", "--max-attempts", "2", "--epochs", "2"];
+    let text = ok(&bbsea(dir.path(), &[args.as_slice(), &["--steps-per-epoch", "2", "--episodes", "1"]].concat()));
+    assert!(text.contains("the run report"), "the main job writes its report:\n{text}");
+    let written = std::fs::read_to_string(run.join("report.html")).unwrap();
+    let text = ok(&bbsea(dir.path(), &["report", "run"]));
     assert!(text.contains("report.html"), "{text}");
+    assert_eq!(std::fs::read_to_string(run.join("report.html")).unwrap(), written, "the same page from the same files");
     let page = run.join("report.html");
     let html = std::fs::read_to_string(&page).unwrap();
     assert!(!html.contains("http://") && !html.contains("https://"), "self-contained: no network address");
     let md = std::fs::read_to_string(run.join("report.md")).unwrap();
-    for section in ["## Scenes", "## Proposed tasks", "## Collection", "## Training", "## Evaluation"] {
+    for section in
+        ["## Scenes", "## Proposed tasks", "## Collection", "## Training", "## Evaluation", "## Task diversity"]
+    {
         assert!(md.contains(section), "{section} missing:\n{md}");
     }
     for img in ["scene-default-front.png", "scene-default-top.png", "collection.svg", "training.svg", "evaluation.svg"]
@@ -192,7 +170,7 @@ fn the_run_report_opens_in_headless_chromium_with_every_image_loaded() {
     let dom = String::from_utf8_lossy(&dom.stdout);
     let loaded = dom.split("data-images=\"").nth(1).and_then(|s| s.split('"').next()).unwrap_or("");
     let (n, total) = loaded.split_once('/').unwrap_or(("", ""));
-    assert!(!total.is_empty() && n == total && total.parse::<usize>().unwrap_or(0) >= 5, "images loaded: '{loaded}'");
+    assert!(!total.is_empty() && n == total && total.parse::<usize>().unwrap_or(0) >= 7, "images loaded: '{loaded}'");
     let shot = dir.path().join("shot.png");
     let o = chromium(
         &dir.path().join("profile2"),

@@ -56,6 +56,7 @@ impl Image {
 enum Block {
     Text(String),
     Pre(String),
+    List(Vec<String>),
     Table { head: Vec<String>, rows: Vec<Vec<String>> },
     Figures(Vec<Figure>),
 }
@@ -93,10 +94,7 @@ pub fn build_report(dir: &Path) -> Result<Report, ReportError> {
     }
     if let Some(run) = &inputs.run {
         let mut blocks = vec![Block::Text(format!("{} tasks of the suite '{}':", run.tasks.len(), run.suite))];
-        blocks.push(Block::Table {
-            head: vec!["#".into(), "task".into()],
-            rows: run.tasks.iter().enumerate().map(|(i, t)| vec![(i + 1).to_string(), t.clone()]).collect(),
-        });
+        blocks.push(Block::List(run.tasks.clone()));
         sections.push(Section { heading: "Proposed tasks".into(), blocks });
     }
     if let Some(c) = &inputs.collect {
@@ -342,7 +340,7 @@ const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em aut
 h1{font-size:1.5em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:1em 0;font-size:.9em}td,th{border:1px solid #ddd;padding:.25em .6em;text-align:left}\
 th{background:#f4f4f4}pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}\
-figure{display:inline-block;margin:.5em 1em .5em 0;vertical-align:top}figcaption{font-size:.8em;color:#555}img{max-width:100%}";
+ol.cols{columns:3;font-size:.9em}figure{display:inline-block;margin:.5em 1em .5em 0;vertical-align:top}figcaption{font-size:.8em;color:#555}img{max-width:100%}";
 
 /// Marks the page once every image has loaded: `data-images` on `<body>` becomes
 /// "loaded/total", so a headless browser can check that none is broken.
@@ -377,6 +375,13 @@ impl Report {
                 match b {
                     Block::Text(t) => s.push_str(&format!("<p>{}</p>\n", bold(t))),
                     Block::Pre(t) => s.push_str(&format!("<pre>{}</pre>\n", esc(t))),
+                    Block::List(items) => {
+                        s.push_str("<ol class=\"cols\">");
+                        for i in items {
+                            s.push_str(&format!("<li>{}</li>", esc(i)));
+                        }
+                        s.push_str("</ol>\n");
+                    }
                     Block::Table { head, rows } => {
                         s.push_str("<table><tr>");
                         for h in head {
@@ -418,6 +423,12 @@ impl Report {
                 match b {
                     Block::Text(t) => s.push_str(&format!("{t}\n\n")),
                     Block::Pre(t) => s.push_str(&format!("```\n{}```\n\n", t)),
+                    Block::List(items) => {
+                        for (n, i) in items.iter().enumerate() {
+                            s.push_str(&format!("{}. {i}\n", n + 1));
+                        }
+                        s.push('\n');
+                    }
                     Block::Table { head, rows } => {
                         let cell = |c: &String| c.replace('|', "/");
                         s.push_str(&format!("| {} |\n", head.iter().map(cell).collect::<Vec<_>>().join(" | ")));
