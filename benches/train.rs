@@ -12,6 +12,7 @@ use tch::Tensor;
 use tch::nn::OptimizerConfig;
 
 use bbsea::act::ArmModel;
+use bbsea::policy::text::WordOrder;
 use bbsea::policy::{Dataset, Demo, Norm, Policy, PolicyConfig, loss, rollout, sample_batch};
 use bbsea::sim::{SceneSpec, World};
 
@@ -25,6 +26,9 @@ fn main() {
     bench(&["front", "top", "wrist"], PolicyConfig::default());
     bench(&["front", "top", "wrist"], PolicyConfig { crop: 64, ..PolicyConfig::default() });
     bench(&["front", "top", "wrist"], PolicyConfig { film: true, ..PolicyConfig::default() });
+    // The main job's network: FiLM and the ordered word encoder.
+    let main_job = PolicyConfig { film: true, word_order: WordOrder::Gru, ..PolicyConfig::default() };
+    bench(&["front", "top", "wrist"], main_job);
 }
 
 /// Training throughput and closed-loop episodes with these cameras and this network.
@@ -77,10 +81,11 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     }
     let s = t.elapsed().as_secs_f64();
     println!(
-        "training, batch {batch}, chunk {}, crop {}, film {}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
+        "training, batch {batch}, chunk {}, crop {}, film {}, words {:?}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
         cfg.chunk,
         cfg.crop,
         cfg.film,
+        cfg.word_order,
         (n * batch) as f64 / s,
         1e3 * s / n as f64
     );

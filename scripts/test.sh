@@ -8,13 +8,12 @@ bash scripts/libtorch.sh >/dev/null
 if ! .venv/bin/python -c 'import mcap, foxglove_schemas_protobuf' 2>/dev/null; then
   .venv/bin/python -m pip install -q --disable-pip-version-check mcap==1.6.0 foxglove-schemas-protobuf==0.4.0 >&2
 fi
-# Headless Chromium for the report test (Debian's package).
+# Headless Chromium for the report test (Debian's package; the test names what is missing).
 if [ ! -x /usr/bin/chromium ]; then
-  if [ "$(id -u)" = 0 ]; then
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >&2 || { apt-get update -q >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >&2; }
-  else
-    sudo DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium >&2
-  fi
+  install_chromium() { DEBIAN_FRONTEND=noninteractive "$@" apt-get install -y -q chromium >&2 ||
+    { "$@" apt-get update -q >&2 && DEBIAN_FRONTEND=noninteractive "$@" apt-get install -y -q chromium >&2; }; }
+  if [ "$(id -u)" = 0 ]; then install_chromium env; else install_chromium sudo -n; fi ||
+    echo "warning: could not install chromium (root or passwordless sudo needed); the report test will fail" >&2
 fi
 export OMP_WAIT_POLICY=PASSIVE
 cargo test --release --locked "$@"

@@ -224,6 +224,8 @@ pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, 
 /// reader gives it on the sensed graph `graph_text` (none where it cannot tell), so collection
 /// checks the judge against ground truth.
 fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> Suite {
+    let truth = crate::sim::World::load(scene, 0).ok().map(|w| w.ground_truth());
+    let checked = |p: crate::tasks::Predicate| truth.as_ref().is_some_and(|t| p.check_names(t).is_ok()).then_some(p);
     let tasks = proposal
         .tasks
         .tasks
@@ -231,7 +233,7 @@ fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> S
         .map(|t| SuiteTask {
             task: t.clone(),
             scene: SceneRef::Inline(Box::new(scene.clone())),
-            success: crate::brain::scripted::truth::predicate_for(t, graph_text).ok(),
+            success: crate::brain::scripted::truth::predicate_for(t, graph_text).ok().and_then(checked),
             paper: Default::default(),
         })
         .collect();

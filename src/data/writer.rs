@@ -16,10 +16,10 @@ use super::error::DataError;
 use crate::math::Pose;
 use crate::sense::Camera;
 
-/// The jsonschema of the `/bbsea/step` messages.
 /// JSON schema of the one `/bbsea/episode` message: what the episode was asked and answered.
 const EPISODE_SCHEMA: &str = r#"{"title":"bbsea.Episode","type":"object","properties":{"task":{"type":"string"},"seed":{"type":"integer"},"attempt":{"type":"integer"},"brain":{"type":"string"},"plan":{"type":"array","items":{"type":"string"}},"verdict":{"type":"string"},"reasoning":{"type":"string"},"truth_success":{"type":["boolean","null"]},"graphs":{"type":"array","items":{"type":"string"}}},"required":["task","plan","verdict"]}"#;
 
+/// The jsonschema of the `/bbsea/step` messages.
 const STEP_SCHEMA: &str = r#"{"title":"bbsea.Step","type":"object","properties":{"t":{"type":"number","description":"sim time, s"},"q":{"type":"array","items":{"type":"number"},"minItems":6,"maxItems":6,"description":"arm joint angles, rad"},"tcp":{"type":"array","items":{"type":"number"},"minItems":10,"maxItems":10,"description":"measured tool pose: position, top two rotation rows, finger gap"},"gripper_width_m":{"type":"number"},"action":{"type":"array","items":{"type":"number"},"minItems":10,"maxItems":10,"description":"end-effector target: position, top two rotation rows, gripper (1 close, 0 open)"}},"required":["t","q","tcp","gripper_width_m","action"]}"#;
 
 /// Where a file is written before it is finished.

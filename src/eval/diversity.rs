@@ -109,7 +109,8 @@ pub struct Diversity {
     pub overall: f64,
     /// Cluster of each task.
     pub clusters: Vec<usize>,
-    /// Per cluster, the task nearest its centre (its name in the plot).
+    /// Per cluster, its medoid: the member with the least distance to the others (its name in
+    /// the plot).
     pub cluster_names: Vec<String>,
     /// The 2-D MDS coordinates of each task.
     pub mds: Vec<[f64; 2]>,
@@ -367,17 +368,23 @@ impl Diversity {
             "| task file | tasks | mean pairwise distance | area spanned in the MDS plane |\n|---|---:|---:|---:|\n",
         );
         for (src, m, n, area) in &self.per_source {
-            s.push_str(&format!("| {src} | {n} | {m:.3} | {area:.3} |\n"));
+            s.push_str(&format!("| {} | {n} | {m:.3} | {area:.3} |\n", super::md_cell(src)));
         }
         s.push_str("\n| scene | tasks | mean pairwise distance |\n|---|---:|---:|\n");
         for (sc, m, n) in &self.per_scene {
-            s.push_str(&format!("| {sc} | {n} | {m:.3} |\n"));
+            s.push_str(&format!("| {} | {n} | {m:.3} |\n", super::md_cell(sc)));
         }
         s.push_str("\n| cluster | tasks | members |\n|---|---:|---|\n");
         for (c, name) in self.cluster_names.iter().enumerate() {
             let members: Vec<&str> =
                 self.tasks.iter().zip(&self.clusters).filter(|(_, k)| **k == c).map(|(t, _)| t.task.as_str()).collect();
-            s.push_str(&format!("| {} ({name}) | {} | {} |\n", c + 1, members.len(), members.join("; ")));
+            s.push_str(&format!(
+                "| {} ({}) | {} | {} |\n",
+                c + 1,
+                super::md_cell(name),
+                members.len(),
+                super::md_cell(&members.join("; "))
+            ));
         }
         s
     }

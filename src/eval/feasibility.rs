@@ -145,6 +145,9 @@ pub fn analyze_feasibility(
     if cfg.attempts == 0 {
         return Err(EvalError::Suite("--attempts must be at least 1".into()));
     }
+    if cfg.seeds == 0 {
+        return Err(EvalError::Suite("--seeds must be at least 1".into()));
+    }
     let mut scenes: Vec<SceneSpec> = Vec::new();
     for p in &cfg.scenes {
         scenes.push(SceneSpec::from_file(p).map_err(|e| EvalError::Suite(format!("{}: {e}", p.display())))?);
@@ -279,7 +282,7 @@ impl Feasibility {
             self.attempts, self.seeds, self.brain
         );
         for sc in &self.scenes {
-            s.push_str(&format!(" {sc} |"));
+            s.push_str(&format!(" {} |", md_cell(sc)));
         }
         s.push_str(" all |\n|---|");
         s.push_str(&"---:|".repeat(self.scenes.len() + 1));
@@ -307,7 +310,7 @@ impl Feasibility {
         s.push_str("\n| view | scene | seed | task | plan | truth | attempts | outcome |\n|---|---|---:|---|---|---|---:|---|\n");
         for c in &self.checks {
             let truth = match &c.truth {
-                Ok(p) => p.as_object().and_then(|o| o.keys().next().cloned()).unwrap_or_else(|| "predicate".into()),
+                Ok(p) => predicate_kind(p),
                 Err(e) => format!("unjudged: {e}"),
             };
             let outcome = match c.feasible {
@@ -318,13 +321,13 @@ impl Feasibility {
             s.push_str(&format!(
                 "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 view_name(c.view),
-                c.scene,
+                md_cell(&c.scene),
                 c.seed,
-                c.task,
+                md_cell(&c.task),
                 if c.valid_plan { "valid" } else { "none" },
-                truth,
+                md_cell(&truth),
                 c.attempts,
-                outcome.replace('|', "/")
+                md_cell(&outcome)
             ));
         }
         s
@@ -339,6 +342,20 @@ impl Feasibility {
         std::fs::write(&p, json + "\n").map_err(io(p.clone()))?;
         let p = dir.join("feasibility.md");
         std::fs::write(&p, self.to_markdown()).map_err(io(p.clone()))
+    }
+}
+
+/// A Markdown table cell: no `|` or line break that would end it.
+pub fn md_cell(s: &str) -> String {
+    s.replace('|', "/").replace(['\r', '\n'], " ")
+}
+
+/// The kind of a predicate's JSON (`changed` looked through).
+fn predicate_kind(p: &serde_json::Value) -> String {
+    match p.as_object().and_then(|o| o.iter().next()) {
+        Some((k, inner)) if k == "changed" => format!("changed {}", predicate_kind(inner)),
+        Some((k, _)) => k.clone(),
+        None => "predicate".into(),
     }
 }
 

@@ -17,7 +17,9 @@ pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use diversity::{
     Diversity, METHOD as DIVERSITY_METHOD, TaskText, diversity, hull_area, kmeans, load_tasks, mds2, tfidf,
 };
-pub use feasibility::{Cell, Feasibility, FeasibilityConfig, PAPER_TABLE1, TaskCheck, analyze_feasibility, view_name};
+pub use feasibility::{
+    Cell, Feasibility, FeasibilityConfig, PAPER_TABLE1, TaskCheck, analyze_feasibility, md_cell, view_name,
+};
 pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 pub use run::{
     Baseline, EvalConfig, EvalController, EvalProgress, VALIDATION_SEED_BASE, failure_kind, policy_success, run_suite,

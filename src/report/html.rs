@@ -74,6 +74,11 @@ pub struct Report {
     sections: Vec<Section>,
 }
 
+/// A name reduced to `[a-z0-9-]`, for a file name.
+fn file_safe(s: &str) -> String {
+    s.to_lowercase().chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect()
+}
+
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
@@ -152,7 +157,7 @@ fn scene_section(demos: &Path) -> Result<Section, ReportError> {
             let mut png = Vec::new();
             img.write_to(&mut Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| render_err(e.to_string()))?;
             figs.push(Figure {
-                file: format!("scene-{}-{}.png", spec.name, fr.camera.name),
+                file: format!("scene-{}-{}.png", file_safe(&spec.name), file_safe(&fr.camera.name)),
                 caption: format!("{} camera, seed {}", fr.camera.name, s.meta.seed),
                 image: Image::Png(png),
             });
@@ -186,6 +191,9 @@ fn collect_section(c: &super::inputs::CollectFile) -> Result<Section, ReportErro
         }
     ))];
     let rows: Vec<String> = c.tasks.iter().map(|t| t.task.clone()).collect();
+    if rows.is_empty() {
+        return Ok(Section { heading: "Collection".into(), blocks });
+    }
     let mut parts = vec![("kept".to_string(), c.tasks.iter().map(|t| t.successes as f64).collect::<Vec<_>>())];
     for k in &kinds {
         parts.push(((*k).clone(), c.tasks.iter().map(|t| *t.failures.get(*k).unwrap_or(&0) as f64).collect()));
@@ -255,7 +263,7 @@ fn train_section(t: &crate::policy::TrainState) -> Result<Section, ReportError> 
 }
 
 fn eval_section(e: &super::inputs::EvalFile) -> Result<Section, ReportError> {
-    let Some(first) = e.results.first() else {
+    let Some(first) = e.results.first().filter(|r| !r.tasks.is_empty()) else {
         return Ok(Section { heading: "Evaluation".into(), blocks: vec![Block::Text("No results.".into())] });
     };
     let rows: Vec<String> = first.tasks.iter().map(|t| t.task.clone()).collect();
@@ -270,7 +278,10 @@ fn eval_section(e: &super::inputs::EvalFile) -> Result<Section, ReportError> {
             (c.controller.clone(), vals)
         })
         .collect();
-    series.extend(e.paper.iter().map(|p| (p.name.clone(), p.values.clone())));
+    // The published columns follow the suite's task order, which is every controller's.
+    series.extend(
+        e.paper.iter().map(|p| (p.name.clone(), (0..rows.len()).map(|i| p.values.get(i).copied().flatten()).collect())),
+    );
     let mut blocks = vec![Block::Text(format!(
         "Suite '{}', {} episodes per task from seed {}, success by ground truth.",
         e.suite, e.episodes, e.seed_base
@@ -283,20 +294,22 @@ fn eval_section(e: &super::inputs::EvalFile) -> Result<Section, ReportError> {
     let mut head = vec!["task".to_string()];
     head.extend(series.iter().map(|(n, _)| n.clone()));
     head.push(format!("{} failures", first.controller));
-    let mut table_rows: Vec<Vec<String>> = rows
-        .iter()
-        .enumerate()
-        .map(|(i, task)| {
-            let mut r = vec![task.clone()];
-            r.extend(series.iter().map(|(_, v)| v[i].map(|x| format!("{x:.1} %")).unwrap_or_else(|| "–".into())));
-            let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
-            for ep in first.tasks[i].episodes.iter().filter(|ep| !ep.success) {
-                *kinds.entry(ep.failure.as_deref().unwrap_or("failed")).or_default() += 1;
-            }
-            r.push(kinds.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "));
-            r
-        })
-        .collect();
+    let mut table_rows: Vec<Vec<String>> =
+        rows.iter()
+            .enumerate()
+            .map(|(i, task)| {
+                let mut r = vec![task.clone()];
+                r.extend(series.iter().map(|(_, v)| {
+                    v.get(i).copied().flatten().map(|x| format!("{x:.1} %")).unwrap_or_else(|| "–".into())
+                }));
+                let mut kinds: BTreeMap<&str, usize> = BTreeMap::new();
+                for ep in first.tasks[i].episodes.iter().filter(|ep| !ep.success) {
+                    *kinds.entry(ep.failure.as_deref().unwrap_or("failed")).or_default() += 1;
+                }
+                r.push(kinds.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", "));
+                r
+            })
+            .collect();
     let mut avg = vec!["**average**".to_string()];
     avg.extend(series.iter().map(|(_, v)| {
         let got: Vec<f64> = v.iter().flatten().copied().collect();
@@ -315,7 +328,7 @@ fn diversity_section(run: &super::inputs::RunFile) -> Result<Section, ReportErro
         .map(|t| TaskText { task: t.clone(), scene: run.suite.clone(), source: "proposed".into() })
         .collect();
     let k = (tasks.len() / 6).clamp(2, 6);
-    let d = diversity(tasks, k, 0).map_err(|e| ReportError::Plot(e.to_string()))?;
+    let d = diversity(tasks, k, 0).map_err(|e| ReportError::Plot(format!("the diversity of run.json's tasks: {e}")))?;
     let svg = plot::scatter("Task diversity (MDS of TF-IDF distances)", &d.points(), &d.cluster_names)?;
     Ok(Section {
         heading: "Task diversity".into(),
@@ -425,12 +438,12 @@ impl Report {
                     Block::Pre(t) => s.push_str(&format!("```\n{}```\n\n", t)),
                     Block::List(items) => {
                         for (n, i) in items.iter().enumerate() {
-                            s.push_str(&format!("{}. {i}\n", n + 1));
+                            s.push_str(&format!("{}. {}\n", n + 1, crate::eval::md_cell(i)));
                         }
                         s.push('\n');
                     }
                     Block::Table { head, rows } => {
-                        let cell = |c: &String| c.replace('|', "/");
+                        let cell = |c: &String| crate::eval::md_cell(c);
                         s.push_str(&format!("| {} |\n", head.iter().map(cell).collect::<Vec<_>>().join(" | ")));
                         s.push_str(&format!("|{}\n", "---|".repeat(head.len())));
                         for r in rows {

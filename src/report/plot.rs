@@ -144,7 +144,7 @@ pub fn grouped_bars(
             .map_err(plot_err)?;
         for (si, (name, vals)) in series.iter().enumerate() {
             let c = colour(si);
-            let bars = vals.iter().enumerate().filter_map(|(ri, v)| {
+            let bars = vals.iter().enumerate().take(n).filter_map(|(ri, v)| {
                 let v = (*v)?;
                 let row = (n - 1 - ri) as f64;
                 let lo = row + 0.1 + 0.8 * si as f64 / k;
@@ -208,7 +208,7 @@ pub fn stacked_bars(
         for (pi, (name, vals)) in parts.iter().enumerate() {
             let c = colour(pi);
             let mut bars = Vec::new();
-            for (ri, s) in start.iter_mut().enumerate() {
+            for (ri, s) in start.iter_mut().enumerate().take(n) {
                 let v = vals.get(ri).copied().unwrap_or(0.0);
                 if v > 0.0 {
                     let row = (n - 1 - ri) as f64;

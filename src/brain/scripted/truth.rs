@@ -20,7 +20,7 @@ const MOVED_CLOSER_M: f64 = 0.03;
 const LIFTED_M: f64 = 0.05;
 /// Alignment tolerance off the reference's long axis, metres.
 const ALIGNED_M: f64 = 0.03;
-/// "Next to": the gap between the two boxes at most, metres.
+/// "Next to": the object's centre at most this far from the reference's box, metres.
 const NEXT_TO_M: f64 = 0.08;
 
 /// Why a task has no predicate.
@@ -104,7 +104,7 @@ pub fn predicate_of(intent: &Intent, g: &TextGraph) -> Result<Predicate, Unjudge
     };
     let s = |x: &String| x.clone();
     let numbered = |x: &String| g.node(x).is_some_and(|n| n.name != n.base);
-    if let Intent::Push(x, d) | Intent::TableSide(x, d) = intent
+    if let Intent::Push(x, d) = intent
         && numbered(x)
     {
         let base = g.node(x).map(|n| n.base.clone()).unwrap_or_else(|| x.clone());
