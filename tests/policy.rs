@@ -477,3 +477,17 @@ fn the_ordered_word_encoder_tells_a_task_from_its_swap() {
         assert!(v.get(3).abs().max().double_value(&[]) == 0.0, "{order:?}: all unknown is zero");
     }
 }
+
+#[test]
+fn training_settings_out_of_range_are_refused_by_name() {
+    use bbsea::policy::TrainConfig;
+    for (cfg, flag) in [
+        (TrainConfig { proprio_dropout: 1.0, ..TrainConfig::default() }, "--proprio-dropout"),
+        (TrainConfig { grasp_focus: 1.5, ..TrainConfig::default() }, "--grasp-focus"),
+        (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "--ema"),
+    ] {
+        let e = cfg.validate().expect_err(flag).to_string();
+        assert!(e.contains(flag), "{e}");
+    }
+    assert!(TrainConfig { proprio_dropout: 0.5, ..TrainConfig::default() }.validate().is_ok());
+}

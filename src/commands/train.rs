@@ -74,6 +74,10 @@ pub struct TrainArgs {
     /// training (the shift augmentation: `image-size − crop` pixels of play), central at run time.
     #[arg(long, default_value_t = PolicyConfig::default().crop)]
     pub crop: i64,
+    /// Probability that a training sample's proprioception is replaced by the mean pose, so the
+    /// network must find the objects in the images (0: never).
+    #[arg(long, default_value_t = TrainConfig::default().proprio_dropout)]
+    pub proprio_dropout: f64,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -133,6 +137,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         ema: a.ema,
         select_last: a.select_last,
         grasp_focus: a.grasp_focus,
+        proprio_dropout: a.proprio_dropout,
         ..TrainConfig::default()
     };
     cfg.validate()?;

@@ -335,13 +335,7 @@ impl Feasibility {
 
     /// Writes `feasibility.json` and `feasibility.md` into `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), EvalError> {
-        let io = |path: PathBuf| move |source| EvalError::Io { path: path.clone(), source };
-        std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
-        let json = serde_json::to_string_pretty(self).map_err(|e| EvalError::Suite(e.to_string()))?;
-        let p = dir.join("feasibility.json");
-        std::fs::write(&p, json + "\n").map_err(io(p.clone()))?;
-        let p = dir.join("feasibility.md");
-        std::fs::write(&p, self.to_markdown()).map_err(io(p.clone()))
+        super::write_json_and_markdown(dir, "feasibility", self, &self.to_markdown())
     }
 }
 

@@ -64,3 +64,19 @@ pub enum EvalError {
         source: std::io::Error,
     },
 }
+
+/// Writes an analysis as `DIR/STEM.json` and `DIR/STEM.md`.
+pub(crate) fn write_json_and_markdown(
+    dir: &std::path::Path,
+    stem: &str,
+    value: &impl serde::Serialize,
+    markdown: &str,
+) -> Result<(), EvalError> {
+    let io = |path: PathBuf| move |source| EvalError::Io { path: path.clone(), source };
+    std::fs::create_dir_all(dir).map_err(io(dir.to_path_buf()))?;
+    let p = dir.join(format!("{stem}.json"));
+    let json = serde_json::to_string_pretty(value).map_err(|e| EvalError::Suite(format!("{}: {e}", p.display())))?;
+    std::fs::write(&p, json + "\n").map_err(io(p.clone()))?;
+    let p = dir.join(format!("{stem}.md"));
+    std::fs::write(&p, markdown).map_err(io(p.clone()))
+}

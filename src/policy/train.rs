@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use tch::nn::OptimizerConfig;
 use tch::{Tensor, nn};
 
@@ -43,6 +43,9 @@ pub struct TrainConfig {
     pub select_last: usize,
     /// Fraction of training samples drawn from the steps before a gripper close (0: uniform).
     pub grasp_focus: f64,
+    /// Probability that a training sample's proprioception is replaced by the mean pose (its
+    /// normalised zero), so the network cannot lean on where the tool is alone (0: never).
+    pub proprio_dropout: f64,
 }
 
 /// Where `train` keeps the checkpoint chosen by the scorer, under its output directory.
@@ -112,6 +115,7 @@ impl Default for TrainConfig {
             ema: None,
             select_last: 5,
             grasp_focus: 0.0,
+            proprio_dropout: 0.0,
         }
     }
 }
@@ -125,6 +129,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--val-fraction must be in [0, 0.5)".into()))
         } else if !(self.lr.is_finite() && self.lr > 0.0) {
             Err(PolicyError::Config("--lr must be positive".into()))
+        } else if !(0.0..1.0).contains(&self.proprio_dropout) {
+            Err(PolicyError::Config("--proprio-dropout must be in [0, 1)".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
             Err(PolicyError::Config("--grasp-focus must be in [0, 1]".into()))
         } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
@@ -281,8 +287,15 @@ pub fn train(
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
             let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true, cfg.grasp_focus) else { break };
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
+            let proprio = if cfg.proprio_dropout > 0.0 {
+                let keep: Vec<f32> =
+                    (0..b.tasks.len()).map(|_| f32::from(rng.random::<f64>() >= cfg.proprio_dropout)).collect();
+                &b.proprio * Tensor::from_slice(&keep).view([-1, 1])
+            } else {
+                b.proprio.shallow_clone()
+            };
             let l = loss(
-                &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
+                &policy.net.forward(&b.images.to_device(dev), &proprio.to_device(dev), &tasks),
                 &b.target.to_device(dev),
                 config.regression_loss,
             );

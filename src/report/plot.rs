@@ -2,6 +2,7 @@
 //! curves, horizontal bars per task (grouped or stacked), and a labelled scatter.
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use super::ReportError;
@@ -88,13 +89,60 @@ pub fn lines(
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
             chart.draw_series(p.iter().map(|&(x, y)| Circle::new((x, y), 3, c.filled()))).map_err(plot_err)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .draw()
-            .map_err(plot_err)
+        legend(&mut chart, SeriesLabelPosition::UpperRight)
     })
+}
+
+/// A chart with `rows` as labelled horizontal rows (the first at the top) over `x`.
+fn row_chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    x_desc: &str,
+    rows: &[String],
+) -> Result<ChartContext<'a, SVGBackend<'b>, Xy>, ReportError> {
+    let n = rows.len();
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(300)
+        .build_cartesian_2d(x, 0.0..n as f64)
+        .map_err(plot_err)?;
+    let labels: Vec<String> = rows.iter().map(|r| short(r, 44)).collect();
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(n * 2 + 1)
+        .y_label_formatter(&|y| {
+            let i = y.floor();
+            if (y - i - 0.5).abs() < 0.01 && i >= 0.0 && (i as usize) < n {
+                labels[n - 1 - i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc(x_desc)
+        .draw()
+        .map_err(plot_err)?;
+    Ok(chart)
+}
+
+/// The coordinates of every chart here.
+type Xy = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+
+/// Draws the series' legend at `position`.
+fn legend<'a, 'b: 'a>(
+    chart: &mut ChartContext<'a, SVGBackend<'b>, Xy>,
+    position: SeriesLabelPosition,
+) -> Result<(), ReportError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.3))
+        .draw()
+        .map_err(plot_err)
 }
 
 /// Height of a chart with `n` rows of horizontal bars.
@@ -119,29 +167,7 @@ pub fn grouped_bars(
     let n = rows.len();
     let k = series.len() as f64;
     svg(760, bar_height(n) + 20 * series.len() as u32, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(300)
-            .build_cartesian_2d(0.0..100.0, 0.0..n as f64)
-            .map_err(plot_err)?;
-        let labels: Vec<String> = rows.iter().map(|r| short(r, 44)).collect();
-        chart
-            .configure_mesh()
-            .disable_y_mesh()
-            .y_labels(n * 2 + 1)
-            .y_label_formatter(&|y| {
-                let i = y.floor();
-                if (y - i - 0.5).abs() < 0.01 && i >= 0.0 && (i as usize) < n {
-                    labels[n - 1 - i as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
-            .x_desc("success, %")
-            .draw()
-            .map_err(plot_err)?;
+        let mut chart = row_chart(root, title, 0.0..100.0, "success, %", rows)?;
         for (si, (name, vals)) in series.iter().enumerate() {
             let c = colour(si);
             let bars = vals.iter().enumerate().take(n).filter_map(|(ri, v)| {
@@ -157,13 +183,7 @@ pub fn grouped_bars(
                 .label(name.as_str())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .draw()
-            .map_err(plot_err)
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
 }
 
@@ -181,29 +201,7 @@ pub fn stacked_bars(
     let total =
         (0..n).map(|r| parts.iter().map(|(_, v)| v.get(r).copied().unwrap_or(0.0)).sum::<f64>()).fold(1.0, f64::max);
     svg(760, bar_height(n) + 20 * parts.len() as u32, |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(300)
-            .build_cartesian_2d(0.0..total * 1.05, 0.0..n as f64)
-            .map_err(plot_err)?;
-        let labels: Vec<String> = rows.iter().map(|r| short(r, 44)).collect();
-        chart
-            .configure_mesh()
-            .disable_y_mesh()
-            .y_labels(n * 2 + 1)
-            .y_label_formatter(&|y| {
-                let i = y.floor();
-                if (y - i - 0.5).abs() < 0.01 && i >= 0.0 && (i as usize) < n {
-                    labels[n - 1 - i as usize].clone()
-                } else {
-                    String::new()
-                }
-            })
-            .x_desc(x_desc)
-            .draw()
-            .map_err(plot_err)?;
+        let mut chart = row_chart(root, title, 0.0..total * 1.05, x_desc, rows)?;
         let mut start = vec![0.0; n];
         for (pi, (name, vals)) in parts.iter().enumerate() {
             let c = colour(pi);
@@ -222,13 +220,7 @@ pub fn stacked_bars(
                 .label(name.as_str())
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .draw()
-            .map_err(plot_err)
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
     })
 }
 
@@ -261,12 +253,6 @@ pub fn scatter(title: &str, points: &[(f64, f64, usize)], groups: &[String]) -> 
                 .label(short(g, 40))
                 .legend(move |(x, y)| Circle::new((x + 6, y), 5, c.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .draw()
-            .map_err(plot_err)
+        legend(&mut chart, SeriesLabelPosition::UpperRight)
     })
 }
