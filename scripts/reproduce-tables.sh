@@ -6,7 +6,9 @@
 #   STEPS3 (gradient steps of Table 3's policy, 8000) and SELECT3 (validation rollouts per task
 #   that choose Table 3's checkpoint among the last 5 epochs, 10; 0: the last epoch) for Table 3;
 #   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
-#   NOISE (0.01 rad of DART set-point noise while collecting).
+#   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's task encoders:
+#   `words`, `minilm` — the pretrained sentence encoder, scripts/text-model.sh — or `both`, the
+#   default: their policies side by side on the same collection and seeds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -20,7 +22,12 @@ demos=${DEMOS:-50}
 episodes=${EPISODES:-20}
 steps=${STEPS:-8000}
 noise=${NOISE:-0.01}
+text=${TEXT:-both}
+case "$text" in words) encoders=(words) ;; minilm) encoders=(minilm) ;; both) encoders=(words minilm) ;;
+  *) echo "TEXT must be words, minilm or both" >&2; exit 2 ;; esac
 bash scripts/libtorch.sh >/dev/null
+BBSEA_TEXT_MODEL=${BBSEA_TEXT_MODEL:-$(bash scripts/text-model.sh)}
+export BBSEA_TEXT_MODEL
 export OMP_WAIT_POLICY=PASSIVE
 cargo build --release --locked --bin bbsea
 b=./target/release/bbsea
@@ -58,10 +65,14 @@ if [[ $which == 4 || $which == all ]]; then
   # Table 4: policies trained on appendix D's first 10, 30 and 60 tasks, zero-shot on the four
   # unseen tasks; the data-collection policy on the same seeds is its last column.
   collect suites/train60.json "$out/table4/demos60" "$demos"
-  for n in 10 30 60; do
-    train "$out/table4/demos60" "$out/table4/policy$n" "$steps" --tasks-limit "$n"
-    $b eval --policy "$out/table4/policy$n" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
-      --out "$out/table4/eval$n"
+  for enc in "${encoders[@]}"; do
+    # The word-bag policies keep their old directory names; the sentence encoder's get a suffix.
+    suffix=$([[ $enc == words ]] || echo "-$enc")
+    for n in 10 30 60; do
+      train "$out/table4/demos60" "$out/table4/policy$n$suffix" "$steps" --tasks-limit "$n" --text-encoder "$enc"
+      $b eval --policy "$out/table4/policy$n$suffix" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+        --out "$out/table4/eval$n$suffix"
+    done
   done
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
 fi
@@ -83,4 +94,4 @@ if [[ $which == 5 || $which == all ]]; then
     done
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md, table5/eval-*/eval.md"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder), table5/eval-*/eval.md"

@@ -235,6 +235,7 @@ fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> S
             scene: SceneRef::Inline(Box::new(scene.clone())),
             success: crate::brain::scripted::truth::predicate_for(t, graph_text).ok().and_then(checked),
             paper: Default::default(),
+            paraphrase_of: None,
         })
         .collect();
     Suite { name: scene.name.clone(), tasks }

@@ -80,7 +80,7 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     // from the start, opened at the end) has no grasp and no carry.
     let mut held = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
     held.val = (0..held.demos.len()).collect();
-    let ol = bbsea::policy::open_loop(&loaded, &held);
+    let ol = bbsea::policy::open_loop(&loaded, &held).unwrap();
     assert_eq!(ol.episodes, 4);
     assert!(ol.overall.position_cm.is_finite() && ol.overall.position_cm < 5.0, "{ol:?}");
     use bbsea::policy::Segment;
@@ -490,4 +490,42 @@ fn training_settings_out_of_range_are_refused_by_name() {
         assert!(e.contains(flag), "{e}");
     }
     assert!(TrainConfig { proprio_dropout: 0.5, ..TrainConfig::default() }.validate().is_ok());
+}
+
+/// A sentence-encoder policy: trains, saves the vectors of its tasks in `sentences.json`,
+/// loads and gives the same actions without the model; a new wording is refused by name until
+/// the model is given, then encoded (a paraphrase near its task's vector gets near actions).
+#[test]
+fn a_sentence_encoder_policy_round_trips_and_encodes_new_wordings() {
+    use bbsea::policy::text::TextEncoderKind;
+    let (tmp, data) = one_demonstration();
+    let task = "push the red block towards the right";
+    let model = crate::text::text_model();
+    let pc = PolicyConfig { text_encoder: TextEncoderKind::Minilm, film: true, ..PolicyConfig::default() };
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(4), ..TrainConfig::default() };
+    let Err(err) = train(&data, pc.clone(), &cfg, &ckpt, &|_| {}, None).map(|_| ()) else {
+        panic!("trained without a sentence encoder")
+    };
+    let err = err.to_string();
+    assert!(err.contains(task) && err.contains("--text-model"), "{err}");
+    let cfg = TrainConfig { text_model: Some(model.clone()), ..cfg };
+    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("sentences.json")).unwrap()).unwrap();
+    assert_eq!(saved["vectors"][task].as_array().map(Vec::len), Some(384));
+    assert_eq!(saved["model"].as_str().map(std::path::PathBuf::from), Some(model.clone()));
+    let d = &data.demos[0];
+    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t);
+    // Loaded with the model's directory gone from the record: its own task still runs.
+    let mut loaded = Policy::load(&ckpt).unwrap();
+    loaded.text_model = None;
+    assert_eq!(act(&trained, task), act(&loaded, task));
+    let paraphrase = "slide the red cube to the right";
+    let err = loaded.prepare_tasks(&[paraphrase], None).unwrap_err().to_string();
+    assert!(err.contains(paraphrase) && err.contains("BBSEA_TEXT_MODEL"), "{err}");
+    loaded.prepare_tasks(&[paraphrase], Some(&model)).unwrap();
+    let (a, b) = (act(&loaded, task), act(&loaded, paraphrase));
+    assert_ne!(a, b, "another sentence, another vector");
+    assert!(a.iter().zip(&b).all(|(x, y)| x.iter().zip(y).all(|(u, v)| u.is_finite() && v.is_finite())));
 }

@@ -14,4 +14,5 @@ mod report;
 mod scenes;
 mod sense;
 mod sim;
+mod text;
 mod truth;

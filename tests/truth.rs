@@ -213,6 +213,7 @@ fn a_block_dropped_beside_the_catapult_and_the_button_pressed_is_not_launched() 
         scene: SceneRef::Inline(Box::new(spec)),
         success: Some(pred(r#"{ "launched": { "object": "green block", "catapult": "catapult" } }"#)),
         paper: Default::default(),
+        paraphrase_of: None,
     };
     let brain = scripted();
     let rt = tokio::runtime::Runtime::new().unwrap();
@@ -576,4 +577,80 @@ fn past_a_line_needs_the_centre_beyond_it_on_the_table() {
     assert!(!at(&left, [0.45, -0.30, 0.10]), "past it but held in the air");
     assert!(at(&rear, [0.37, 0.0, 0.02]), "x 0.37 < 0.38");
     assert!(!at(&rear, [0.39, 0.0, 0.02]), "x 0.39");
+}
+
+/// Appendix D's 60 training tasks: at least 55 planned by the scripted brain (the rest declined
+/// with a reason), and for every multi-object arrangement the end state its plan asks for — each
+/// object set down where its moves put it, on the sensed scene — meets the suite's ground-truth
+/// predicate, while the start state does not.
+#[test]
+fn appendix_d_tasks_are_planned_and_each_arrangements_end_state_meets_its_truth() {
+    use bbsea::brain::scripted::arrange::{Place, moves};
+    use bbsea::brain::scripted::intent::{Intent, parse_intent};
+    use bbsea::brain::scripted::{plan::plan, scene::parse_graph};
+    let suite = Suite::from_file(&repo().join("suites/train60.json")).expect("suite");
+    let (mut planned, mut arranged, mut declined) = (0, 0, Vec::new());
+    for t in &suite.tasks {
+        let SceneRef::Inline(spec) = &t.scene else { panic!("'{}': the scene is not loaded", t.task) };
+        let w = bbsea::collect::reset_settled(spec, 0, bbsea::collect::SETTLE_S).expect("loads");
+        let text = bbsea::collect::sense_graph(&w, &EpisodeConfig::default().sense_cameras)
+            .to_text(bbsea::graph::Detail::Full);
+        let t0 = w.ground_truth();
+        let g = parse_graph(&text);
+        let intent = parse_intent(&t.task, &g).unwrap_or_else(|| panic!("'{}' is not read", t.task));
+        match plan(&intent, &g) {
+            Ok(_) => planned += 1,
+            Err(why) => {
+                assert!(why.len() > 20, "'{}': a reason: {why}", t.task);
+                declined.push(format!("{}: {why}", t.task));
+                continue;
+            }
+        }
+        let Intent::Arrange(a) = &intent else { continue };
+        let (_, ms) = moves(a, &g).expect("planned above");
+        // Graph nodes to truth objects: the nearest centre of the same base name.
+        let index = |node: &str| {
+            let n = g.node(node).expect("node");
+            let p = n.pos.expect("position");
+            (0..t0.objects.len())
+                .filter(|&i| t0.objects[i].name == n.base)
+                .min_by(|&i, &j| {
+                    let d = |k: usize| {
+                        let c = t0.objects[k].aabb.center();
+                        (c[0] - p[0]).hypot(c[1] - p[1])
+                    };
+                    d(i).total_cmp(&d(j))
+                })
+                .expect("a truth object")
+        };
+        let mut after = t0.clone();
+        for m in &ms {
+            let i = index(&m.object);
+            let half = 0.5 * (after.objects[i].aabb.max[2] - after.objects[i].aabb.min[2]);
+            let c = match &m.place {
+                Place::At(c) => [c[0], c[1], half],
+                Place::On(s) => {
+                    let b = &after.objects[index(s)].aabb;
+                    let sc = b.center();
+                    // Into a container: its floor; onto anything else: its top.
+                    let inside =
+                        t0.objects[index(s)].name.ends_with("drawer") || t0.objects[index(s)].name.ends_with("bin");
+                    [sc[0], sc[1], if inside { b.min[2] + 0.012 + half } else { b.max[2] + half }]
+                }
+            };
+            let o = &mut after.objects[i];
+            let d = nalgebra::Vector3::new(c[0], c[1], c[2]) - nalgebra::Vector3::from(o.aabb.center());
+            for k in 0..3 {
+                o.aabb.min[k] += d[k];
+                o.aabb.max[k] += d[k];
+            }
+            o.pose.translation.vector += d;
+        }
+        let p = t.success.as_ref().expect("predicate");
+        assert!(!holds(p, &t0, &t0), "'{}': holds at the start", t.task);
+        assert!(holds(p, &t0, &after), "'{}': the planned end state misses {p:?}: {ms:?}", t.task);
+        arranged += 1;
+    }
+    assert!(planned >= 55, "{planned} of 60 planned; declined: {declined:#?}");
+    assert!(arranged >= 25, "{arranged} arrangements checked");
 }

@@ -5,11 +5,11 @@
 //! Pick: a top-down grasp at the centre of the object's top surface, yawed across the short
 //! side of its footprint (principal axis of the top points), pre-grasp 10 cm above, lift 15 cm.
 //! PlaceOn: above the target's top surface, released 1 cm above it. PlaceAt: the held object's
-//! centre to the given point. Push: fingers closed, from behind the object opposite to the
-//! direction, low, sweeping the distance plus the approach gap. Prismatic joints: grasp the
-//! handle's outermost bar with the fingers closing along the pull axis (estimated from the
-//! drawer's and the handle's points) and pull or push along it. Press: fingers closed, 9 mm down
-//! onto the button's top, then back up.
+//! centre (of its sensed box at the grasp) to the given point. Push: fingers closed, from behind
+//! the object opposite to the direction, low, sweeping the distance plus the approach gap.
+//! Prismatic joints: grasp the handle's outermost bar with the fingers closing along the pull
+//! axis (estimated from the drawer's and the handle's points) and pull or push along it.
+//! Press: fingers closed, 9 mm down onto the button's top, then back up.
 //!
 //! Transits (from wherever the tool is to above the next waypoint, 0.28 m up) are planned in
 //! joint space with RRT-Connect against the sensed boxes of every node but the held one (which
@@ -57,7 +57,14 @@ pub struct Held {
     pub height_m: f64,
     /// Half the sensed box of the object, metres (it rides on the gripper in transit planning).
     pub half_extents: [f64; 3],
+    /// From the grasp point to the centre of the object's box on the table plane, world frame
+    /// at the grasp, metres (the tool keeps its yaw while it carries, so PlaceAt can put the
+    /// box's centre, not the grasp point, at its target).
+    pub centre_offset: [f64; 2],
 }
+
+/// Grasp-to-centre offsets below this are not corrected by PlaceAt, metres.
+const CENTRE_OFFSET_MIN_M: f64 = 0.01;
 
 /// The planning scene of a primitive: the table and the sensed box of every node but the held
 /// one, which is attached to the gripper.
@@ -202,7 +209,8 @@ pub fn execute(
             let h = held.clone().ok_or(ActError::NotHolding("PlaceAt"))?;
             let z = (p[2] - 0.5 * h.height_m).max(0.0) + 0.005 + h.tcp_above_bottom_m;
             let yaw = yaw_now(m.world);
-            release_at(m.world, m.obs, arm, &scene, &h, [p[0], p[1], z], yaw)?;
+            let tool = [p[0] - h.centre_offset[0], p[1] - h.centre_offset[1]];
+            release_at(m.world, m.obs, arm, &scene, &h, [tool[0], tool[1], z], yaw)?;
             *held = None;
             Ok(())
         }
@@ -269,6 +277,13 @@ fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
         tcp_above_bottom_m: grasp_z - n.bbox.min[2],
         height_m: height,
         half_extents: e.map(|v| 0.5 * v),
+        centre_offset: {
+            // Under a centimetre the offset is within the sensed centres' own noise (a block's
+            // top is its middle): only an off-centre grasp (a toy's body) is corrected.
+            let b = n.bbox.center();
+            let d = [b[0] - c[0], b[1] - c[1]];
+            if d[0].hypot(d[1]) < CENTRE_OFFSET_MIN_M { [0.0, 0.0] } else { d }
+        },
     })
 }
 

@@ -32,6 +32,9 @@ pub struct TaskReport {
     pub truth_successes: usize,
     /// Wall time of its attempts, seconds.
     pub wall_s: f64,
+    /// Why the brain declined it, from its first declined attempt (empty if it never did).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub declined_because: String,
     /// Why it stopped (empty if it has not).
     pub stopped: String,
 }
@@ -80,6 +83,11 @@ impl Report {
                     truth_agrees: kept.iter().filter(|e| e.truth_success == Some(true)).count(),
                     truth_successes: entries.iter().filter(|e| e.truth_success == Some(true)).count(),
                     wall_s: entries.iter().map(|e| e.wall_s).sum(),
+                    declined_because: entries
+                        .iter()
+                        .find(|e| e.failure == Some(FailureKind::Declined))
+                        .map(|e| e.detail.clone())
+                        .unwrap_or_default(),
                     stopped: stopped.clone().unwrap_or_default(),
                 }
             })
@@ -137,6 +145,13 @@ impl Report {
             s.push_str(" |");
         }
         s.push_str(&format!(" {w:.1} |\n"));
+        let declined: Vec<&TaskReport> = self.tasks.iter().filter(|t| !t.declined_because.is_empty()).collect();
+        if !declined.is_empty() {
+            s.push_str("\nDeclined by the brain:\n\n");
+            for t in declined {
+                s.push_str(&format!("- {}: {}\n", t.task, t.declined_because));
+            }
+        }
         s
     }
 }

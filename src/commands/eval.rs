@@ -58,6 +58,10 @@ pub struct EvalArgs {
     /// primitives' and the baselines' in `primitives/`, `idle/`, `random/`).
     #[arg(long)]
     pub record: bool,
+    /// The sentence encoder's directory, for a sentence-encoder policy meeting tasks it was not
+    /// trained on (default: the one its checkpoint recorded).
+    #[arg(long, env = "BBSEA_TEXT_MODEL", value_name = "DIR")]
+    pub text_model: Option<PathBuf>,
     /// Where `eval.json` and `eval.md` go.
     #[arg(long, default_value = "eval")]
     pub out: PathBuf,
@@ -79,6 +83,10 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let policy = a.policy.as_ref().map(|p| Policy::load_on(p, device)).transpose()?;
     if let (true, Some(p)) = (a.zero_shot, &policy) {
         zero_shot_check(p, &suite)?;
+    }
+    if let Some(p) = &policy {
+        let tasks: Vec<&str> = suite.tasks.iter().map(|t| t.task.as_str()).collect();
+        p.prepare_tasks(&tasks, a.text_model.as_deref()).with_context(|| a.tasks.display().to_string())?;
     }
     let horizon = policy.as_ref().map_or(100, Policy::horizon);
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);

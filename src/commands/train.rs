@@ -10,7 +10,7 @@ use anyhow::Context;
 use crate::brain::{Backend, Brain, BrainConfig};
 use crate::collect::Judge;
 use crate::eval::{VALIDATION_SEED_BASE, policy_success};
-use crate::policy::text::WordOrder;
+use crate::policy::text::{TextEncoderKind, WordOrder};
 use crate::policy::{
     ActionScaling, BEST_DIR, DataSelection, Dataset, DeviceChoice, EpochScorer, Policy, PolicyConfig, RegressionLoss,
     TrainConfig, open_loop, train,
@@ -93,6 +93,13 @@ pub struct TrainArgs {
     /// so "the red block onto the blue block" differs from its swap).
     #[arg(long, value_enum, default_value_t = PolicyConfig::default().word_order)]
     pub words: WordOrder,
+    /// The task encoder: `words` (learned word embeddings, see `--words`) or `minilm` (the
+    /// frozen pretrained all-MiniLM-L6-v2 sentence encoder, installed by scripts/text-model.sh).
+    #[arg(long, value_enum, default_value_t = PolicyConfig::default().text_encoder)]
+    pub text_encoder: TextEncoderKind,
+    /// The sentence encoder's directory (`config.json`, `tokenizer.json`, `model.safetensors`).
+    #[arg(long, env = "BBSEA_TEXT_MODEL", value_name = "DIR")]
+    pub text_model: Option<PathBuf>,
     /// Condition the camera encoders on the task vector (FiLM), not only the head.
     #[arg(long)]
     pub film: bool,
@@ -138,6 +145,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         select_last: a.select_last,
         grasp_focus: a.grasp_focus,
         proprio_dropout: a.proprio_dropout,
+        text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };
     cfg.validate()?;
@@ -157,6 +165,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         film: a.film,
         conv2_stride: a.conv2_stride,
         word_order: a.words,
+        text_encoder: a.text_encoder,
         action_scaling: a.action_scaling,
         regression_loss: a.regression_loss,
         chunk: a.chunk,
@@ -216,7 +225,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         );
     }
     if !data.val.is_empty() {
-        let report = open_loop(&policy, &data);
+        let report = open_loop(&policy, &data)?;
         let md = report.to_markdown();
         std::fs::write(a.out.join("open_loop.md"), &md)
             .and_then(|_| std::fs::write(a.out.join("open_loop.json"), serde_json::to_string_pretty(&report)?))

@@ -228,6 +228,7 @@ fn check_task(
         scene: SceneRef::Inline(Box::new(spec.clone())),
         success: predicate.ok(),
         paper: Default::default(),
+        paraphrase_of: None,
     };
     if let Some(p) = &suite_task.success {
         let truth = reset_settled(spec, seed, SETTLE_S)

@@ -1,10 +1,13 @@
 //! One checkpoint directory: `model.safetensors` (the weights), `config.json` (the
 //! architecture and data layout), `norm.json` (normalisation), `vocab.json` (the text
-//! encoder's words), `tasks.json` (the training tasks), `train_state.json` (epochs done, losses).
+//! encoder's words), `tasks.json` (the training tasks), `train_state.json` (epochs done, losses)
+//! and, for a sentence-encoder policy, `sentences.json` (the encoder's directory and the
+//! vectors of the tasks it has met).
 //! Files are written aside and renamed, the state last, so a killed save leaves the previous
 //! checkpoint whole.
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use tch::nn;
@@ -13,6 +16,20 @@ use tch::{Device, Tensor};
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
 use super::net::{ACTION, PolicyConfig, PolicyNet};
+use super::text::TaskText;
+
+/// `sentences.json`: where the sentence encoder was and the vectors it gave.
+#[derive(Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SentenceFile {
+    /// The encoder's directory when the checkpoint was written.
+    model: Option<PathBuf>,
+    /// Sentence vectors by task string.
+    vectors: BTreeMap<String, Vec<f32>>,
+}
+
+/// The checkpoint file of a sentence-encoder policy's cached vectors.
+const SENTENCES: &str = "sentences.json";
 
 /// Progress of the training that wrote a checkpoint.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -77,6 +94,8 @@ pub struct Policy {
     pub tasks: Vec<String>,
     /// How its training went.
     pub state: TrainState,
+    /// The sentence encoder's directory recorded in the checkpoint, if any.
+    pub text_model: Option<PathBuf>,
 }
 
 impl Policy {
@@ -95,7 +114,7 @@ impl Policy {
     ) -> Policy {
         let vs = nn::VarStore::new(device);
         let net = PolicyNet::new(&vs.root(), config, vocab);
-        Policy { vs, net, norm, tasks, state: TrainState::default() }
+        Policy { vs, net, norm, tasks, state: TrainState::default(), text_model: None }
     }
 
     /// Loads a checkpoint directory onto the CPU.
@@ -120,6 +139,12 @@ impl Policy {
         let state: TrainState = read_json(dir, "train_state.json")?;
         let mut p = Policy::fresh_on(config, vocab, norm, tasks, device);
         p.state = state;
+        if let TaskText::Sentence(text) = &p.net.text {
+            let file: SentenceFile = read_json(dir, SENTENCES)?;
+            text.insert_cached(file.vectors)
+                .map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.join(SENTENCES).display())))?;
+            p.text_model = file.model;
+        }
         p.vs.load(dir.join("model.safetensors")).map_err(|e| {
             PolicyError::Checkpoint(format!(
                 "{}: the weights do not fit its config.json (a checkpoint of another configuration?): {e}",
@@ -140,7 +165,18 @@ impl Policy {
         write_json(dir, "vocab.json", &self.net.text.vocab().to_vec())?;
         write_json(dir, "norm.json", &self.norm)?;
         write_json(dir, "tasks.json", &self.tasks)?;
+        if let TaskText::Sentence(text) = &self.net.text {
+            let model = text.model_dir().or_else(|| self.text_model.clone());
+            write_json(dir, SENTENCES, &SentenceFile { model, vectors: text.cached() })?;
+        }
         write_json(dir, "train_state.json", &self.state)
+    }
+
+    /// Makes sure the policy can encode every task: a sentence-encoder policy computes the
+    /// vectors of tasks it has not met with the encoder in `model`, else the one its checkpoint
+    /// recorded (an error naming the task when neither can be loaded). A no-op for words.
+    pub fn prepare_tasks(&self, tasks: &[&str], model: Option<&Path>) -> Result<(), PolicyError> {
+        self.net.text.prepare(tasks, model.or(self.text_model.as_deref()))
     }
 
     /// The closed-loop horizon of an episode: 1.5× the longest training episode, control steps.
@@ -148,7 +184,7 @@ impl Policy {
         (self.state.max_steps as f64 * 1.5).ceil() as usize
     }
 
-    /// The action chunk for one observation: `images` [4·cameras, S, S] u8 as recorded, the
+    /// The action chunk for one observation (its task prepared, see [`Policy::prepare_tasks`]): `images` [4·cameras, S, S] u8 as recorded, the
     /// tool pose history (oldest first). Rotation rows as predicted (orthonormalised at use),
     /// the gripper as a probability.
     pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<[f64; 10]> {

@@ -8,6 +8,7 @@ mod dataset;
 mod net;
 mod openloop;
 mod rollout;
+mod sentence;
 pub mod text;
 mod train;
 
@@ -16,6 +17,7 @@ pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
 pub use net::{ActionScaling, PolicyConfig, PolicyNet, RegressionLoss};
 pub use openloop::{OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{RolloutOptions, RolloutResult, observe_u8, rollout};
+pub use sentence::SentenceEncoder;
 pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};
 
 use tch::nn::{self, Module, OptimizerConfig};
@@ -34,6 +36,9 @@ pub enum PolicyError {
     /// A checkpoint could not be written or read, or does not fit.
     #[error("checkpoint: {0}")]
     Checkpoint(String),
+    /// The sentence encoder's files could not be read or do not fit.
+    #[error("text model: {0}")]
+    TextModel(String),
     /// The settings cannot train.
     #[error("{0}")]
     Config(String),

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::text::{TextEncoder, WordBag, WordOrder};
+use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag, WordOrder};
 
 /// The architecture and the data layout it expects; saved with every checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,6 +53,9 @@ pub struct PolicyConfig {
     /// How the task's word embeddings are combined (`bag` in older checkpoints).
     #[serde(default)]
     pub word_order: WordOrder,
+    /// The task encoder (`words` in older checkpoints).
+    #[serde(default)]
+    pub text_encoder: TextEncoderKind,
 }
 
 fn default_conv2_stride() -> i64 {
@@ -100,6 +103,7 @@ impl Default for PolicyConfig {
             film: false,
             conv2_stride: 2,
             word_order: WordOrder::Bag,
+            text_encoder: TextEncoderKind::Words,
         }
     }
 }
@@ -186,7 +190,7 @@ pub struct PolicyNet {
     pub config: PolicyConfig,
     encoders: Vec<Encoder>,
     /// The task encoder.
-    pub text: WordBag,
+    pub text: TaskText,
     l1: nn::Linear,
     l2: nn::Linear,
     l3: nn::Linear,
@@ -199,7 +203,12 @@ impl PolicyNet {
         let encoders = (0..config.cameras.len())
             .map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints, config.conv2_stride, film))
             .collect();
-        let text = WordBag::new(root / "text", vocab, config.text_dim, config.word_order);
+        let text = match config.text_encoder {
+            TextEncoderKind::Words => {
+                TaskText::Words(Box::new(WordBag::new(root / "text", vocab, config.text_dim, config.word_order)))
+            }
+            TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
+        };
         let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());

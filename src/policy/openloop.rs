@@ -149,8 +149,11 @@ impl Acc {
     }
 }
 
-/// Runs the policy open-loop over `data`'s validation episodes.
-pub fn open_loop(policy: &Policy, data: &Dataset) -> OpenLoopReport {
+/// Runs the policy open-loop over `data`'s validation episodes (an error when the policy
+/// cannot encode one of their tasks).
+pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, super::PolicyError> {
+    let tasks: Vec<&str> = data.tasks.iter().map(String::as_str).collect();
+    policy.prepare_tasks(&tasks, None)?;
     let mut per: Vec<Acc> = Segment::ALL.iter().map(|_| Acc::default()).collect();
     let mut all = Acc::default();
     let (mut close_dt, mut open_dt) = (Vec::new(), Vec::new());
@@ -182,13 +185,13 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> OpenLoopReport {
         }
     }
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-    OpenLoopReport {
+    Ok(OpenLoopReport {
         episodes: data.val.len(),
         segments: Segment::ALL.into_iter().zip(per.into_iter().map(Acc::finish)).filter(|(_, e)| e.steps > 0).collect(),
         overall: all.finish(),
         close_timing_s: mean(&close_dt),
         open_timing_s: mean(&open_dt),
-    }
+    })
 }
 
 impl OpenLoopReport {

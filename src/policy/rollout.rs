@@ -68,6 +68,7 @@ pub fn rollout(
     max_steps: usize,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
+    policy.prepare_tasks(&[task], None)?;
     let cfg = &policy.net.config;
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;

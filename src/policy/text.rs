@@ -1,10 +1,32 @@
-//! Task text encoders. The shipped one is a bag of learned word embeddings over the training
+//! Task text encoders. The light one is a bag of learned word embeddings over the training
 //! vocabulary (or a GRU over them, which keeps their order): an unseen wording that recombines
 //! training words gets a vector from their embeddings, and words never seen in training are
-//! left out. A stronger frozen encoder can replace it behind [`TextEncoder`].
+//! left out. The other is a frozen pretrained sentence encoder ([`SentenceEncoder`]) whose
+//! vectors, cached per task string, a learned layer projects to the policy's task vector.
 
-use tch::nn;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Mutex;
+
+use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
+
+use super::PolicyError;
+use super::sentence::SentenceEncoder;
+
+/// Which encoder turns the task's words into its vector; saved in the checkpoint's config.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum TextEncoderKind {
+    /// Learned word embeddings over the training vocabulary ([`WordBag`]).
+    #[default]
+    Words,
+    /// The frozen pretrained all-MiniLM-L6-v2 sentence encoder, projected by a learned layer.
+    Minilm,
+}
+
+/// The size of all-MiniLM-L6-v2's sentence vectors.
+pub const MINILM_DIM: i64 = 384;
 
 /// Turns task descriptions into fixed-size vectors.
 pub trait TextEncoder {
@@ -106,6 +128,163 @@ impl TextEncoder for WordBag {
                 let at = Tensor::from_slice(&last).to_device(dev).view([b, 1, 1]).expand([b, 1, self.dim], false);
                 out.gather(1, &at, false).squeeze_dim(1) * count.clamp_max(1.0)
             }
+        }
+    }
+}
+
+/// The sentence vectors of task strings, computed by a frozen [`SentenceEncoder`] once per
+/// string and kept (the checkpoint saves them, so a policy runs its training tasks without the
+/// model files), and a learned projection to the policy's task vector.
+#[derive(Debug)]
+pub struct SentenceText {
+    proj: nn::Linear,
+    cache: Mutex<BTreeMap<String, Vec<f32>>>,
+    encoder: Mutex<Option<SentenceEncoder>>,
+}
+
+impl SentenceText {
+    /// A projection from the sentence vectors to `dim` under `path`, with an empty cache.
+    pub fn new(path: nn::Path, dim: i64) -> SentenceText {
+        SentenceText {
+            proj: nn::linear(&path / "proj", MINILM_DIM, dim, Default::default()),
+            cache: Mutex::new(BTreeMap::new()),
+            encoder: Mutex::new(None),
+        }
+    }
+
+    fn cache(&self) -> std::sync::MutexGuard<'_, BTreeMap<String, Vec<f32>>> {
+        self.cache.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// A copy of the cached sentence vectors, by task string.
+    pub fn cached(&self) -> BTreeMap<String, Vec<f32>> {
+        self.cache().clone()
+    }
+
+    /// Adds sentence vectors (from a checkpoint); each must have the encoder's size.
+    pub fn insert_cached(&self, vectors: BTreeMap<String, Vec<f32>>) -> Result<(), PolicyError> {
+        if let Some((task, v)) = vectors.iter().find(|(_, v)| v.len() as i64 != MINILM_DIM) {
+            return Err(PolicyError::Checkpoint(format!(
+                "the cached vector of '{task}' has {} values, not {MINILM_DIM}",
+                v.len()
+            )));
+        }
+        self.cache().extend(vectors);
+        Ok(())
+    }
+
+    /// The directory of the encoder in use, if one is loaded.
+    pub fn model_dir(&self) -> Option<std::path::PathBuf> {
+        self.encoder.lock().ok().and_then(|e| e.as_ref().map(|e| e.dir().to_path_buf()))
+    }
+
+    /// Makes sure every task has its vector, encoding the missing ones with the encoder in
+    /// `model` (loaded the first time it is needed).
+    pub fn prepare(&self, tasks: &[&str], model: Option<&Path>) -> Result<(), PolicyError> {
+        let missing: Vec<&str> = {
+            let cache = self.cache();
+            let mut m: Vec<&str> = tasks.iter().copied().filter(|t| !cache.contains_key(*t)).collect();
+            m.sort_unstable();
+            m.dedup();
+            m
+        };
+        if missing.is_empty() {
+            return Ok(());
+        }
+        let mut slot = self.encoder.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if slot.is_none() {
+            let dir = model.ok_or_else(|| {
+                PolicyError::TextModel(format!(
+                    "'{}' is not among the tasks this policy has sentence vectors for, and no sentence encoder is \
+                     given (--text-model DIR or BBSEA_TEXT_MODEL; scripts/text-model.sh installs one)",
+                    missing[0]
+                ))
+            })?;
+            let e = SentenceEncoder::load(dir)?;
+            if e.dim() != MINILM_DIM {
+                return Err(PolicyError::TextModel(format!(
+                    "{}: a {}-d encoder; the policy takes {MINILM_DIM}-d sentence vectors",
+                    dir.display(),
+                    e.dim()
+                )));
+            }
+            *slot = Some(e);
+        }
+        let Some(encoder) = slot.as_ref() else { return Ok(()) };
+        let vectors = encoder.embed(&missing)?;
+        let mut cache = self.cache();
+        for (i, task) in missing.iter().enumerate() {
+            let row: Vec<f32> = Vec::try_from(vectors.get(i as i64)).map_err(PolicyError::Torch)?;
+            cache.insert((*task).to_string(), row);
+        }
+        Ok(())
+    }
+}
+
+impl TextEncoder for SentenceText {
+    fn dim(&self) -> i64 {
+        self.proj.ws.size()[0]
+    }
+
+    /// Tasks not prepared (see [`SentenceText::prepare`]) get the zero sentence vector, and an
+    /// error is logged: the policy's callers prepare every task first.
+    fn encode(&self, tasks: &[&str]) -> Tensor {
+        let cache = self.cache();
+        let mut flat = Vec::with_capacity(tasks.len() * MINILM_DIM as usize);
+        for t in tasks {
+            match cache.get(*t) {
+                Some(v) => flat.extend_from_slice(v),
+                None => {
+                    tracing::error!("no sentence vector for '{t}' (not prepared): the zero vector is used");
+                    flat.extend(std::iter::repeat_n(0.0f32, MINILM_DIM as usize));
+                }
+            }
+        }
+        let x = Tensor::from_slice(&flat).view([tasks.len() as i64, MINILM_DIM]).to_device(self.proj.ws.device());
+        self.proj.forward(&x)
+    }
+}
+
+/// The policy's task encoder, of the kind its configuration names.
+#[derive(Debug)]
+pub enum TaskText {
+    /// Learned word embeddings.
+    Words(Box<WordBag>),
+    /// A frozen sentence encoder's cached vectors, projected.
+    Sentence(Box<SentenceText>),
+}
+
+impl TaskText {
+    /// The word vocabulary (empty for a sentence encoder).
+    pub fn vocab(&self) -> &[String] {
+        match self {
+            TaskText::Words(w) => w.vocab(),
+            TaskText::Sentence(_) => &[],
+        }
+    }
+
+    /// Makes sure every task can be encoded: a no-op for words (unknown words are dropped), the
+    /// sentence vectors of missing tasks for a sentence encoder (see [`SentenceText::prepare`]).
+    pub fn prepare(&self, tasks: &[&str], model: Option<&Path>) -> Result<(), PolicyError> {
+        match self {
+            TaskText::Words(_) => Ok(()),
+            TaskText::Sentence(s) => s.prepare(tasks, model),
+        }
+    }
+}
+
+impl TextEncoder for TaskText {
+    fn dim(&self) -> i64 {
+        match self {
+            TaskText::Words(w) => w.dim(),
+            TaskText::Sentence(s) => s.dim(),
+        }
+    }
+
+    fn encode(&self, tasks: &[&str]) -> Tensor {
+        match self {
+            TaskText::Words(w) => w.encode(tasks),
+            TaskText::Sentence(s) => s.encode(tasks),
         }
     }
 }

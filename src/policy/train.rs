@@ -46,6 +46,8 @@ pub struct TrainConfig {
     /// Probability that a training sample's proprioception is replaced by the mean pose (its
     /// normalised zero), so the network cannot lean on where the tool is alone (0: never).
     pub proprio_dropout: f64,
+    /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
+    pub text_model: Option<PathBuf>,
 }
 
 /// Where `train` keeps the checkpoint chosen by the scorer, under its output directory.
@@ -116,6 +118,7 @@ impl Default for TrainConfig {
             select_last: 5,
             grasp_focus: 0.0,
             proprio_dropout: 0.0,
+            text_model: None,
         }
     }
 }
@@ -252,6 +255,8 @@ pub fn train(
         let n = copy_matching(&mut policy, &from);
         tracing::info!("initialised {n} tensors from {}", init.display());
     }
+    let tasks: Vec<&str> = data.tasks.iter().map(String::as_str).collect();
+    policy.prepare_tasks(&tasks, cfg.text_model.as_deref())?;
     policy.state.epochs = cfg.epochs;
     policy.state.max_steps = policy.state.max_steps.max(data.max_steps);
     let samples = data.train_samples();

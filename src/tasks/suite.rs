@@ -41,6 +41,9 @@ pub struct SuiteTask {
     /// 40.0, "distilled": 100.0}` for paper Table 3).
     #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
     pub paper: std::collections::BTreeMap<String, f64>,
+    /// The trained task this one says in other words (a paraphrase suite), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paraphrase_of: Option<String>,
 }
 
 /// A list of tasks.
@@ -77,6 +80,7 @@ impl Suite {
                     scene: SceneRef::Inline(Box::new(p.scene.clone())),
                     success: None,
                     paper: Default::default(),
+                    paraphrase_of: None,
                 })
                 .collect();
             return Ok(Suite { name, tasks });

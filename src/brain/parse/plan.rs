@@ -90,10 +90,14 @@ pub fn parse_plan(text: &str, graph: &SceneGraph) -> Result<Plan, PlanError> {
 
 fn sentence_with(text: &str, word: &str) -> String {
     let lower = text.to_ascii_lowercase();
-    let Some(i) = lower.find(word) else { return text.trim().chars().take(200).collect() };
-    let start = lower[..i].rfind(['.', '\n']).map(|j| j + 1).unwrap_or(0);
-    let end = lower[i..].find(['.', '\n']).map(|j| i + j).unwrap_or(text.len());
-    text.get(start..end).unwrap_or("").trim().chars().take(200).collect()
+    let Some(i) = lower.find(word) else { return text.trim().chars().take(300).collect() };
+    // A sentence ends at a line break or at a full stop followed by a space (not "0.27 m").
+    let bytes = lower.as_bytes();
+    let ends_at =
+        |j: usize| bytes[j] == b'\n' || (bytes[j] == b'.' && bytes.get(j + 1).is_none_or(|c| c.is_ascii_whitespace()));
+    let start = (0..i).rev().find(|&j| ends_at(j)).map(|j| j + 1).unwrap_or(0);
+    let end = (i..bytes.len()).find(|&j| ends_at(j)).unwrap_or(text.len());
+    text.get(start..end).unwrap_or("").trim().chars().take(300).collect()
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! proposed from a scene graph. It understands what it proposes and the task lists of the
 //! paper's tables; anything else it declines.
 
+use super::arrange::{Arrangement, Axis, parse as parse_arrangement};
 use super::scene::{Kind, TextGraph, TextNode, base_name};
 
 /// A direction on the table, in the shared frame (+x front, +y right).
@@ -97,6 +98,8 @@ pub enum Intent {
     GatherInto(String, String, String),
     /// Stack every instance of a kind.
     StackAll(String),
+    /// A multi-object arrangement, planned as a sequence of moves.
+    Arrange(Arrangement),
 }
 
 fn clean(task: &str) -> String {
@@ -110,7 +113,7 @@ fn clean(task: &str) -> String {
 
 /// The node an object phrase means: "the red block", "a red block", "red blocks", "the block",
 /// "the open drawer".
-fn resolve<'a>(g: &'a TextGraph, phrase: &str) -> Option<&'a TextNode> {
+pub(super) fn resolve<'a>(g: &'a TextGraph, phrase: &str) -> Option<&'a TextNode> {
     let mut p = phrase.trim();
     for art in ["the ", "a ", "an ", "one of the ", "open ", "closed "] {
         if let Some(r) = p.strip_prefix(art) {
@@ -165,14 +168,22 @@ pub fn parse_intent(task: &str, g: &TextGraph) -> Option<Intent> {
         let obj = r.strip_suffix(" using the catapult").or_else(|| r.strip_suffix(" with the catapult"))?;
         return Some(Intent::Launch(name(obj)?));
     }
+    if let Some(a) = parse_arrangement(t, g) {
+        return Some(Intent::Arrange(a));
+    }
     if let Some(r) = t.strip_prefix("stack all the ").or_else(|| t.strip_prefix("stack all ")) {
-        let kind = r.strip_suffix(" on top of each other").unwrap_or(r);
+        let kind = r.strip_suffix(" on top of each other").or_else(|| r.strip_suffix(" together")).unwrap_or(r);
         let base = base_name(&resolve(g, kind)?.name);
         return (g.instances(&base).len() > 1).then_some(Intent::StackAll(base));
     }
     if let Some(r) = t.strip_prefix("align ") {
         let (a, b) = split2(r, &[" with ", " and "])?;
-        let b = b.strip_suffix(" along the x-axis").or_else(|| b.strip_suffix(" along the y-axis")).unwrap_or(b);
+        // Along a table axis: a line parallel to it, so the other coordinate is shared.
+        for (suffix, shared) in [(" along the x-axis", Axis::Y), (" along the y-axis", Axis::X)] {
+            if let Some(b) = b.strip_suffix(suffix) {
+                return Some(Intent::Arrange(Arrangement::SameCoordinate(name(a)?, name(b)?, shared)));
+            }
+        }
         return Some(Intent::Align(name(a)?, name(b)?));
     }
     if let Some(r) = t.strip_prefix("gather ") {

@@ -1,6 +1,7 @@
 //! Success by geometric rules over the scene graphs of the list: mostly the first and the last;
 //! a launch also reads the graph before the press.
 
+use super::arrange::{Place, moves};
 use super::intent::{Dir, Intent};
 use super::scene::{Kind, TextGraph, TextNode};
 
@@ -67,7 +68,7 @@ pub fn judge(intent: &Intent, graphs: &[TextGraph]) -> Judgement {
             )
         }
         Intent::Onto(x, c) => {
-            let ok = last.has(x, "on top of", c) || last.has(x, "inside", c);
+            let ok = last.has(x, "on top of", c) || last.has(x, "inside", c) || sits_on(last, x, c);
             j(
                 format!("The {x} is on top of the {c}."),
                 format!("The last scene graph {} the edge {x} -> on top of -> {c}.", if ok { "has" } else { "lacks" }),
@@ -262,6 +263,45 @@ pub fn judge(intent: &Intent, graphs: &[TextGraph]) -> Judgement {
                         .count()
                 ),
                 ok,
+            )
+        }
+        Intent::Arrange(a) => {
+            let Ok((_, planned)) = moves(a, first) else {
+                return unsure("the arrangement cannot be planned on the first graph".into());
+            };
+            // Where each object was to end: its last move.
+            let mut finals: Vec<(String, Place)> = Vec::new();
+            for m in planned {
+                finals.retain(|(o, _)| *o != m.object);
+                finals.push((m.object, m.place));
+            }
+            let misses: Vec<String> = finals
+                .iter()
+                .filter(|(x, place)| {
+                    let Some(n) = last.node(x) else { return true };
+                    !match place {
+                        Place::At(c) => {
+                            n.pos.is_some_and(|p| (p[0] - c[0]).hypot(p[1] - c[1]) <= NEAR_TARGET_M)
+                                && n.range.is_some_and(|r| r[2][0] < 0.015)
+                        }
+                        Place::On(sup) => {
+                            last.has(x, "on top of", sup) || last.has(x, "inside", sup) || sits_on(last, x, sup)
+                        }
+                    }
+                })
+                .map(|(x, _)| x.clone())
+                .collect();
+            j(
+                format!(
+                    "Each of the {} objects the arrangement moves rests where it was placed: within {NEAR_TARGET_M} m of its spot on the table, or on its support.",
+                    finals.len()
+                ),
+                if misses.is_empty() {
+                    "Every one is in place.".into()
+                } else {
+                    format!("Not in place: {}.", misses.join(", "))
+                },
+                misses.is_empty(),
             )
         }
     }

@@ -6,6 +6,7 @@
 //! Limitations: it understands the phrases it proposes and the task lists of the paper's
 //! tables (see [`intent`]); any other task it declares infeasible, and judges "not sure".
 
+pub mod arrange;
 pub mod intent;
 pub mod judge;
 pub mod plan;
@@ -45,8 +46,11 @@ pub fn answer(req: &ChatRequest) -> String {
         Stage::Decompose => {
             let task = task_of(prompt);
             let graph = scene::parse_graph(between(prompt, "scene graph:\n", "reasoning: ").unwrap_or(""));
-            match intent::parse_intent(&task, &graph).and_then(|i| plan::plan(&i, &graph)) {
-                Some((reasoning, steps)) => {
+            let planned = intent::parse_intent(&task, &graph)
+                .ok_or_else(|| format!("it does not understand the task \"{task}\" in this scene"))
+                .and_then(|i| plan::plan(&i, &graph).map_err(|why| format!("it understands the task but {why}")));
+            match planned {
+                Ok((reasoning, steps)) => {
                     let mut s = format!("{reasoning} (scripted baseline, not a language model)\nanswer:\n");
                     for (k, (desc, calls)) in steps.iter().enumerate() {
                         let calls: Vec<String> = calls.iter().map(|c| c.to_string()).collect();
@@ -54,8 +58,8 @@ pub fn answer(req: &ChatRequest) -> String {
                     }
                     s
                 }
-                None => format!(
-                    "The scripted baseline does not understand the task \"{task}\" in this scene.\nanswer:\n The task cannot be done by the scripted baseline.\n"
+                Err(why) => format!(
+                    "The scripted baseline cannot plan \"{task}\".\nanswer:\n The task cannot be done by the scripted baseline: {why}.\n"
                 ),
             }
         }

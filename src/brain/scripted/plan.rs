@@ -1,12 +1,17 @@
 //! Intents into primitive calls (the decomposition answer), with the geometry the graph text
 //! gives.
 
+use super::arrange::{Arrangement, Move, Place, moves};
 use super::intent::{Dir, Intent};
 use super::scene::{Kind, TextGraph, TextNode};
 use crate::brain::primitive::PrimitiveCall;
 
 /// Clearance between an object placed beside another and that other, metres.
 const BESIDE_M: f64 = 0.04;
+/// Clearance between an aligned object and the end of its reference: as small as is safe, since
+/// the graph's boxes do not tell which way a reference is turned and the off-axis error grows
+/// with the distance from its centre, metres.
+const ALIGN_GAP_M: f64 = 0.008;
 
 fn half_extent(n: &TextNode) -> [f64; 3] {
     n.range.map(|r| [0, 1, 2].map(|k| 0.5 * (r[k][1] - r[k][0]))).unwrap_or([0.02, 0.02, 0.02])
@@ -41,9 +46,9 @@ pub fn aligned_spot(obj: &TextNode, r: &TextNode) -> [f64; 3] {
     let z = h[2] + 0.005;
     let along_x = rr[0][1] - rr[0][0] >= rr[1][1] - rr[1][0];
     let cands = if along_x {
-        [[rr[0][1] + h[0] + BESIDE_M, rp[1], z], [rr[0][0] - h[0] - BESIDE_M, rp[1], z]]
+        [[rr[0][1] + h[0] + ALIGN_GAP_M, rp[1], z], [rr[0][0] - h[0] - ALIGN_GAP_M, rp[1], z]]
     } else {
-        [[rp[0], rr[1][1] + h[1] + BESIDE_M, z], [rp[0], rr[1][0] - h[1] - BESIDE_M, z]]
+        [[rp[0], rr[1][1] + h[1] + ALIGN_GAP_M, z], [rp[0], rr[1][0] - h[1] - ALIGN_GAP_M, z]]
     };
     let reachable = |p: &[f64; 3]| (0.28..=0.72).contains(&p[0]) && p[1].abs() <= 0.45;
     let d = |p: &[f64; 3]| (p[0] - op[0]).hypot(p[1] - op[1]);
@@ -92,8 +97,45 @@ fn close_door(g: &TextGraph) -> PlanStep {
 /// One step of a scripted plan: its description and its calls.
 pub type PlanStep = (String, Vec<PrimitiveCall>);
 
-/// The steps (description and calls) and a line of reasoning for an intent.
-pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
+/// The steps of a multi-object arrangement: one pick-and-place per move (a closed drawer that
+/// is to receive an object is opened first); or why it cannot be planned.
+fn arrangement_steps(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<PlanStep>), String> {
+    use PrimitiveCall as P;
+    let (why, ms) = moves(a, g)?;
+    let mut steps = Vec::new();
+    let closed_drawer =
+        |s: &str| g.node(s).is_some_and(|n| n.kind == Kind::Drawer && n.state.as_deref() == Some("closed"));
+    if ms.iter().any(|m| matches!(&m.place, Place::On(s) if closed_drawer(s))) {
+        steps.push(("open the drawer".to_string(), vec![P::PrismaticJointOpen(handle(g))]));
+    }
+    for Move { object, place } in &ms {
+        let node = g.node(object).ok_or_else(|| format!("no {object} in the graph"))?;
+        steps.push(match place {
+            Place::At(c) => {
+                let z = half_extent(node)[2] + 0.005;
+                (
+                    format!("move the {object} to ({:.2}, {:.2})", c[0], c[1]),
+                    vec![P::Pick(object.clone()), P::PlaceAt([c[0], c[1], z])],
+                )
+            }
+            Place::On(s) => {
+                (format!("put the {object} on the {s}"), vec![P::Pick(object.clone()), P::PlaceOn(s.clone())])
+            }
+        });
+    }
+    Ok((why, steps))
+}
+
+/// The steps (description and calls) and a line of reasoning for an intent; or why the
+/// scripted brain cannot plan it.
+pub fn plan(intent: &Intent, g: &TextGraph) -> Result<(String, Vec<PlanStep>), String> {
+    if let Intent::Arrange(a) = intent {
+        return arrangement_steps(a, g);
+    }
+    basic_plan(intent, g).ok_or_else(|| "an object the task names has no position in the graph".to_string())
+}
+
+fn basic_plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
     use PrimitiveCall as P;
     let node = |n: &str| g.node(n);
     let pick_place = |x: &str, t: &str| vec![P::Pick(x.into()), P::PlaceOn(t.into())];
@@ -226,13 +268,35 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
                 vec![(format!("move the {x} next to the {r}"), vec![P::Pick(x.clone()), P::PlaceAt(p)])],
             )
         }
-        Intent::GatherInto(a, b, c) => (
-            format!("Both the {a} and the {b} go into the {c}, one after the other."),
-            vec![
-                (format!("move the {a} into the {c}"), pick_place(a, c)),
-                (format!("move the {b} into the {c}"), pick_place(b, c)),
-            ],
-        ),
+        Intent::GatherInto(a, b, c) => {
+            // A long object goes in last, through the middle; the other first, to one side of it,
+            // so it lies on the container's floor and not on the long one.
+            let long = |x: &str| node(x).is_some_and(|n| n.kind == Kind::Stick);
+            let (first, last) = if long(a) && !long(b) { (b, a) } else { (a, b) };
+            let (cn, fnode) = (node(c)?, node(first)?);
+            let first_steps = match cn.range.filter(|_| long(last)) {
+                Some(r) => {
+                    let (cx, cy) = (0.5 * (r[0][0] + r[0][1]), 0.5 * (r[1][0] + r[1][1]));
+                    let h = half_extent(fnode);
+                    let z = r[2][0] + 0.012 + h[2] + 0.005;
+                    // Across the container's short side, its wall and the object's half kept clear.
+                    let p = if r[0][1] - r[0][0] >= r[1][1] - r[1][0] {
+                        [cx, cy + (0.5 * (r[1][1] - r[1][0]) - 0.012 - h[1] - 0.01).max(0.0), z]
+                    } else {
+                        [cx + (0.5 * (r[0][1] - r[0][0]) - 0.012 - h[0] - 0.01).max(0.0), cy, z]
+                    };
+                    vec![P::Pick(first.clone()), P::PlaceAt(p)]
+                }
+                None => pick_place(first, c),
+            };
+            (
+                format!("Both the {first} and the {last} go into the {c}, the {first} first, to one side."),
+                vec![
+                    (format!("move the {first} into the {c}"), first_steps),
+                    (format!("move the {last} into the {c}"), pick_place(last, c)),
+                ],
+            )
+        }
         Intent::StackAll(base) => {
             let inst = g.instances(base);
             let steps = inst
@@ -241,5 +305,6 @@ pub fn plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)> {
                 .collect();
             (format!("Stack from the bottom up: each {base} goes on the previous one."), steps)
         }
+        Intent::Arrange(_) => return None,
     })
 }

@@ -7,6 +7,7 @@
 //! Every predicate that a scene could already satisfy at reset is wrapped in
 //! [`Predicate::Changed`], so an episode that does nothing never passes.
 
+use super::arrange::{Arrangement, Axis, half_footprint, near_m};
 use super::intent::{Dir, Intent, parse_intent};
 use super::scene::{Kind, TextGraph, parse_graph};
 use crate::tasks::Predicate;
@@ -150,5 +151,105 @@ pub fn predicate_of(intent: &Intent, g: &TextGraph) -> Result<Predicate, Unjudge
             Predicate::Inside { object: s(b), container: s(c) },
         ])),
         Intent::StackAll(base) => changed(Predicate::Stacked { objects: vec![s(base)] }),
+        Intent::Arrange(a) => {
+            if let Some(x) = arranged_objects(a).into_iter().find(|x| numbered(x)) {
+                return Err(Unjudged::Instance(x.clone()));
+            }
+            arrangement_predicate(a, g)
+        }
     })
+}
+
+/// The objects an arrangement names one by one (groups name none).
+fn arranged_objects(a: &Arrangement) -> Vec<&String> {
+    use Arrangement as A;
+    match a {
+        A::AwayFrom(x, y) | A::ToStartOf(x, y) | A::SameCoordinate(x, y, _) | A::Swap(x, y) | A::SideBySide(x, y) => {
+            vec![x, y]
+        }
+        A::LineEnds(x, y, l) | A::SideBySideOn(x, y, l) | A::BothSides(x, y, l) | A::CloserThan(x, y, l) => {
+            vec![x, y, l]
+        }
+        A::GatherNear(xs, r) => xs.iter().chain(std::iter::once(r)).collect(),
+        A::Middles(ps) | A::Sort(ps) => ps.iter().flat_map(|(a, b)| [a, b]).collect(),
+        A::Displace(x) => vec![x],
+        _ => Vec::new(),
+    }
+}
+
+/// "Gathered": every pair of centres within this, metres (appendix D's suites).
+const GATHERED_M: f64 = 0.15;
+/// "Near" a reference when gathered by it and its box is not in the graph, metres.
+const GATHERED_NEAR_M: f64 = 0.25;
+/// A line: centres within this of its axis, metres; neighbours at most `LINE_GAP_M` apart.
+const LINE_M: f64 = 0.03;
+const LINE_GAP_M: f64 = 0.1;
+
+fn arrangement_predicate(a: &Arrangement, g: &TextGraph) -> Predicate {
+    use Arrangement as A;
+    let s = |x: &String| x.clone();
+    match a {
+        A::AwayFrom(x, r) => Predicate::FurtherFrom { object: s(x), from: s(r), at_least_m: MOVED_M },
+        A::GatherNear(xs, r) => {
+            let mut all = vec![Predicate::Gathered { objects: xs.clone(), within_m: GATHERED_M }];
+            let near =
+                g.node(r).map(|n| (100.0 * near_m(half_footprint(n))).round() / 100.0).unwrap_or(GATHERED_NEAR_M);
+            all.extend(xs.iter().map(|x| Predicate::Near { object: s(x), to: s(r), within_m: near }));
+            changed(Predicate::All(all))
+        }
+        A::ToStartOf(x, r) => Predicate::ToStartOf { object: s(x), of: s(r), within_m: MOVED_M },
+        A::SameCoordinate(x, r, axis) => {
+            changed(Predicate::SameCoordinate { object: s(x), and: s(r), axis: axis.word().into(), within_m: LINE_M })
+        }
+        A::Line(groups, direction) => changed(Predicate::Collinear {
+            objects: groups.clone(),
+            within_m: LINE_M,
+            max_gap_m: if direction.is_some() { 0.12 } else { LINE_GAP_M },
+            direction: *direction,
+        }),
+        A::Gather(groups) => changed(Predicate::Gathered { objects: groups.clone(), within_m: GATHERED_M }),
+        A::Triangle(groups) => changed(Predicate::Triangle { objects: groups.clone(), max_side_m: 0.2 }),
+        A::Corner(groups) => changed(Predicate::InCorner { objects: groups.clone(), within_m: 0.25 }),
+        A::OntoEach(pairs) => changed(Predicate::All(
+            pairs.iter().map(|(x, sup)| Predicate::AllOn { objects: vec![s(x)], support: vec![s(sup)] }).collect(),
+        )),
+        A::Displace(x) => Predicate::Displaced { object: s(x), at_least_m: MOVED_M },
+        A::StackGroups(groups) => {
+            changed(Predicate::All(groups.iter().map(|b| Predicate::Stacked { objects: vec![s(b)] }).collect()))
+        }
+        A::ColourStack(count) => changed(Predicate::ColourStack { count: *count }),
+        A::AllTableSide(grp, d) => {
+            Predicate::InstancesMoved { objects: s(grp), direction: d.vector(), at_least_m: MOVED_M, all: true }
+        }
+        A::AllSide(movers, d, refs) => {
+            changed(Predicate::AllSide { objects: movers.clone(), side: side_word(*d).into(), of: refs.clone() })
+        }
+        A::FrontBack(front, back) => {
+            let mut all = Vec::new();
+            for (groups, direction) in [(front, [1.0, 0.0]), (back, [-1.0, 0.0])] {
+                for b in groups {
+                    all.push(Predicate::InstancesMoved { objects: s(b), direction, at_least_m: MOVED_M, all: true });
+                }
+            }
+            all.push(Predicate::AllSide { objects: front.clone(), side: "front".into(), of: back.clone() });
+            Predicate::All(all)
+        }
+        A::LineEnds(x, y, l) => Predicate::LineEnds { object: s(x), and: s(y), line: s(l), within_m: MOVED_M },
+        A::SideBySideOn(x, y, l) => {
+            changed(Predicate::SideBySideOn { object: s(x), and: s(y), line: s(l), within_m: 0.08 })
+        }
+        A::BothSides(x, y, l) => changed(Predicate::BothSides { object: s(x), and: s(y), line: s(l), within_m: 0.15 }),
+        A::Middles(pairs) => changed(Predicate::All(
+            pairs.iter().map(|(x, l)| Predicate::Near { object: s(x), to: s(l), within_m: 0.04 }).collect(),
+        )),
+        A::Swap(x, y) => Predicate::Swapped { object: s(x), and: s(y), within_m: 0.06 },
+        A::Sort(pairs) => changed(Predicate::All(
+            pairs.iter().map(|(x, c)| Predicate::Inside { object: s(x), container: s(c) }).collect(),
+        )),
+        A::SideBySide(x, y) => changed(Predicate::All(vec![
+            Predicate::Gathered { objects: vec![s(x), s(y)], within_m: GATHERED_M },
+            Predicate::SameCoordinate { object: s(x), and: s(y), axis: Axis::X.word().into(), within_m: 0.04 },
+        ])),
+        A::CloserThan(x, than, to) => changed(Predicate::Closer { object: s(x), than: s(than), to: s(to) }),
+    }
 }
