@@ -79,3 +79,19 @@ fn a_missing_or_broken_model_is_an_error_naming_the_file() {
     let err = SentenceEncoder::load(tmp.path()).unwrap_err().to_string();
     assert!(err.contains("tokenizer.json"), "{err}");
 }
+
+/// The diversity analysis on the sentence encoder's vectors: a paraphrase is nearer its task
+/// than an unrelated task is, and the method is named.
+#[test]
+fn diversity_on_sentence_vectors_sees_meaning() {
+    use bbsea::eval::{SENTENCE_METHOD, TaskText, diversity_of, sentence_vectors};
+    let task = |t: &str| TaskText { task: t.into(), scene: "s".into(), source: "f".into() };
+    let tasks =
+        vec![task("close the drawer"), task("shut the drawer"), task("launch the green block using the catapult")];
+    let vecs = sentence_vectors(&tasks, &encoder()).unwrap();
+    let d = diversity_of(tasks, vecs, SENTENCE_METHOD, 2, 0).unwrap();
+    assert_eq!(d.method, SENTENCE_METHOD);
+    assert!(d.distances[0][1] < 0.5 * d.distances[0][2], "{:?}", d.distances);
+    assert_eq!(d.clusters[0], d.clusters[1]);
+    assert_ne!(d.clusters[0], d.clusters[2]);
+}

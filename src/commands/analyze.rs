@@ -44,6 +44,10 @@ pub struct DiversityArgs {
     /// Seed of the k-means seeding.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Measure distances between the pretrained sentence encoder's vectors (all-MiniLM-L6-v2,
+    /// from this directory: scripts/text-model.sh prints it) instead of TF-IDF word vectors.
+    #[arg(long, value_name = "DIR")]
+    sentence_encoder: Option<PathBuf>,
     /// Where `diversity.md`, `diversity.json` and `diversity.svg` go.
     #[arg(long, default_value = "analysis")]
     out: PathBuf,
@@ -113,7 +117,15 @@ pub fn run(a: &AnalyzeArgs) -> anyhow::Result<ExitCode> {
 
 fn diversity(a: &DiversityArgs) -> anyhow::Result<ExitCode> {
     let tasks = crate::eval::load_tasks(&a.files).context("reading the task files")?;
-    let d = crate::eval::diversity(tasks, a.clusters, a.seed).context("analyze diversity")?;
+    let d = match &a.sentence_encoder {
+        Some(dir) => {
+            let enc = crate::policy::SentenceEncoder::load(dir).context("analyze diversity --sentence-encoder")?;
+            let vecs = crate::eval::sentence_vectors(&tasks, &enc).context("analyze diversity")?;
+            crate::eval::diversity_of(tasks, vecs, crate::eval::SENTENCE_METHOD, a.clusters, a.seed)
+        }
+        None => crate::eval::diversity(tasks, a.clusters, a.seed),
+    }
+    .context("analyze diversity")?;
     out!("{}", d.to_markdown());
     d.write(&a.out).with_context(|| format!("writing {}", a.out.display()))?;
     let title = format!("Task diversity: {} tasks, mean distance {:.3}", d.tasks.len(), d.overall);

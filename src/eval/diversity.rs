@@ -2,8 +2,9 @@
 //! descriptions, their mean per scene, per task file and overall, k-means clusters, and a 2-D
 //! classical MDS embedding of the distance matrix with the area each task file spans in it.
 //!
-//! The distance is the cosine distance of TF-IDF word vectors (no sentence encoder ships yet):
-//! it sees words, not meaning, so "put" and "place" are as far apart as "put" and "open".
+//! The distance is the cosine distance of TF-IDF word vectors by default — it sees words, not
+//! meaning, so "put" and "place" are as far apart as "put" and "open" — or of the pretrained
+//! sentence encoder's vectors ([`diversity_of`] with [`sentence_vectors`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -25,8 +26,26 @@ pub struct TaskText {
     pub source: String,
 }
 
-/// How the distances were measured.
+/// How the distances were measured, by default.
 pub const METHOD: &str = "TF-IDF cosine distance (word level; no sentence encoder)";
+/// How they were measured with the sentence encoder.
+pub const SENTENCE_METHOD: &str = "cosine distance of all-MiniLM-L6-v2 sentence vectors";
+
+/// The sentence encoder's unit vectors of the tasks.
+pub fn sentence_vectors(
+    tasks: &[TaskText],
+    encoder: &crate::policy::SentenceEncoder,
+) -> Result<Vec<Vec<f64>>, EvalError> {
+    let texts: Vec<&str> = tasks.iter().map(|t| t.task.as_str()).collect();
+    let e = encoder.embed(&texts).map_err(|e| EvalError::Suite(format!("sentence encoder: {e}")))?;
+    (0..texts.len() as i64)
+        .map(|i| {
+            Vec::<f32>::try_from(e.get(i))
+                .map(|v| v.into_iter().map(f64::from).collect())
+                .map_err(|e| EvalError::Suite(format!("sentence encoder: {e}")))
+        })
+        .collect()
+}
 
 /// Reads the tasks of suites (`suites/*.json`), task files of `bbsea propose`, and `run.json`
 /// of `collect` or the main job. Duplicates within a file are kept once.
@@ -286,16 +305,32 @@ fn mean_pairwise(d: &[Vec<f64>], idx: &[usize]) -> f64 {
     if n == 0 { 0.0 } else { s / n as f64 }
 }
 
-/// Measures the diversity of `tasks` with `k` clusters (k-means seeded by `seed`).
+/// Measures the diversity of `tasks` on TF-IDF vectors with `k` clusters (k-means seeded by
+/// `seed`).
 pub fn diversity(tasks: Vec<TaskText>, k: usize, seed: u64) -> Result<Diversity, EvalError> {
+    let texts: Vec<String> = tasks.iter().map(|t| t.task.clone()).collect();
+    let vecs = tfidf(&texts);
+    diversity_of(tasks, vecs, METHOD, k, seed)
+}
+
+/// Measures the diversity of `tasks` on the given unit vectors (one per task), described by
+/// `method`.
+pub fn diversity_of(
+    tasks: Vec<TaskText>,
+    vecs: Vec<Vec<f64>>,
+    method: &str,
+    k: usize,
+    seed: u64,
+) -> Result<Diversity, EvalError> {
+    if vecs.len() != tasks.len() {
+        return Err(EvalError::Suite(format!("{} vectors for {} tasks", vecs.len(), tasks.len())));
+    }
     if tasks.len() < 2 {
         return Err(EvalError::Suite("diversity needs at least two tasks".into()));
     }
     if k == 0 {
         return Err(EvalError::Suite("--clusters must be at least 1".into()));
     }
-    let texts: Vec<String> = tasks.iter().map(|t| t.task.clone()).collect();
-    let vecs = tfidf(&texts);
     let n = tasks.len();
     let distances: Vec<Vec<f64>> = (0..n)
         .map(|i| (0..n).map(|j| if i == j { 0.0 } else { cosine_distance(&vecs[i], &vecs[j]) }).collect())
@@ -341,7 +376,7 @@ pub fn diversity(tasks: Vec<TaskText>, k: usize, seed: u64) -> Result<Diversity,
     let round = |v: f64| (v * 1e4).round() / 1e4;
     let distances = distances.into_iter().map(|r| r.into_iter().map(round).collect()).collect();
     Ok(Diversity {
-        method: METHOD.into(),
+        method: method.into(),
         overall,
         tasks,
         distances,

@@ -15,7 +15,8 @@ pub use audit::{Audit, Confusion, TaskAudit, audit};
 pub use brain_analysis::{AnswerSample, BrainAnalysis, BrainAnalysisConfig, BrainFigures, StageFigures, analyze_brain};
 pub use controllers::{Idle, PolicyController, RandomBaseline};
 pub use diversity::{
-    Diversity, METHOD as DIVERSITY_METHOD, TaskText, diversity, hull_area, kmeans, load_tasks, mds2, tfidf,
+    Diversity, METHOD as DIVERSITY_METHOD, SENTENCE_METHOD, TaskText, diversity, diversity_of, hull_area, kmeans,
+    load_tasks, mds2, sentence_vectors, tfidf,
 };
 pub use feasibility::{
     Cell, Feasibility, FeasibilityConfig, PAPER_TABLE1, TaskCheck, analyze_feasibility, md_cell, view_name,

@@ -50,6 +50,8 @@ impl std::fmt::Debug for SentenceEncoder {
 
 /// Tokens a sentence is cut to (the model was trained on up to 128 word pieces).
 const MAX_TOKENS: usize = 128;
+/// Sentences encoded in one forward pass.
+pub const BATCH: usize = 64;
 
 impl SentenceEncoder {
     /// Loads the model in `dir`; every error names the file and what is wrong with it.
@@ -63,6 +65,9 @@ impl SentenceEncoder {
         if config.hidden_act != "gelu" {
             return Err(bad("config.json", format!("hidden_act '{}': only gelu is implemented", config.hidden_act)));
         }
+        if config.max_position_embeddings < 2 {
+            return Err(bad("config.json", "max_position_embeddings must be at least 2".into()));
+        }
         if config.num_attention_heads <= 0 || config.hidden_size % config.num_attention_heads != 0 {
             return Err(bad("config.json", "hidden_size is not a multiple of num_attention_heads".into()));
         }
@@ -70,7 +75,10 @@ impl SentenceEncoder {
             .map_err(|e| bad("tokenizer.json", e.to_string()))?;
         tokenizer.with_padding(None);
         tokenizer
-            .with_truncation(Some(tokenizers::TruncationParams { max_length: MAX_TOKENS, ..Default::default() }))
+            .with_truncation(Some(tokenizers::TruncationParams {
+                max_length: MAX_TOKENS.min(config.max_position_embeddings as usize),
+                ..Default::default()
+            }))
             .map_err(|e| bad("tokenizer.json", e.to_string()))?;
         let weights: HashMap<String, Tensor> = Tensor::read_safetensors(file("model.safetensors"))
             .map_err(|e| bad("model.safetensors", e.to_string()))?
@@ -130,6 +138,10 @@ impl SentenceEncoder {
                 want.push((format!("{p}{n}.bias"), vec![h]));
             }
         }
+        let types = self.weights.get("embeddings.token_type_embeddings.weight");
+        if types.is_none_or(|t| t.dim() != 2 || t.size()[0] < 1) {
+            return Err("embeddings.token_type_embeddings.weight needs at least one row".into());
+        }
         let words =
             self.weights.get("embeddings.word_embeddings.weight").ok_or("no embeddings.word_embeddings.weight")?;
         if words.dim() != 2 || words.size()[1] != h {
@@ -165,8 +177,17 @@ impl SentenceEncoder {
         x.linear(self.w(&format!("{prefix}.weight")), Some(self.w(&format!("{prefix}.bias"))))
     }
 
-    /// One unit-norm vector per sentence, [N, dim], on the CPU.
+    /// One unit-norm vector per sentence, [N, dim], on the CPU (in batches of [`BATCH`], so
+    /// memory stays bounded however many sentences there are).
     pub fn embed(&self, sentences: &[&str]) -> Result<Tensor, PolicyError> {
+        if sentences.len() <= BATCH {
+            return self.embed_batch(sentences);
+        }
+        let parts: Vec<Tensor> = sentences.chunks(BATCH).map(|c| self.embed_batch(c)).collect::<Result<_, _>>()?;
+        Ok(Tensor::cat(&parts, 0))
+    }
+
+    fn embed_batch(&self, sentences: &[&str]) -> Result<Tensor, PolicyError> {
         let ids: Vec<Vec<u32>> = sentences.iter().map(|s| self.token_ids(s)).collect::<Result<_, _>>()?;
         let len = ids.iter().map(Vec::len).max().unwrap_or(0).max(1);
         let vocab = self.w("embeddings.word_embeddings.weight").size()[0];

@@ -175,7 +175,8 @@ impl SentenceText {
 
     /// The directory of the encoder in use, if one is loaded.
     pub fn model_dir(&self) -> Option<std::path::PathBuf> {
-        self.encoder.lock().ok().and_then(|e| e.as_ref().map(|e| e.dir().to_path_buf()))
+        let slot = self.encoder.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        slot.as_ref().map(|e| e.dir().to_path_buf())
     }
 
     /// Makes sure every task has its vector, encoding the missing ones with the encoder in

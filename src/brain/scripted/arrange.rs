@@ -155,13 +155,14 @@ impl Layout {
             })
     }
 
-    /// The free spot nearest `want` (within 0.2 m) that `accept` takes.
+    /// The free spot nearest `want` (within 0.25 m, on rings 1 cm apart with points about
+    /// 8 mm apart along each) that `accept` takes.
     fn spot_near(&self, name: &str, want: [f64; 2], accept: &dyn Fn([f64; 2]) -> bool) -> Option<[f64; 2]> {
         let mut cands = vec![want];
-        for ring in 1..=10 {
-            let r = 0.02 * ring as f64;
-            for k in 0..(6 * ring) {
-                let a = std::f64::consts::TAU * k as f64 / (6 * ring) as f64;
+        for ring in 1..=25 {
+            let r = 0.01 * ring as f64;
+            for k in 0..(8 * ring) {
+                let a = std::f64::consts::TAU * k as f64 / (8 * ring) as f64;
                 cands.push([want[0] + r * a.cos(), want[1] + r * a.sin()]);
             }
         }
@@ -232,13 +233,24 @@ impl Planner {
                 })
             })
             .ok_or_else(|| format!("no free row of {} spots on the table", names.len()))?;
-        // Objects whose spot overlaps another row member's current box go after it has moved:
-        // place in the order that keeps each spot clear.
+        // Objects whose spot overlaps another row member's current box go after it has moved
+        // (the row's own spots are apart by design, so members already placed do not block).
         let mut todo: Vec<(String, [f64; 2])> = names.iter().cloned().zip(spots(origin)).collect();
+        let mut placed: Vec<String> = Vec::new();
         while !todo.is_empty() {
-            let k = todo.iter().position(|(n, s)| self.layout.free(n, *s)).unwrap_or(0);
+            let clear = |n: &str, s: [f64; 2]| {
+                let mut probe = self.layout.clone();
+                probe.items.retain(|i| !placed.contains(&i.0));
+                probe.free(n, s)
+            };
+            // Two members on each other's spots would need a parking move: not planned.
+            let k = todo
+                .iter()
+                .position(|(n, s)| clear(n, *s))
+                .ok_or_else(|| "the row's objects stand on each other's spots".to_string())?;
             let (n, s) = todo.remove(k);
             self.put(&n, s);
+            placed.push(n);
         }
         Ok(())
     }
@@ -297,13 +309,14 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
             format!("Away from the {r} is along the line from it through the {x}; the {x} goes to {s:.2?}.")
         }
         Arrangement::GatherNear(xs, r) => {
+            let [first_name, rest @ ..] = xs.as_slice() else { return Err("nothing to gather".into()) };
             let c = at(&p, r)?;
             let hr = p.layout.half(r);
             let u = unit([MIDDLE[0] - c[0], MIDDLE[1] - c[1]]);
             let reach = hr[0].max(hr[1]) + 0.06;
             let near = near_m(hr) - 0.01;
-            let first = p.put_near(&xs[0], [c[0] + reach * u[0], c[1] + reach * u[1]], &|s| dist(s, c) <= near)?;
-            for x in &xs[1..] {
+            let first = p.put_near(first_name, [c[0] + reach * u[0], c[1] + reach * u[1]], &|s| dist(s, c) <= near)?;
+            for x in rest {
                 p.put_near(x, first, &|s| dist(s, c) <= near && dist(s, first) <= 0.13)?;
             }
             format!("The objects go next to each other just beside the {r}, starting at {first:.2?}.")
@@ -340,7 +353,13 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
             if done.is_none() {
                 let (o, c) = (at(&p, x)?, at(&p, r)?);
                 let mid = 0.5 * (o[k] + c[k]);
-                let mut values: Vec<f64> = (-20..=20).map(|i| 0.02 * i as f64).collect();
+                // Every reachable value of that coordinate, 2 cm apart, nearest the middle first.
+                let (lo, hi) = match axis {
+                    Axis::X => (REACH_X[0], REACH_X[1]),
+                    Axis::Y => (-REACH_Y, REACH_Y),
+                };
+                let steps = ((hi - lo) / 0.02).floor() as usize;
+                let mut values: Vec<f64> = (0..=steps).map(|i| lo + 0.02 * i as f64).collect();
                 values.sort_by(|a, b| (a - mid).abs().total_cmp(&(b - mid).abs()));
                 for v in values {
                     let mut trial = Planner { layout: p.layout.clone(), moves: Vec::new() };
@@ -369,7 +388,7 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
             let start =
                 [MIDDLE[0] - dir[0] * SPACING_M * (n - 1.0) / 2.0, MIDDLE[1] - dir[1] * SPACING_M * (n - 1.0) / 2.0];
             p.put_row(&names, start, dir)?;
-            format!("The {} objects go in a row {SPACING_M} m apart along {dir:.2?}.", names.len())
+            format!("The {} objects go in a row at least {SPACING_M} m apart along {dir:.2?}.", names.len())
         }
         Arrangement::Gather(groups) => {
             let names = members(g, groups);
@@ -399,7 +418,7 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
                 .chain(std::iter::once(MIDDLE))
                 .collect();
             let mut todo: Vec<(String, [f64; 2])> = names.iter().cloned().zip(corners).collect();
-            // Clear the triangle's area of its own objects first (each to its corner).
+            // Place in an order that keeps each corner clear when its object arrives.
             while !todo.is_empty() {
                 let k = todo
                     .iter()
@@ -434,7 +453,8 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
                 }
                 let flat = g.node(&supports[0]).is_some_and(|n| n.kind == Kind::Flat);
                 if flat {
-                    // Several objects share a flat support: its corners, inset, one each.
+                    // Several objects share a flat support: side by side across it (declined when
+                    // their centres would not stay on it).
                     for (k, o) in objs.iter().enumerate() {
                         let s = &supports[k % supports.len()];
                         let r = g.node(s).and_then(|n| n.range).ok_or_else(|| format!("no box for the {s}"))?;
@@ -526,6 +546,9 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
         Arrangement::AllSide(movers, d, refs) => {
             let others = members(g, refs);
             let boxes: Vec<[[f64; 2]; 3]> = others.iter().filter_map(|o| g.node(o).and_then(|n| n.range)).collect();
+            if boxes.is_empty() {
+                return Err(format!("the graph gives no box for any {}", refs.join(" or ")));
+            }
             let v = d.vector();
             // The line past which the movers' centres must be: beyond every reference box.
             let bound = boxes
@@ -822,7 +845,10 @@ pub fn parse(t: &str, g: &TextGraph) -> Option<Arrangement> {
         }
         if let Some((front, back)) = r.split_once(" to the front and ") {
             let back = back.strip_suffix(" to the back")?;
-            let grp = |p: &str| if p.starts_with("all ") { group(g, p) } else { object(g, p) };
+            // A group, or one object by its base name (what the moves and the truth count).
+            let grp = |p: &str| {
+                if p.starts_with("all ") { group(g, p) } else { super::intent::resolve(g, p).map(|n| n.base.clone()) }
+            };
             return Some(A::FrontBack(vec![grp(front)?], vec![grp(back)?]));
         }
         if !r.starts_with("all ") {

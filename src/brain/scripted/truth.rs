@@ -234,7 +234,7 @@ fn arrangement_predicate(a: &Arrangement, g: &TextGraph) -> Predicate {
             all.push(Predicate::AllSide { objects: front.clone(), side: "front".into(), of: back.clone() });
             Predicate::All(all)
         }
-        A::LineEnds(x, y, l) => Predicate::LineEnds { object: s(x), and: s(y), line: s(l), within_m: MOVED_M },
+        A::LineEnds(x, y, l) => changed(Predicate::LineEnds { object: s(x), and: s(y), line: s(l), within_m: MOVED_M }),
         A::SideBySideOn(x, y, l) => {
             changed(Predicate::SideBySideOn { object: s(x), and: s(y), line: s(l), within_m: 0.08 })
         }
