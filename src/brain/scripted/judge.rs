@@ -68,7 +68,10 @@ pub fn judge(intent: &Intent, graphs: &[TextGraph]) -> Judgement {
             )
         }
         Intent::Onto(x, c) => {
-            let ok = last.has(x, "on top of", c) || last.has(x, "inside", c) || sits_on(last, x, c);
+            // A catapult's cup is no flat top, so the graph's relations may not say "on top of":
+            // its box and the object's height do.
+            let cup = last.node(c).is_some_and(|n| n.kind == Kind::Catapult) && sits_on(last, x, c);
+            let ok = last.has(x, "on top of", c) || last.has(x, "inside", c) || cup;
             j(
                 format!("The {x} is on top of the {c}."),
                 format!("The last scene graph {} the edge {x} -> on top of -> {c}.", if ok { "has" } else { "lacks" }),
