@@ -672,19 +672,25 @@ pub fn moves(a: &Arrangement, g: &TextGraph) -> Result<(String, Vec<Move>), Stri
             format!("The {than} is {:.2} m from the {to}; the {x} goes to {s:.2?}, nearer.", dist(t, c))
         }
         Arrangement::FrontBack(front, back) => {
-            // Each moves at least 6 cm its way, past the band of its side where the reach allows.
+            // Each moves its way by at least MOVE_M and past the band of its side; the reach's edge
+            // stands in for the band when the object is near it, and an object that cannot move
+            // MOVE_M its way within the reach makes the task unplannable.
+            const MOVE_M: f64 = 0.055;
             for (group, sign) in [(back, -1.0), (front, 1.0)] {
                 for x in members(g, group) {
                     let o = at(&p, &x)?;
-                    let band = if sign < 0.0 { 0.37 } else { 0.6 };
-                    let mut bound = if sign < 0.0 { (o[0] - 0.06).min(band) } else { (o[0] + 0.06).max(band) };
-                    if !(REACH_X[0]..=REACH_X[1]).contains(&bound) {
-                        bound = band;
+                    let (band, edge) = if sign < 0.0 { (0.37, REACH_X[0]) } else { (0.6, REACH_X[1]) };
+                    let moved = o[0] + sign * MOVE_M;
+                    let bound = if sign < 0.0 { moved.min(band) } else { moved.max(band) };
+                    if (bound - edge) * sign > 0.0 {
+                        return Err(format!(
+                            "the {x} cannot move {MOVE_M} m to the {} within the arm's reach",
+                            if sign < 0.0 { "back" } else { "front" }
+                        ));
                     }
-                    if (o[0] - bound) * sign >= 0.0 {
-                        continue;
-                    }
-                    p.put_near(&x, [bound + sign * 0.03, o[1]], &|s| (s[0] - bound) * sign >= 0.0)?;
+                    let want = [bound + sign * 0.02, o[1]];
+                    let want = [want[0].clamp(REACH_X[0], REACH_X[1]), want[1]];
+                    p.put_near(&x, want, &|s| (s[0] - bound) * sign >= 0.0)?;
                 }
             }
             format!(
