@@ -3,7 +3,7 @@
 //! to compare is the busiest scene's median over five 2400-step runs with sleeping off (every
 //! body is simulated every step, as MuJoCo and PyBullet do); "asleep ok" is the default mode.
 
-use std::time::Instant;
+mod work;
 
 use bbsea::sim::{SceneSpec, World};
 
@@ -17,22 +17,17 @@ fn main() {
     );
     for path in paths {
         let spec = SceneSpec::from_file(&path).expect("shipped scene parses");
-        let measure = |sleeping: bool| {
-            let mut rates = Vec::new();
-            for run in 0..5 {
-                let mut w = World::load(&spec, run).expect("shipped scene loads");
-                w.set_sleeping(sleeping);
-                w.run_for(0.5);
-                let t = Instant::now();
-                w.step_n(2400);
-                rates.push(2400.0 / t.elapsed().as_secs_f64());
-            }
-            rates.sort_by(|a, b| a.total_cmp(b));
-            rates
-        };
         let bodies = World::load(&spec, 0).expect("loads").body_count();
-        let (awake, asleep) = (measure(false), measure(true));
+        let awake = work::physics_rates(&spec, false, 5);
+        let asleep = work::physics_rates(&spec, true, 5);
         let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("?");
-        println!("{:<22} {:>7} {:>20.0} {:>20.0} {:>16.0}", name, bodies, awake[2], awake[0], asleep[2]);
+        println!(
+            "{:<22} {:>7} {:>20.0} {:>20.0} {:>16.0}",
+            name,
+            bodies,
+            work::median(&awake),
+            work::quantile(&awake, 0.0),
+            work::median(&asleep)
+        );
     }
 }

@@ -182,3 +182,53 @@ fn set_point_noise_moves_the_arm_but_not_the_reported_set_point() {
     assert_eq!(bytes, run(3).2, "same noise seed, same bytes");
     assert_ne!(bytes, run(4).2, "another noise seed, another path");
 }
+
+/// The export the peer benchmarks load describes the world as it is: every object's main body
+/// at its ground-truth pose, the drawer's slide and the cupboard door's hinge at their openings,
+/// masses only on dynamic bodies, every joint's parent before its child.
+#[test]
+fn the_export_for_other_simulators_matches_the_world() {
+    let mut checked = 0;
+    for name in ["table3", "cupboard_open"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.json"));
+        let spec = bbsea::sim::SceneSpec::from_file(&path).expect("shipped scene");
+        let mut w = bbsea::sim::World::load(&spec, 3).expect("loads");
+        w.run_for(0.3);
+        let e = w.export("arm.urdf");
+        let truth = w.ground_truth();
+        assert_eq!(e.bodies[0].name, "table");
+        assert_eq!(e.arm.home, w.arm_target_q());
+        for o in &truth.objects {
+            let b = e.bodies.iter().find(|b| b.name == o.name).unwrap_or_else(|| panic!("{name}: {} exported", o.name));
+            let d = (nalgebra::Vector3::from(b.position) - o.pose.translation.vector).norm();
+            assert!(d < 1e-6, "{name}: {} exported at {:?}, truth {:?}", o.name, b.position, o.pose.translation.vector);
+            assert!(!b.colliders.is_empty(), "{name}: {} has shapes", o.name);
+            let joint = |kind: &str| {
+                let j = e.joints.iter().find(|j| j.kind == kind && e.bodies[j.parent].name == o.name);
+                j.unwrap_or_else(|| panic!("{name}: a {kind} joint on the {}", o.name)).value
+            };
+            if let Some(open) = o.opening_m {
+                assert!((joint("slide") - open).abs() < 1e-3, "{name}: slide {} vs {open}", joint("slide"));
+                checked += 1;
+            }
+            if let Some(angle) = o.door_angle_rad {
+                assert!(
+                    (joint("hinge").abs() - angle.abs()).abs() < 1e-3,
+                    "{name}: hinge {} vs {angle}",
+                    joint("hinge")
+                );
+                checked += 1;
+            }
+        }
+        for b in &e.bodies {
+            assert_eq!(b.fixed, b.mass == 0.0, "{name}: {} mass {} fixed {}", b.name, b.mass, b.fixed);
+        }
+        for j in &e.joints {
+            assert!(j.parent < j.child, "{name}: parent before child: {j:?}");
+            assert!((nalgebra::Vector3::from(j.axis).norm() - 1.0).abs() < 1e-9);
+        }
+        let text = serde_json::to_string(&e).expect("serialises");
+        assert!(text.contains(r#""kind":"friction""#), "{name}: {text:.400}");
+    }
+    assert_eq!(checked, 2, "the drawer's slide and the door's hinge were both checked");
+}

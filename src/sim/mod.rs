@@ -10,6 +10,7 @@
 
 pub mod convert;
 mod error;
+mod export;
 mod layout;
 pub mod objects;
 mod raycast;
@@ -19,6 +20,7 @@ mod truth;
 mod world;
 
 pub use error::SimError;
+pub use export::{ArmExport, BodyExport, ColliderExport, DriveExport, JointExport, MotorExport, SceneExport};
 pub use layout::Placement;
 pub use objects::PartKind;
 pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};

@@ -26,16 +26,18 @@ pub const FINGER_OPEN_M: f64 = 0.0425;
 /// the top camera's view of the workspace.
 pub const HOME: [f64; 6] = [0.0, -2.2, 1.9, -1.2708, -std::f64::consts::FRAC_PI_2, 0.0];
 
+/// Friction of the arm's links (the finger pads have their own).
+pub(crate) const ARM_FRICTION: f32 = 0.8;
 /// Joint-space gains of the arm motors (acceleration-based: 1/s² and 1/s).
-const ARM_STIFFNESS: f32 = 6000.0;
-const ARM_DAMPING: f32 = 160.0;
+pub(crate) const ARM_STIFFNESS: f32 = 6000.0;
+pub(crate) const ARM_DAMPING: f32 = 160.0;
 /// Finger motors are force-based so that the grip force is bounded: N/m, N·s/m, N.
-const FINGER_STIFFNESS: f32 = 3000.0;
-const FINGER_DAMPING: f32 = 40.0;
+pub(crate) const FINGER_STIFFNESS: f32 = 3000.0;
+pub(crate) const FINGER_DAMPING: f32 = 40.0;
 /// Each finger presses with at most this force, newtons.
 pub const FINGER_MAX_FORCE_N: f64 = 25.0;
 /// Friction coefficient of the finger pads.
-const FINGER_FRICTION: f32 = 1.2;
+pub(crate) const FINGER_FRICTION: f32 = 1.2;
 
 /// What the gripper is told to do.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -78,7 +80,7 @@ pub(crate) fn insert_arm(
     let options = UrdfLoaderOptions {
         make_roots_fixed: true,
         squeeze_empty_fixed_links: false,
-        collider_blueprint: ColliderBuilder::default().density(0.0).friction(0.8),
+        collider_blueprint: ColliderBuilder::default().density(0.0).friction(ARM_FRICTION),
         ..Default::default()
     };
     let robot = UrdfRobot::from_robot(urdf, options, std::path::Path::new("."));

@@ -19,17 +19,21 @@ const SOLVER_ITERATIONS: usize = 2;
 /// Speculative contact distance, metres.
 const PREDICTION_M: f32 = 0.005;
 /// Friction of the table top and of objects.
-const TABLE_FRICTION: f32 = 0.6;
-const OBJECT_FRICTION: f32 = 0.8;
+pub(crate) const TABLE_FRICTION: f32 = 0.6;
+pub(crate) const OBJECT_FRICTION: f32 = 0.8;
 /// The drawer slide resists with this force, newtons (it stays where it is left).
-const DRAWER_FRICTION_N: f32 = 3.0;
+pub(crate) const DRAWER_FRICTION_N: f32 = 3.0;
 /// Friction torque of a cupboard door's hinge, N·m.
-const DOOR_FRICTION_NM: f32 = 0.4;
+pub(crate) const DOOR_FRICTION_NM: f32 = 0.4;
+/// The catapult button's return spring: stiffness N/m, damping N·s/m, force bound N.
+pub(crate) const BUTTON_SPRING: [f32; 3] = [400.0, 20.0, 6.0];
+/// The catapult's latch holds its arm at rest: acceleration-based stiffness 1/s², damping 1/s.
+pub(crate) const LATCH_SPRING: [f32; 2] = [1.0e4, 100.0];
 /// The catapult releases when its button is pushed down this far, metres.
 const BUTTON_TRIGGER_M: f64 = 0.6 * objects::BUTTON_TRAVEL_M;
 /// The released catapult arm swings up at this speed (rad/s) with at most this torque (N·m).
-const CATAPULT_SPEED: f32 = 8.0;
-const CATAPULT_TORQUE: f32 = 2.0;
+pub(crate) const CATAPULT_SPEED: f32 = 8.0;
+pub(crate) const CATAPULT_TORQUE: f32 = 2.0;
 
 /// An object of the scene: its index in the scene file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
@@ -84,7 +88,7 @@ pub(crate) struct CatapultLatch {
     arm: RigidBodyHandle,
     button: RigidBodyHandle,
     button_rest_z: f64,
-    latched: bool,
+    pub(crate) latched: bool,
     /// What the arm carried when it was released during this run (none if it started released).
     pub(crate) fired: Option<CatapultFiring>,
 }
@@ -602,7 +606,10 @@ fn insert_joint(
                 joint.motor_velocity(0.0, 1.0).motor_max_force(DRAWER_FRICTION_N).motor_model(MotorModel::ForceBased)
             } else {
                 // The button's return spring.
-                joint.motor_position(0.0, 400.0, 20.0).motor_model(MotorModel::ForceBased).motor_max_force(6.0)
+                joint
+                    .motor_position(0.0, BUTTON_SPRING[0], BUTTON_SPRING[1])
+                    .motor_model(MotorModel::ForceBased)
+                    .motor_max_force(BUTTON_SPRING[2])
             };
             physics.insert_impulse_joint(bodies[body1], bodies[body2], joint)
         }
@@ -619,7 +626,7 @@ fn insert_joint(
                 joint.motor_velocity(0.0, 1.0).motor_max_force(DOOR_FRICTION_NM).motor_model(MotorModel::ForceBased)
             } else {
                 // The latch: held at 0 until the button releases it.
-                joint.motor_position(0.0, 1.0e4, 100.0).motor_model(MotorModel::AccelerationBased)
+                joint.motor_position(0.0, LATCH_SPRING[0], LATCH_SPRING[1]).motor_model(MotorModel::AccelerationBased)
             };
             physics.insert_impulse_joint(bodies[body1], bodies[body2], joint)
         }
