@@ -109,14 +109,26 @@ fn run(item: &str) -> Value {
         Some(("physics", scene)) => {
             let spec = work::scene(scene);
             let bodies = bbsea::sim::World::load(&spec, 0).expect("loads").body_count();
-            let rates = work::physics_rates(&spec, false, 5);
-            line(item, "steps/s", rates, format!("rapier, {bodies} bodies, 2 solver iterations, nothing asleep"))
+            // The layout the peers were given (seed 0), five times.
+            let rates = work::physics_rates(&spec, false, &[0; 5]);
+            let substeps = bbsea::sim::SOLVER_ITERATIONS;
+            line(
+                item,
+                "steps/s",
+                rates,
+                format!("rapier 0.36, {bodies} bodies, {substeps} substeps, nothing asleep, seed 0"),
+            )
         }
         Some(("render", size)) => {
             let size: usize = size.parse().expect("render:<size>");
             let w = work::settled(&work::scene("table3"), 0, true);
-            let per_camera: Vec<Vec<f64>> = cameras(size).iter().map(|c| work::render_rates(&w, c, 7, 40)).collect();
-            let samples = (0..7).map(|i| per_camera.iter().map(|r| r[i]).sum::<f64>() / 2.0).collect();
+            let per_camera: Vec<Vec<f64>> = cameras(size)
+                .iter()
+                .map(|c| work::render_rates(&w, c, work::RENDER_RUNS, work::RENDER_FRAMES))
+                .collect();
+            let samples = (0..work::RENDER_RUNS)
+                .map(|i| per_camera.iter().map(|r| r[i]).sum::<f64>() / per_camera.len() as f64)
+                .collect();
             line(item, "frames/s", samples, "ray cast, CPU, one thread, snapshot included".into())
         }
         None if item == "ik" => {

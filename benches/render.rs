@@ -14,11 +14,12 @@ fn main() {
     let labels = w.segments().to_vec();
     for size in [128, 256] {
         for cam in [Camera::front(size, size), Camera::top(size, size)] {
-            let rates = work::render_rates(&w, &cam, 7, 40);
+            let rates = work::render_rates(&w, &cam, work::RENDER_RUNS, work::RENDER_FRAMES);
             println!(
-                "render {:<5} {size}x{size}: {:>7.0} frames/s (median of 7, snapshot included)",
+                "render {:<5} {size}x{size}: {:>7.0} frames/s (median of {}, snapshot included)",
                 cam.name,
-                work::median(&rates)
+                work::median(&rates),
+                work::RENDER_RUNS
             );
         }
     }

@@ -18,8 +18,8 @@ fn main() {
     for path in paths {
         let spec = SceneSpec::from_file(&path).expect("shipped scene parses");
         let bodies = World::load(&spec, 0).expect("loads").body_count();
-        let awake = work::physics_rates(&spec, false, 5);
-        let asleep = work::physics_rates(&spec, true, 5);
+        let awake = work::physics_rates(&spec, false, &[0, 1, 2, 3, 4]);
+        let asleep = work::physics_rates(&spec, true, &[0, 1, 2, 3, 4]);
         let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("?");
         println!(
             "{:<22} {:>7} {:>20.0} {:>20.0} {:>16.0}",

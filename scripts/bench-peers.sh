@@ -24,29 +24,36 @@ apt_install() {
   local missing=()
   for pkg in "$@"; do dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg"); done
   [ ${#missing[@]} -eq 0 ] && return 0
-  local sudo=env
-  [ "$(id -u)" = 0 ] || sudo="sudo -n"
+  local sudo=()
+  if [ "$(id -u)" != 0 ]; then
+    command -v sudo >/dev/null || { echo "bench-peers: ${missing[*]} missing; install them as root" >&2; exit 1; }
+    sudo=(sudo -n)
+  fi
   echo "bench-peers: installing ${missing[*]}" >&2
-  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q "${missing[@]}" >&2 ||
-    { $sudo apt-get update -q >&2 && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q "${missing[@]}" >&2; }
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >&2 ||
+    { "${sudo[@]}" apt-get update -q >&2 &&
+      "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q "${missing[@]}" >&2; }
 }
-apt_install libegl1 libgl1-mesa-dri libosmesa6 linux-perf
+apt_install python3-venv libegl1 libgl1-mesa-dri libosmesa6 linux-perf
 
 venv=$root/.venv/peers
-if [ ! -x "$venv/bin/python" ]; then python3 -m venv "$venv"; fi
+if [ ! -x "$venv/bin/pip" ]; then rm -rf "$venv" && python3 -m venv "$venv"; fi
 if ! "$venv/bin/python" -c 'import mujoco, pybullet, ompl, numpy' 2>/dev/null; then
   echo "bench-peers: installing mujoco, pybullet, ompl into $venv" >&2
   "$venv/bin/python" -m pip install -q --disable-pip-version-check \
     mujoco==4.1.0 pybullet==3.2.7 ompl==2.0.1 numpy==2.4.6 >&2
 fi
+# bbsea renders on one thread; so does Mesa's llvmpipe under MuJoCo with this.
+export LP_NUM_THREADS=1
 
 bash scripts/libtorch.sh >/dev/null
 cargo build --release --locked -q --bin bbsea --example profile_step
-peers=$(cargo bench --locked -q --bench peers --no-run --message-format=json 2>/dev/null |
+peers=$(cargo bench --locked -q --bench peers --no-run --message-format=json-render-diagnostics |
   "$venv/bin/python" -c 'import json,sys
 for l in sys.stdin:
     m = json.loads(l)
     if m.get("executable") and m.get("target", {}).get("name") == "peers": print(m["executable"])')
+[ -x "$peers" ] || { echo "bench-peers: the peers bench did not build" >&2; exit 1; }
 "$peers" export "$out/export"
 
 {
@@ -57,6 +64,10 @@ for l in sys.stdin:
   echo
   cargo bench --locked -q --bench collect 2>/dev/null | sed -n 's/^\(--jobs [12]: .*\)$/- \1/p'
   echo
+  if ! perf record -q -o /dev/null true 2>/dev/null; then
+    echo "(perf cannot record here: kernel.perf_event_paranoid is $(cat /proc/sys/kernel/perf_event_paranoid); run as root or lower it for the profiles)"
+    exit 0
+  fi
   # One collection under perf: 20 pick-and-place attempts, one job, sampled at 500 Hz.
   rm -rf "$out/profile-demos"
   perf record -q -F 500 --call-graph dwarf,16384 -o "$out/collect.perf" \

@@ -212,11 +212,8 @@ fn the_export_for_other_simulators_matches_the_world() {
                 checked += 1;
             }
             if let Some(angle) = o.door_angle_rad {
-                assert!(
-                    (joint("hinge").abs() - angle.abs()).abs() < 1e-3,
-                    "{name}: hinge {} vs {angle}",
-                    joint("hinge")
-                );
+                // The door opens about its hinge's axis: the coordinate is the opening, signed.
+                assert!((joint("hinge") - angle).abs() < 1e-3, "{name}: hinge {} vs {angle}", joint("hinge"));
                 checked += 1;
             }
         }

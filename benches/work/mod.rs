@@ -19,10 +19,15 @@ use rand_chacha::ChaCha8Rng;
 pub const SETTLE_S: f64 = 0.5;
 /// Physics steps of one timed run (10 s of simulated time).
 pub const PHYSICS_STEPS: usize = 2400;
-/// IK targets and their tolerances.
+/// IK targets.
 pub const IK_TARGETS: usize = 2000;
+/// IK position tolerance, metres.
 pub const IK_TOL_M: f64 = 1e-3;
+/// IK rotation tolerance, radians.
 pub const IK_TOL_RAD: f64 = 2e-3;
+/// Timed render runs, and frames in each.
+pub const RENDER_RUNS: usize = 7;
+pub const RENDER_FRAMES: usize = 40;
 /// RRT-Connect seeds.
 pub const RRT_SEEDS: u64 = 20;
 
@@ -52,10 +57,11 @@ pub fn settled(spec: &SceneSpec, seed: u64, sleeping: bool) -> World {
     w
 }
 
-/// Steps per second of `runs` timed runs of [`PHYSICS_STEPS`] (seeds 0, 1, ...), arm holding home.
-pub fn physics_rates(spec: &SceneSpec, sleeping: bool, runs: u64) -> Vec<f64> {
-    (0..runs)
-        .map(|seed| {
+/// Steps per second of one timed run of [`PHYSICS_STEPS`] for each layout seed, arm holding home.
+pub fn physics_rates(spec: &SceneSpec, sleeping: bool, seeds: &[u64]) -> Vec<f64> {
+    seeds
+        .iter()
+        .map(|&seed| {
             let mut w = settled(spec, seed, sleeping);
             let t = Instant::now();
             w.step_n(PHYSICS_STEPS);
@@ -110,18 +116,26 @@ pub fn ik_micros(arm: &ArmModel, targets: &[Pose]) -> (Vec<f64>, usize) {
 
 /// The arm-around-a-wall planning problem of the tests.
 pub struct RrtProblem {
+    /// The arm's shapes with the table and the wall (inflated by its margin).
     pub model: CollisionModel,
+    /// Start configuration: the tool over (0.50, −0.25), 8 cm up.
     pub start: [f64; 6],
+    /// Goal configuration: the tool over (0.50, 0.25), across the wall.
     pub goal: [f64; 6],
+    /// Joint-space bounds sampled.
     pub lower: [f64; 6],
+    /// Joint-space bounds sampled.
     pub upper: [f64; 6],
+    /// The table slab, before the margin.
     pub table: Aabb,
+    /// The wall, before the margin.
     pub wall: Aabb,
 }
 
 /// The table's extent the planner avoids, x and y.
 pub const RRT_TABLE: ([f64; 2], [f64; 2]) = ([-0.3, 0.95], [-0.6, 0.6]);
 
+/// The problem for `arm` (start and goal by IK from home).
 pub fn rrt_problem(arm: &ArmModel) -> RrtProblem {
     let urdf = urdf_rs::read_from_string(bbsea::sim::robot::BUILTIN_URDF).expect("built-in URDF");
     let mut model = CollisionModel::new(arm, &urdf, bbsea::sim::robot::FINGER_OPEN_M);

@@ -560,7 +560,7 @@ def gripper_from_tcp(pos, quat, offset):
 def quantile(v, q):
     """The `q` quantile of `v`, nearest rank (as bbsea's benches compute it)."""
     s = sorted(v)
-    return s[int(round((len(s) - 1) * q))]
+    return s[int(math.floor((len(s) - 1) * q + 0.5))]  # halves away from zero, as Rust's round
 
 
 def median(v):

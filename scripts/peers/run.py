@@ -22,9 +22,9 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 # work item -> (peer tool, the peer's work item, what the row says)
 ROWS = [
-    ("physics:table3", "mujoco", "physics:table3", "physics, table3 (arm + 10 bodies, 3 joints), nothing asleep"),
+    ("physics:table3", "mujoco", "physics:table3", "physics, table3 scene (the busiest), nothing asleep"),
     ("physics:table3", "pybullet", "physics:table3", "physics, table3, nothing asleep"),
-    ("physics:default", "mujoco", "physics:default", "physics, default scene (arm + 6 bodies), nothing asleep"),
+    ("physics:default", "mujoco", "physics:default", "physics, default scene, nothing asleep"),
     ("physics:default", "pybullet", "physics:default", "physics, default scene, nothing asleep"),
     ("render:128", "mujoco", "render:128", "RGB + depth + segmentation, 128², per camera"),
     ("render:128", "pybullet", "render:128", "RGB + depth + segmentation, 128², per camera"),
@@ -99,6 +99,9 @@ def main():
                 for tool in sorted(peers[item]):
                     script = os.path.join(HERE, SCRIPTS[tool])
                     cmds.append((tool, [sys.executable, script, "--export", a.export, "--work", item]))
+                # Who goes first turns with the round, so no tool always meets a warm (or cold) machine.
+                shift = rnd % len(cmds)
+                cmds = cmds[shift:] + cmds[:shift]
                 for tool, cmd in cmds:
                     t = time.time()
                     for line in run_one(cmd):
@@ -108,7 +111,7 @@ def main():
                         out.flush()
                     print(f"round {rnd + 1}/{a.rounds} {item} {tool}: {time.time() - t:.1f} s", file=sys.stderr)
     print(f"Measured {time.strftime('%Y-%m-%d')} on {machine()}, {a.rounds} rounds "
-          "(each tool in turn within a round; median over rounds, min–max in brackets; "
+          "(each tool in turn within a round, the first turning with the round; median over rounds, min–max in brackets; "
           "ratio = bbsea's speed / the peer's, above 1 bbsea is faster).\n")
     print("| work | bbsea | peer | peer figure | ratio |")
     print("|---|---|---|---|---|")

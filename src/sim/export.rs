@@ -1,6 +1,8 @@
 //! The world described for another simulator: every non-arm body with its shapes, mass and
 //! current pose, the joints between object bodies with their drives, and the arm's motors.
 //! `benches/peers.rs` writes it so that MuJoCo and PyBullet step the same scene as bbsea.
+//! Not carried: how a pair's friction is combined (rapier averages the two coefficients; MuJoCo
+//! takes the larger, Bullet multiplies them) and rapier's contact softness.
 
 use serde::Serialize;
 
@@ -52,8 +54,6 @@ pub struct ArmExport {
     pub motor: MotorExport,
     /// The finger motors.
     pub finger_motor: MotorExport,
-    /// Whether arm links collide with each other (never here).
-    pub self_collisions: bool,
 }
 
 /// A PD motor.
@@ -268,7 +268,6 @@ impl World {
                     "force",
                     Some(robot::FINGER_MAX_FORCE_N),
                 ),
-                self_collisions: false,
             },
             bodies,
             joints,
@@ -316,7 +315,8 @@ impl World {
             JointGeom::Revolute { body1, body2, axis, anchor, limits } => {
                 let axis = Vec3::from(axis).normalize();
                 let b1 = geom.bodies[body1].pose.translation.vector;
-                let turn = rest(body1, body2).rotation.inverse() * rel(body1, body2).rotation;
+                // The child's turn from rest, in the parent's frame (where the axis is).
+                let turn = rel(body1, body2).rotation * rest(body1, body2).rotation.inverse();
                 let value = turn.scaled_axis().dot(&axis);
                 let drive = if kind == ObjectKind::Cupboard {
                     DriveExport::Friction { max_force: world::DOOR_FRICTION_NM as f64 }

@@ -28,6 +28,6 @@ pub use robot::GripperCommand;
 pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
 pub use world::{
-    CatapultFiring, ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SegmentClass, SegmentId, SegmentLabel, StepObserver,
-    TABLE_SEGMENT, TargetNoise, World,
+    CatapultFiring, ObjectId, PHYSICS_DT, ROBOT_SEGMENT, SOLVER_ITERATIONS, SegmentClass, SegmentId, SegmentLabel,
+    StepObserver, TABLE_SEGMENT, TargetNoise, World,
 };

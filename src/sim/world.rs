@@ -14,8 +14,8 @@ use crate::math::{Pose, Vec3};
 
 /// Physics step, seconds.
 pub const PHYSICS_DT: f64 = 1.0 / 240.0;
-/// Solver iterations per step (enough to hold a grasp at this step).
-const SOLVER_ITERATIONS: usize = 2;
+/// Solver iterations (rapier's substeps) per step: enough to hold a grasp at this step.
+pub const SOLVER_ITERATIONS: usize = 2;
 /// Speculative contact distance, metres.
 const PREDICTION_M: f32 = 0.005;
 /// Friction of the table top and of objects.
