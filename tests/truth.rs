@@ -478,6 +478,12 @@ fn blocks_and_lines_ends_on_and_both_sides() {
     let on_it = placed(&t0, &[(b, [0.6, -0.03, 0.022]), (r, [0.6, 0.03, 0.022])]);
     assert!(holds(&on, &t0, &on_it), "both on the line, 6 cm apart");
     assert!(!holds(&on, &t0, &placed(&t0, &[(b, [0.6, -0.03, 0.022]), (r, [0.64, 0.03, 0.02])])), "one beside it");
+    let off_centre = placed(&t0, &[(b, [0.615, -0.03, 0.022]), (r, [0.585, 0.03, 0.022])]);
+    assert!(holds(&on, &t0, &off_centre), "both across the line, 1.5 cm off its axis");
+    let off_edge = placed(&t0, &[(b, [0.6, -0.03, 0.022]), (r, [0.63, 0.03, 0.022])]);
+    assert!(!holds(&on, &t0, &off_edge), "one 3 cm off the axis: beside the line, the axis not under it");
+    let past_end = placed(&t0, &[(b, [0.6, 0.12, 0.022]), (r, [0.6, 0.18, 0.022])]);
+    assert!(!holds(&on, &t0, &past_end), "one beyond the line's end");
     let across = placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.66, 0.02, 0.02])]);
     assert!(holds(&sides, &t0, &across), "one each side");
     assert!(!holds(&sides, &t0, &placed(&t0, &[(b, [0.55, 0.0, 0.02]), (r, [0.50, 0.02, 0.02])])), "both on one side");

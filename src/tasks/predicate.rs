@@ -217,7 +217,8 @@ pub enum Predicate {
         /// Metres.
         within_m: f64,
     },
-    /// Both objects rest on the line object (centres over its box), at most `within_m` apart.
+    /// Both objects rest on the line object, lying across it (its axis passes under each one's
+    /// box, their centres within its span), at most `within_m` apart.
     SideBySideOn {
         /// One object.
         object: String,
@@ -613,8 +614,16 @@ impl Predicate {
             }
             Predicate::SideBySideOn { object, and, line, within_m } => {
                 let (a, b, l) = (get(after, object)?, get(after, and)?, get(after, line)?);
+                let (e0, e1) = ends_of(l);
+                let m = [0.5 * (e0[0] + e1[0]), 0.5 * (e0[1] + e1[1])];
+                let len = planar([e0[0], e0[1], 0.0], [e1[0], e1[1], 0.0]).max(1e-9);
+                let u = [(e1[0] - e0[0]) / len, (e1[1] - e0[1]) / len];
+                // On the line: lying across it, its axis under the object's box, within its span.
                 let over = |o: &ObjectTruth| {
-                    box_distance(centre(o), &l.aabb) == 0.0 && o.aabb.min[2] < l.aabb.max[2] + RESTS_ON_M
+                    let (d, s) = (off_line(centre(o), m, u), along_line(centre(o), m, u));
+                    let across = 0.5
+                        * ((o.aabb.max[0] - o.aabb.min[0]) * u[1].abs() + (o.aabb.max[1] - o.aabb.min[1]) * u[0].abs());
+                    d.abs() < across && s.abs() <= 0.5 * len && o.aabb.min[2] < l.aabb.max[2] + RESTS_ON_M
                 };
                 over(a) && over(b) && planar(centre(a), centre(b)) <= *within_m
             }

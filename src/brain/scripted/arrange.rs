@@ -211,7 +211,8 @@ impl Planner {
         let mut layout = self.layout.clone();
         // Lift the row's own objects out while the row is laid out, then place one by one.
         layout.items.retain(|i| !names.contains(&i.0));
-        let gap = names.iter().map(|n| self.layout.half(n)).fold(0.0f64, |m, h| m.max(h[0].max(h[1]))) * 2.0 + 0.03;
+        let gap =
+            names.iter().map(|n| self.layout.half(n)).fold(0.0f64, |m, h| m.max(h[0].max(h[1]))) * 2.0 + CLEARANCE_M;
         let step = SPACING_M.max(gap);
         let spots = |o: [f64; 2]| -> Vec<[f64; 2]> {
             (0..names.len()).map(|k| [o[0] + dir[0] * step * k as f64, o[1] + dir[1] * step * k as f64]).collect()
