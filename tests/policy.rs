@@ -529,3 +529,61 @@ fn a_sentence_encoder_policy_round_trips_and_encodes_new_wordings() {
     assert_ne!(a, b, "another sentence, another vector");
     assert!(a.iter().zip(&b).all(|(x, y)| x.iter().zip(y).all(|(u, v)| u.is_finite() && v.is_finite())));
 }
+
+/// DAgger's relabelling: the policy acts first, then the brain's plan takes over from the scene
+/// it left; the episode is recorded from the hand-over (its first step where the policy left
+/// the arm, at t = 0), it succeeds by ground truth, and the run's identity names the controller.
+#[test]
+fn dagger_relabelling_records_the_primitives_from_where_the_policy_left_the_arm() {
+    use bbsea::collect::{CollectController, Controller, Judge, run_collect_with};
+    use bbsea::eval::Relabel;
+    let tmp = tempfile::tempdir().unwrap();
+    let suite_path = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite_path, &demos, 2);
+    let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(4), ..TrainConfig::default() };
+    let ckpt = tmp.path().join("ckpt");
+    train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
+    let suite = Suite::from_file(&suite_path).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let relabel = |_seed: u64, _attempt: u64| -> Result<Box<dyn Controller + '_>, bbsea::collect::EpisodeError> {
+        Ok(Box::new(Relabel {
+            policy: Policy::load(&ckpt).unwrap(),
+            policy_steps: 20,
+            options: Default::default(),
+            brain: &brain,
+            rt: rt.handle(),
+        }))
+    };
+    let controller = CollectController { label: "dagger test".into(), make: &relabel };
+    let out = tmp.path().join("dagger");
+    let dcfg =
+        CollectConfig { out: out.clone(), demos_per_task: 2, max_attempts: 6, jobs: 2, ..CollectConfig::default() };
+    let report = run_collect_with(&suite, judge, &dcfg, Some(&controller), &|_| {}).unwrap();
+    assert!(report.tasks[0].successes >= 1, "{}", report.table());
+    let first_demo =
+        bbsea::data::read_episode(&bbsea::collect::episode_path(&demos, 0, &suite.tasks[0].task, 0)).unwrap();
+    let home = first_demo.steps[0].tcp;
+    let mut seen = 0;
+    for seed in 0..6 {
+        let path = bbsea::collect::episode_path(&out, 0, &suite.tasks[0].task, seed);
+        if !path.exists() {
+            continue;
+        }
+        seen += 1;
+        let ep = bbsea::data::read_episode(&path).unwrap();
+        assert_eq!(ep.meta.truth_success, Some(true));
+        assert!(ep.meta.plan[0].starts_with("DAgger:"), "{:?}", ep.meta.plan);
+        assert_eq!(ep.steps[0].t, 0.0);
+        let t = ep.steps[0].tcp;
+        let moved = ((t[0] - home[0]).powi(2) + (t[1] - home[1]).powi(2) + (t[2] - home[2]).powi(2)).sqrt();
+        assert!(moved > 0.01, "the recording starts where the policy left the tool, {moved:.4} m from home");
+    }
+    assert!(seen >= 1);
+    // The directory belongs to this controller: the primitives alone are refused on it.
+    let err = bbsea::collect::run_collect(&suite, judge, &dcfg, &|_| {}).unwrap_err();
+    assert!(bbsea::error_chain(&err).contains("controller"), "{}", bbsea::error_chain(&err));
+}

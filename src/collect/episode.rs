@@ -246,6 +246,10 @@ impl StepObserver for GripWatch<'_> {
         }
         self.trace.run = 0;
     }
+
+    fn restart(&mut self, world: &World) {
+        self.inner.restart(world);
+    }
 }
 
 /// What acts in an episode: the brain's plan through the primitives, a policy, a baseline.

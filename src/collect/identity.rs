@@ -22,6 +22,9 @@ struct RunIdentity {
     record_cameras: Vec<String>,
     #[serde(default)]
     target_noise_rad: f64,
+    /// The controller when it is not the primitives alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    controller: Option<String>,
 }
 
 /// Writes this run's identity to `id_path`, or checks it against the one there.
@@ -29,6 +32,7 @@ pub(super) fn check_or_write(
     id_path: &Path,
     suite: &Suite,
     brain: String,
+    controller: Option<String>,
     cfg: &CollectConfig,
 ) -> Result<(), CollectError> {
     let io = |source| CollectError::Io { path: id_path.to_path_buf(), source };
@@ -50,6 +54,7 @@ pub(super) fn check_or_write(
             .map(|c| format!("{} {}x{}", c.name, c.width, c.height))
             .collect(),
         target_noise_rad: cfg.episode.target_noise_rad,
+        controller,
     };
     match std::fs::read_to_string(id_path) {
         Ok(text) => {
@@ -60,10 +65,13 @@ pub(super) fn check_or_write(
             if old != identity {
                 let a = serde_json::to_value(&old).unwrap_or_default();
                 let b = serde_json::to_value(&identity).unwrap_or_default();
-                let fields: Vec<String> = b
-                    .as_object()
-                    .map(|o| o.keys().filter(|k| a.get(*k) != b.get(*k)).cloned().collect())
-                    .unwrap_or_default();
+                let mut fields: Vec<String> = [&a, &b]
+                    .iter()
+                    .filter_map(|v| v.as_object())
+                    .flat_map(|o| o.keys().filter(|k| a.get(*k) != b.get(*k)).cloned())
+                    .collect();
+                fields.sort();
+                fields.dedup();
                 return Err(CollectError::Output {
                     path: id_path.to_path_buf(),
                     message: format!(

@@ -194,11 +194,36 @@ pub fn episode_path(out: &Path, task_index: usize, task: &str, seed: u64) -> Pat
     out.join("episodes").join(format!("{task_index:03}-{}", slug(task))).join(format!("seed-{seed:06}.mcap"))
 }
 
-/// Runs (or resumes) a collect run over the suite's tasks of this shard.
+/// Makes the controller of one attempt from its seed and attempt number, in the worker thread
+/// that runs it (a policy's tensors cannot be shared between threads).
+pub type ControllerFactory<'a> = dyn Fn(u64, u64) -> Result<Box<dyn Controller + 'a>, EpisodeError> + Sync + 'a;
+
+/// What acts in a collect run other than the brain's plan through the primitives alone.
+pub struct CollectController<'a> {
+    /// Names it in the run's identity (`run.json`): a restarted run must use the same one.
+    pub label: String,
+    /// Makes each attempt's controller.
+    pub make: &'a ControllerFactory<'a>,
+}
+
+/// Runs (or resumes) a collect run over the suite's tasks of this shard, the brain's plans
+/// executed by the primitives.
 pub fn run_collect(
     suite: &Suite,
     judge: Judge<'_>,
     cfg: &CollectConfig,
+    on_progress: &(dyn Fn(&Progress) + Sync),
+) -> Result<Report, CollectError> {
+    run_collect_with(suite, judge, cfg, None, on_progress)
+}
+
+/// [`run_collect`] with another controller (`None`: the primitives), such as the DAgger
+/// relabelling of `eval::Relabel`.
+pub fn run_collect_with<'a>(
+    suite: &Suite,
+    judge: Judge<'a>,
+    cfg: &CollectConfig,
+    controller: Option<&CollectController<'a>>,
     on_progress: &(dyn Fn(&Progress) + Sync),
 ) -> Result<Report, CollectError> {
     cfg.validate()?;
@@ -209,11 +234,19 @@ pub fn run_collect(
     };
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let suffix = cfg.shard.suffix();
-    identity::check_or_write(&cfg.out.join(format!("run{suffix}.json")), suite, judge.brain.label(), cfg)?;
+    let label = controller.map(|c| c.label.clone());
+    identity::check_or_write(&cfg.out.join(format!("run{suffix}.json")), suite, judge.brain.label(), label, cfg)?;
+    let primitives = |_: u64, _: u64| -> Result<Box<dyn Controller + 'a>, EpisodeError> {
+        Ok(Box::new(Primitives::new(judge.brain, judge.rt)))
+    };
+    let make: &ControllerFactory<'a> = match controller {
+        Some(c) => c.make,
+        None => &primitives,
+    };
     let mine: Vec<usize> = (0..suite.tasks.len()).filter(|i| i % cfg.shard.count == cfg.shard.index).collect();
     let resumed = resume::resume(cfg, suite, &mine, &cfg.out.join(format!("attempts{suffix}.jsonl")))?;
     let truncated = resumed.truncated;
-    let (tasks, replayed) = scheduler::run_tasks(suite, judge, cfg, resumed.tasks, resumed.ledger, on_progress)?;
+    let (tasks, replayed) = scheduler::run_tasks(suite, judge, cfg, make, resumed.tasks, resumed.ledger, on_progress)?;
     let report = Report::new(
         suite,
         &tasks.iter().map(|t| (t.index, t.committed.clone(), t.stopped.clone())).collect::<Vec<_>>(),

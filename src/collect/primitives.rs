@@ -50,9 +50,18 @@ impl Controller for Primitives<'_> {
     }
 
     fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        let first = body.first.clone();
+        Ok(self.act_from(body, first))
+    }
+}
+
+impl Primitives<'_> {
+    /// Executes the plan made by [`Controller::plan`] call by call, the first from `before` (the
+    /// graph the plan was made from), sensing after each.
+    pub fn act_from(&mut self, body: &mut Body<'_>, before: SceneGraph) -> Acted {
         let mut acted = Acted::default();
-        let Some(plan) = self.plan.take() else { return Ok(acted) };
-        let mut before = body.first.clone();
+        let Some(plan) = self.plan.take() else { return acted };
+        let mut before = before;
         let mut held = None;
         for call in plan.calls() {
             if let Err(e) = execute(body.world, body.observer, body.arm, &before, call, &mut held) {
@@ -63,6 +72,6 @@ impl Controller for Primitives<'_> {
             before = body.sense();
             acted.graphs.push(before.clone());
         }
-        Ok(acted)
+        acted
     }
 }

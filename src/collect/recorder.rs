@@ -76,4 +76,10 @@ impl StepObserver for Recorder {
             self.record(world);
         }
     }
+
+    fn restart(&mut self, world: &World) {
+        self.ticks.clear();
+        self.start_step = world.steps();
+        self.record(world);
+    }
 }

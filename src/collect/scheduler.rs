@@ -7,7 +7,9 @@ use std::sync::{Condvar, Mutex};
 use std::time::Instant;
 
 use super::ledger::{Ledger, LedgerEntry};
-use super::{CollectConfig, CollectError, Judge, Primitives, Progress, episode_path, run_episode, write_episode};
+use super::{
+    CollectConfig, CollectError, ControllerFactory, Judge, Progress, episode_path, run_episode, write_episode,
+};
 use crate::tasks::Suite;
 
 /// One task's attempts: committed in seed order, pending (finished out of order or found on
@@ -98,6 +100,7 @@ pub(super) fn run_tasks(
     suite: &Suite,
     judge: Judge<'_>,
     cfg: &CollectConfig,
+    make: &ControllerFactory<'_>,
     tasks: Vec<TaskState>,
     ledger: Ledger,
     on_progress: &(dyn Fn(&Progress) + Sync),
@@ -125,7 +128,7 @@ pub(super) fn run_tasks(
     let jobs = cfg.jobs.max(1);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
-            scope.spawn(|| worker(suite, judge, cfg, &shared, &wake, on_progress));
+            scope.spawn(|| worker(suite, judge, cfg, make, &shared, &wake, on_progress));
         }
     });
     let mut st = shared.into_inner().map_err(|_| CollectError::Poisoned)?;
@@ -139,6 +142,7 @@ fn worker(
     suite: &Suite,
     judge: Judge<'_>,
     cfg: &CollectConfig,
+    make: &ControllerFactory<'_>,
     shared: &Mutex<Shared>,
     wake: &Condvar,
     on_progress: &(dyn Fn(&Progress) + Sync),
@@ -188,7 +192,7 @@ fn worker(
             }
         };
         let (ti, index, a) = job;
-        let outcome = one_attempt(suite, judge, cfg, index, a);
+        let outcome = one_attempt(suite, judge, cfg, make, index, a);
         let Ok(mut st) = shared.lock() else { return };
         st.tasks[ti].in_flight -= 1;
         match outcome {
@@ -219,15 +223,16 @@ fn one_attempt(
     suite: &Suite,
     judge: Judge<'_>,
     cfg: &CollectConfig,
+    make: &ControllerFactory<'_>,
     index: usize,
     a: u64,
 ) -> Result<LedgerEntry, CollectError> {
     let task = &suite.tasks[index];
     let seed = cfg.seed_base + a;
     let t0 = Instant::now();
-    let mut controller = Primitives::new(judge.brain, judge.rt);
-    let r = run_episode(task, seed, a, &mut controller, judge, &cfg.episode)
-        .map_err(|source| CollectError::Attempt { task: task.task.clone(), attempt: a, source })?;
+    let failed = |source| CollectError::Attempt { task: task.task.clone(), attempt: a, source };
+    let mut controller = make(seed, a).map_err(failed)?;
+    let r = run_episode(task, seed, a, controller.as_mut(), judge, &cfg.episode).map_err(failed)?;
     let n = r.steps.len();
     let entry = match &r.failure {
         None => {

@@ -7,7 +7,11 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use crate::collect::{CollectConfig, EpisodeConfig, Judge, Shard, run_collect};
+use crate::collect::{
+    CollectConfig, CollectController, Controller, EpisodeConfig, EpisodeError, Judge, Shard, run_collect_with,
+};
+use crate::eval::Relabel;
+use crate::policy::{Policy, RolloutOptions};
 use crate::sense::Camera;
 use crate::tasks::Suite;
 
@@ -55,6 +59,18 @@ pub struct CollectArgs {
     /// Also record a wrist camera (on the tool, looking past the fingertips) for the policy.
     #[arg(long)]
     pub wrist: bool,
+    /// DAgger: a policy checkpoint that acts first in every attempt; the brain's plan then takes
+    /// over from the scene the policy left, and only that part is recorded (the relabelled
+    /// states the policy visits).
+    #[arg(long)]
+    pub dagger: Option<PathBuf>,
+    /// With `--dagger`: the policy's control steps before the hand-over are drawn uniformly in
+    /// MIN..=MAX per attempt.
+    #[arg(long, default_value_t = 8)]
+    pub dagger_steps_min: usize,
+    /// With `--dagger`: see `--dagger-steps-min`.
+    #[arg(long, default_value_t = 48)]
+    pub dagger_steps_max: usize,
     #[command(flatten)]
     pub llm: super::llm_args::LlmArgs,
 }
@@ -85,9 +101,36 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
     let suite = Suite::from_file(&a.tasks)?;
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
+    if let Some(dir) = &a.dagger {
+        Policy::load(dir).with_context(|| format!("--dagger {}", dir.display()))?;
+    }
+    if a.dagger.is_some() && a.dagger_steps_min > a.dagger_steps_max {
+        anyhow::bail!("--dagger-steps-min must not be over --dagger-steps-max");
+    }
+    let (lo, hi) = (a.dagger_steps_min, a.dagger_steps_max);
+    let handle = rt.handle();
+    let judge = Judge { brain: &brain, rt: handle };
     let bars = super::progress::StageBars::default();
-    let report = run_collect(&suite, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|p| bars.collect(p))
-        .with_context(|| format!("collect into {}", a.out.display()))?;
+    let report = match &a.dagger {
+        Some(dir) => {
+            let relabel = |seed: u64, attempt: u64| -> Result<Box<dyn Controller + '_>, EpisodeError> {
+                let policy = Policy::load(dir)
+                    .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+                Ok(Box::new(Relabel {
+                    policy,
+                    policy_steps: Relabel::handover_step(seed, attempt, lo, hi),
+                    options: RolloutOptions::default(),
+                    brain: &brain,
+                    rt: handle,
+                }))
+            };
+            let controller =
+                CollectController { label: format!("dagger {} steps {lo}..={hi}", dir.display()), make: &relabel };
+            run_collect_with(&suite, judge, &cfg, Some(&controller), &|p| bars.collect(p))
+        }
+        _ => run_collect_with(&suite, judge, &cfg, None, &|p| bars.collect(p)),
+    }
+    .with_context(|| format!("collect into {}", a.out.display()))?;
     bars.finish();
     for t in &report.truncated {
         eprintln!("truncated or unreadable, not counted: {}", t.display());

@@ -1,9 +1,13 @@
 //! The controllers evaluation runs besides the data-collection policy: the distilled policy and
-//! the null baselines (idle, random) that show what a predicate gives away for free.
+//! the null baselines (idle, random) that show what a predicate gives away for free; and the
+//! DAgger relabelling, in which the policy acts first and the brain's plan takes over from
+//! where it left the scene.
 
 use crate::act::motion::top_down;
 use crate::act::{IkParams, solve_ik};
-use crate::collect::{Acted, Body, Controller, EpisodeError};
+use crate::brain::Brain;
+use crate::collect::{Acted, Body, Controller, EpisodeError, Failure, Primitives};
+use crate::graph::SceneGraph;
 use crate::policy::{Policy, RolloutOptions, rollout};
 use crate::sim::{GripperCommand, PHYSICS_DT};
 
@@ -27,6 +31,59 @@ impl Controller for PolicyController<'_> {
             unreachable: r.ik_failures,
             ..Acted::default()
         })
+    }
+}
+
+/// DAgger's relabelling of the states a policy visits: the distilled policy acts for
+/// `policy_steps` control steps, then the recording starts again and the brain plans the task
+/// from the scene as the cameras see it and the primitives execute that plan. Collected with it,
+/// an episode shows the data-collection policy recovering from where the distilled one goes.
+pub struct Relabel<'a> {
+    /// The policy whose states are relabelled (its own copy: tensors stay in one thread).
+    pub policy: Policy,
+    /// Its control steps before the hand-over.
+    pub policy_steps: usize,
+    /// How its chunks become targets.
+    pub options: RolloutOptions,
+    /// The brain that plans from the hand-over.
+    pub brain: &'a Brain,
+    /// The runtime its calls run on.
+    pub rt: &'a tokio::runtime::Handle,
+}
+
+impl Relabel<'_> {
+    /// The hand-over step of an attempt: uniform in `lo..=hi` control steps, from its seed and
+    /// attempt number.
+    pub fn handover_step(seed: u64, attempt: u64, lo: usize, hi: usize) -> usize {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0xDA66_E12A_11BE_1001) ^ attempt);
+        rng.random_range(lo.min(hi)..=hi.max(lo))
+    }
+}
+
+impl Controller for Relabel<'_> {
+    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        Ok(Ok(vec![format!(
+            "DAgger: the distilled policy for {} control steps, then the brain's plan from the scene it left (recorded from there)",
+            self.policy_steps
+        )]))
+    }
+
+    fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+        let r = rollout(body.world, body.observer, body.arm, &self.policy, task, self.policy_steps, &self.options)
+            .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        body.observer.restart(body.world);
+        let now = body.sense();
+        let mut primitives = Primitives::new(self.brain, self.rt);
+        let lines = match primitives.plan(task, &now)? {
+            Ok(lines) => lines,
+            Err(failure) => return Ok(Acted { failure: Some(failure), control_steps: r.steps, ..Acted::default() }),
+        };
+        let mut acted = primitives.act_from(body, now);
+        acted.notes = lines;
+        acted.control_steps = r.steps;
+        acted.unreachable = r.ik_failures;
+        Ok(acted)
     }
 }
 

@@ -160,6 +160,9 @@ impl NoiseState {
 pub trait StepObserver {
     /// Called after each step.
     fn after_step(&mut self, world: &World);
+    /// What is observed starts again from the world as it is now: a recording drops what it
+    /// holds and begins here (a controller that hands over mid-episode). By default nothing.
+    fn restart(&mut self, _world: &World) {}
 }
 
 impl StepObserver for () {
