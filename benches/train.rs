@@ -60,6 +60,8 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
         action_std: vec![1.0; 9],
         action_min: vec![-1.0; 9],
         action_max: vec![1.0; 9],
+        offset_min: Vec::new(),
+        offset_max: Vec::new(),
     };
     let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
     let mut policy = Policy::fresh(cfg.clone(), bbsea::policy::text::vocabulary(&tasks), norm, tasks);
@@ -68,7 +70,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     let mut step = |policy: &mut Policy| {
         let b = sample_batch(&data, &cfg, &mut rng, batch, false, true, 0.0).expect("batch");
         let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, cfg.regression_loss);
+        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks), &b.target, &cfg);
         opt.backward_step_clip_norm(&l, 1.0);
     };
     for _ in 0..5 {

@@ -587,3 +587,94 @@ fn dagger_relabelling_records_the_primitives_from_where_the_policy_left_the_arm(
     let err = bbsea::collect::run_collect(&suite, judge, &dcfg, &|_| {}).unwrap_err();
     assert!(bbsea::error_chain(&err).contains("controller"), "{}", bbsea::error_chain(&err));
 }
+
+/// Relative actions: the targets are offsets from the tool position at the step predicted from
+/// (the last action repeated past the end), the range is theirs, and the policy hands back
+/// world-frame positions — an overfitted relative policy's open-loop error is centimetres, not
+/// the tool's distance from the origin.
+#[test]
+fn relative_actions_are_offsets_from_the_tool_and_come_back_in_the_world_frame() {
+    use bbsea::policy::ActionFrame;
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 2);
+    let pc = PolicyConfig { action_frame: ActionFrame::Relative, ..PolicyConfig::default() };
+    let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
+    let absolute = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    let d = &data.demos[0];
+    let n = d.actions.len();
+    for (t, k) in [(0, 0), (3, 5), (n - 2, 15)] {
+        let rel = d.target(t, k, ActionFrame::Relative);
+        let abs = d.target(t, k, ActionFrame::Absolute);
+        assert_eq!(abs, d.actions[(t + k).min(n - 1)]);
+        for j in 0..3 {
+            assert!((rel[j] - (abs[j] - d.tcp[t][j])).abs() < 1e-6, "step {t}, offset {k}, axis {j}");
+        }
+        assert_eq!(rel[3..], abs[3..], "rotations and the gripper stay absolute");
+    }
+    assert!(data.norm.action_min[0] < 0.0 && data.norm.action_max[0] > 0.0, "offsets both ways: {:?}", data.norm);
+    assert_eq!(data.norm.action_min[3..], absolute.norm.action_min[3..]);
+    // Each action of the chunk is scaled by its own offsets' range: the next one spans less than
+    // the last, and the absolute policy has none.
+    let span = |k: usize| data.norm.offset_max[3 * k] - data.norm.offset_min[3 * k];
+    assert_eq!(data.norm.offset_min.len(), 3 * 16);
+    assert!(span(0) < span(15), "{} vs {}", span(0), span(15));
+    assert!(absolute.norm.offset_min.is_empty());
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 25, steps_per_epoch: Some(8), ..TrainConfig::default() };
+    train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    let loaded = Policy::load(&ckpt).unwrap();
+    assert_eq!(loaded.net.config.action_frame, ActionFrame::Relative);
+    let mut held = data;
+    held.val = (0..held.demos.len()).collect();
+    let ol = bbsea::policy::open_loop(&loaded, &held).unwrap();
+    assert!(ol.overall.position_cm.is_finite() && ol.overall.position_cm < 5.0, "{ol:?}");
+    // The clamp box bounds absolute positions: refused for this policy, by name.
+    let suite = Suite::from_file(&suite).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let opts = bbsea::policy::RolloutOptions { clamp: true, ..Default::default() };
+    let controllers = [EvalController::Policy { policy: &loaded, max_steps: 5, options: opts }];
+    let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
+    let err = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
+        .err()
+        .map(|e| format!("{:#}", anyhow::Error::new(e)));
+    assert!(err.as_deref().is_some_and(|e| e.contains("--clamp")), "{err:?}");
+}
+
+/// The keyframe loss: the head predicts one row more (the action at the demonstration's next
+/// gripper change, or its last action), which is trained on but never executed or returned.
+#[test]
+fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
+    use rand::SeedableRng;
+    let (tmp, data) = one_demonstration();
+    let d = &data.demos[0];
+    let n = d.actions.len();
+    let closed = |i: usize| d.actions[i][9] > 0.5;
+    for t in 0..n {
+        let expected = (t + 1..n).find(|&i| closed(i) != closed(i - 1)).unwrap_or(n - 1);
+        assert_eq!(d.keyframe(t), d.actions[expected], "step {t}");
+    }
+    let pc = PolicyConfig { keyframe_weight: 1.0, ..PolicyConfig::default() };
+    assert_eq!((pc.output_rows(), PolicyConfig::default().output_rows()), (17, 16));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let b = bbsea::policy::sample_batch(&data, &pc, &mut rng, 4, false, false, 0.0).unwrap();
+    assert_eq!(b.target.size(), [4, 17, 10]);
+    // Without the keyframe the loss is the chunk's alone; with it, the row adds its own term.
+    let zero = tch::Tensor::zeros([4, 17, 10], (tch::Kind::Float, tch::Device::Cpu));
+    let chunk_only = PolicyConfig { keyframe_weight: 0.0, ..pc.clone() };
+    let l_chunk =
+        bbsea::policy::loss(&zero.narrow(1, 0, 16), &b.target.narrow(1, 0, 16), &chunk_only).double_value(&[]);
+    let l_both = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
+    assert!(l_both > l_chunk, "{l_both} vs {l_chunk}");
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    let loaded = Policy::load(&ckpt).unwrap();
+    assert_eq!(loaded.net.config.keyframe_weight, 1.0);
+    let hist = [d.tcp[3], d.tcp[4]];
+    let a = trained.act(&d.frame(4), &hist, &data.tasks[0]);
+    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0]));
+    assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
+}

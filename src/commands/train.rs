@@ -12,8 +12,8 @@ use crate::collect::Judge;
 use crate::eval::{VALIDATION_SEED_BASE, policy_success};
 use crate::policy::text::{TextEncoderKind, WordOrder};
 use crate::policy::{
-    ActionScaling, BEST_DIR, DataSelection, Dataset, DeviceChoice, EpochScorer, Policy, PolicyConfig, RegressionLoss,
-    TrainConfig, open_loop, train,
+    ActionFrame, ActionScaling, BEST_DIR, DataSelection, Dataset, DeviceChoice, EpochScorer, Policy, PolicyConfig,
+    RegressionLoss, TrainConfig, open_loop, train,
 };
 use crate::tasks::Suite;
 
@@ -57,6 +57,14 @@ pub struct TrainArgs {
     /// `range` (the training range to [−1, 1]).
     #[arg(long, value_enum, default_value_t = PolicyConfig::default().action_scaling)]
     pub action_scaling: ActionScaling,
+    /// Where predicted positions are measured from: `absolute` (the world frame) or `relative`
+    /// (offsets from the tool's position when the chunk is predicted).
+    #[arg(long, value_enum, default_value_t = PolicyConfig::default().action_frame)]
+    pub action_frame: ActionFrame,
+    /// Weight of an auxiliary loss on the action at the demonstration's next gripper change (the
+    /// grasp's or the release's pose), predicted beside the chunk (0: none).
+    #[arg(long, default_value_t = PolicyConfig::default().keyframe_weight)]
+    pub keyframe_weight: f64,
     /// The loss on the regressed action values: `mse` or `l1`.
     #[arg(long = "loss", value_enum, default_value_t = PolicyConfig::default().regression_loss)]
     pub regression_loss: RegressionLoss,
@@ -153,6 +161,11 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let base = PolicyConfig { image_size: a.image_size, ..PolicyConfig::default() };
     anyhow::ensure!((16..=512).contains(&a.image_size), "--image-size must be in 16..=512");
     anyhow::ensure!((1..=64).contains(&a.chunk), "--chunk must be in 1..=64");
+    anyhow::ensure!(a.keyframe_weight.is_finite() && a.keyframe_weight >= 0.0, "--keyframe-weight must be 0 or more");
+    anyhow::ensure!(
+        a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
+        "--keyframe-weight needs --action-frame absolute (the keyframe is a position on the table)"
+    );
     anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
     anyhow::ensure!(
         (16..=base.image_size).contains(&a.crop),
@@ -167,6 +180,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         word_order: a.words,
         text_encoder: a.text_encoder,
         action_scaling: a.action_scaling,
+        action_frame: a.action_frame,
+        keyframe_weight: a.keyframe_weight,
         regression_loss: a.regression_loss,
         chunk: a.chunk,
         execute: a.execute,

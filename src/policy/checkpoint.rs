@@ -15,7 +15,7 @@ use tch::{Device, Tensor};
 
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
-use super::net::{ACTION, PolicyConfig, PolicyNet};
+use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
 use super::text::TaskText;
 
 /// `sentences.json`: where the sentence encoder was and the vectors it gave.
@@ -185,8 +185,9 @@ impl Policy {
     }
 
     /// The action chunk for one observation (its task prepared, see [`Policy::prepare_tasks`]): `images` [4·cameras, S, S] u8 as recorded, the
-    /// tool pose history (oldest first). Rotation rows as predicted (orthonormalised at use),
-    /// the gripper as a probability.
+    /// tool pose history (oldest first). Positions in the world frame whatever the policy's
+    /// [`ActionFrame`] (relative ones are added to the last pose of `history`); rotation rows as
+    /// predicted (orthonormalised at use), the gripper as a probability.
     pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
         let (s, c) = (cfg.image_size, cfg.crop);
@@ -197,14 +198,22 @@ impl Policy {
         let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
         let y = tch::no_grad(|| self.net.forward(&x, &p, &[task])).to_device(Device::Cpu);
         let v: Vec<f32> = y.view([-1]).try_into().unwrap_or_default();
+        let now = history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
-            .map(|a| {
+            .take(cfg.chunk as usize)
+            .enumerate()
+            .map(|(k, a)| {
                 let mut out = [0.0; 10];
                 for j in 0..9 {
-                    let (offset, scale) = self.norm.action_affine(j, cfg.action_scaling);
+                    let (offset, scale) = self.norm.target_affine(k, j, cfg.action_scaling);
                     out[j] = (a[j] * scale + offset) as f64;
                 }
                 out[9] = 1.0 / (1.0 + (-(a[9] as f64)).exp());
+                if cfg.action_frame == ActionFrame::Relative {
+                    for j in 0..3 {
+                        out[j] += now[j] as f64;
+                    }
+                }
                 out
             })
             .collect()

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use super::PolicyError;
-use super::net::{ACTION, ActionScaling, PROPRIO, PolicyConfig};
+use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -121,6 +121,72 @@ impl Demo {
     pub fn frame_bytes(&self) -> usize {
         self.spans.iter().map(ExactSizeIterator::len).sum()
     }
+
+    /// The action at the first gripper change after step `t` (the grasp's close, the release's
+    /// open), or the last action when none follows: the keyframe the auxiliary loss predicts.
+    pub fn keyframe(&self, t: usize) -> [f32; 10] {
+        let n = self.actions.len();
+        let closed = |i: usize| self.actions[i][9] > 0.5;
+        let change = (t + 1..n).find(|&i| closed(i) != closed(i - 1)).unwrap_or(n - 1);
+        self.actions[change]
+    }
+
+    /// The training target for the `k`-th action of the chunk predicted at step `t` (the last
+    /// step's action past the end), its position measured in `frame`.
+    pub fn target(&self, t: usize, k: usize, frame: ActionFrame) -> [f32; 10] {
+        let n = self.actions.len();
+        let mut a = self.actions[(t + k).min(n - 1)];
+        if frame == ActionFrame::Relative {
+            let tool = self.tcp[t.min(n - 1)];
+            for (v, origin) in a.iter_mut().zip(tool).take(3) {
+                *v -= origin;
+            }
+        }
+        a
+    }
+}
+
+/// What [`relative_position_stats`] found.
+struct OffsetStats {
+    /// Per axis over every offset: mean, spread, least and largest.
+    overall: [(f32, f32, f32, f32); 3],
+    /// Per action of the chunk and axis (`3·k + axis`), the least offset.
+    min: Vec<f32>,
+    /// The largest.
+    max: Vec<f32>,
+}
+
+/// The chunk targets' positions under `ActionFrame::Relative` (every step's offsets to each of
+/// the next `chunk` actions), summarised without holding them.
+fn relative_position_stats(demos: &[&Demo], chunk: usize) -> OffsetStats {
+    let mut sum = [0f64; 3];
+    let mut sq = [0f64; 3];
+    let mut min = vec![f32::INFINITY; 3 * chunk];
+    let mut max = vec![f32::NEG_INFINITY; 3 * chunk];
+    let mut n = 0f64;
+    for d in demos {
+        for t in 0..d.actions.len() {
+            for k in 0..chunk {
+                let a = d.target(t, k, ActionFrame::Relative);
+                for j in 0..3 {
+                    sum[j] += a[j] as f64;
+                    sq[j] += (a[j] as f64).powi(2);
+                    min[3 * k + j] = min[3 * k + j].min(a[j]);
+                    max[3 * k + j] = max[3 * k + j].max(a[j]);
+                }
+                n += 1.0;
+            }
+        }
+    }
+    let n = n.max(1.0);
+    let overall = std::array::from_fn(|j| {
+        let mean = sum[j] / n;
+        let std = (sq[j] / n - mean * mean).max(0.0).sqrt() as f32;
+        let lo = (0..chunk).map(|k| min[3 * k + j]).fold(f32::INFINITY, f32::min);
+        let hi = (0..chunk).map(|k| max[3 * k + j]).fold(f32::NEG_INFINITY, f32::max);
+        (mean as f32, std.max(0.02), lo, hi)
+    });
+    OffsetStats { overall, min, max }
 }
 
 /// Mean and spread of the regressed values, for normalisation.
@@ -141,12 +207,30 @@ pub struct Norm {
     /// The largest.
     #[serde(default)]
     pub action_max: Vec<f32>,
+    /// With relative actions, the smallest position offset per action of the chunk and axis
+    /// (`3·k + axis`): the near offsets span centimetres, the far ones decimetres, and each is
+    /// scaled by its own range (empty with absolute actions).
+    #[serde(default)]
+    pub offset_min: Vec<f32>,
+    /// The largest.
+    #[serde(default)]
+    pub offset_max: Vec<f32>,
 }
 
 impl Norm {
     /// The offset and scale of action value `j` under `scaling`: the network sees
     /// `(v − offset) / scale`.
     pub fn action_affine(&self, j: usize, scaling: ActionScaling) -> (f32, f32) {
+        self.target_affine(0, j, scaling)
+    }
+
+    /// The offset and scale of value `j` of the chunk's `k`-th action: [`Norm::action_affine`],
+    /// but relative positions under `range` scaling by the range of their own offset `k`.
+    pub fn target_affine(&self, k: usize, j: usize, scaling: ActionScaling) -> (f32, f32) {
+        let per_offset = (j < 3).then(|| (self.offset_min.get(3 * k + j), self.offset_max.get(3 * k + j)));
+        if let (ActionScaling::Range, Some((Some(lo), Some(hi)))) = (scaling, per_offset) {
+            return (0.5 * (lo + hi), (0.5 * (hi - lo)).max(0.005));
+        }
         match (scaling, self.action_min.get(j), self.action_max.get(j)) {
             (ActionScaling::Range, Some(lo), Some(hi)) => (0.5 * (lo + hi), (0.5 * (hi - lo)).max(0.01)),
             _ => (self.action_mean[j], self.action_std[j]),
@@ -331,16 +415,36 @@ impl Dataset {
         let rows_p: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].tcp.iter().copied()).collect();
         let rows_a: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].actions.iter().copied()).collect();
         let (pm, ps) = stats(&rows_p, PROPRIO as usize, 0.02);
-        let (am, as_) = stats(&rows_a, 9, 0.02);
-        let action_min = (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::INFINITY, f32::min)).collect();
-        let action_max = (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
+        let (mut am, mut as_) = stats(&rows_a, 9, 0.02);
+        let mut action_min: Vec<f32> =
+            (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::INFINITY, f32::min)).collect();
+        let mut action_max: Vec<f32> =
+            (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
+        let (mut offset_min, mut offset_max) = (Vec::new(), Vec::new());
+        if cfg.action_frame == ActionFrame::Relative {
+            let training: Vec<&Demo> = train.iter().flatten().map(|&i| &demos[i]).collect();
+            let offsets = relative_position_stats(&training, cfg.chunk as usize);
+            for (j, (mean, std, lo, hi)) in offsets.overall.into_iter().enumerate() {
+                (am[j], as_[j], action_min[j], action_max[j]) = (mean, std, lo, hi);
+            }
+            (offset_min, offset_max) = (offsets.min, offsets.max);
+        }
         let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
         Ok(Dataset {
             tasks,
             demos,
             train,
             val,
-            norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_, action_min, action_max },
+            norm: Norm {
+                proprio_mean: pm,
+                proprio_std: ps,
+                action_mean: am,
+                action_std: as_,
+                action_min,
+                action_max,
+                offset_min,
+                offset_max,
+            },
             max_steps,
         })
     }
@@ -357,7 +461,8 @@ impl Dataset {
 }
 
 /// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10] and
-/// targets [B, chunk, 10] (9 normalised values, gripper 0/1), and the tasks.
+/// targets [B, rows, 10] (9 normalised values, gripper 0/1; the chunk, then the keyframe when
+/// the configuration predicts it), and the tasks.
 pub struct Batch {
     /// Images.
     pub images: Tensor,
@@ -404,10 +509,12 @@ pub fn sample_batch(
         return None;
     }
     let (s, c) = (cfg.image_size, cfg.crop);
-    let affine: Vec<(f32, f32)> = (0..9).map(|j| d.norm.action_affine(j, cfg.action_scaling)).collect();
+    let affine: Vec<Vec<(f32, f32)>> = (0..cfg.chunk as usize)
+        .map(|k| (0..9).map(|j| d.norm.target_affine(k, j, cfg.action_scaling)).collect())
+        .collect();
     let mut imgs = Vec::with_capacity(batch);
     let mut proprio = Vec::with_capacity(batch * (cfg.history * PROPRIO) as usize);
-    let mut target = Vec::with_capacity(batch * (cfg.chunk * ACTION) as usize);
+    let mut target = Vec::with_capacity(batch * (cfg.output_rows() * ACTION) as usize);
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
     for _ in 0..batch {
@@ -435,10 +542,18 @@ pub fn sample_batch(
         imgs.push(demo.frame(t).narrow(1, oy, c).narrow(2, ox, c));
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
-        for k in 0..cfg.chunk as usize {
-            let a = demo.actions[(t + k).min(n - 1)];
+        for (k, row) in affine.iter().enumerate() {
+            let a = demo.target(t, k, cfg.action_frame);
+            for (v, (offset, scale)) in a.iter().zip(row) {
+                target.push((v - offset) / scale);
+            }
+            target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
+        }
+        if cfg.output_rows() > cfg.chunk {
+            let a = demo.keyframe(t);
             for (j, v) in a.iter().take(9).enumerate() {
-                target.push((v - affine[j].0) / affine[j].1);
+                let (offset, scale) = d.norm.action_affine(j, cfg.action_scaling);
+                target.push((v - offset) / scale);
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }
@@ -464,7 +579,7 @@ pub fn sample_batch(
     Some(Batch {
         images,
         proprio: Tensor::from_slice(&proprio).view([b, cfg.history * PROPRIO]),
-        target: Tensor::from_slice(&target).view([b, cfg.chunk, ACTION]),
+        target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
         tasks,
     })
 }

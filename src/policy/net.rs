@@ -56,6 +56,22 @@ pub struct PolicyConfig {
     /// The task encoder (`words` in older checkpoints).
     #[serde(default)]
     pub text_encoder: TextEncoderKind,
+    /// Where predicted positions are measured from (`absolute` in older checkpoints).
+    #[serde(default)]
+    pub action_frame: ActionFrame,
+    /// Weight of the auxiliary keyframe loss: with it above 0 the head also predicts the action
+    /// at the demonstration's next gripper change (where the grasp closes or the release opens),
+    /// one row after the chunk that is never executed, so the features must locate it (0 in
+    /// older checkpoints: no such row).
+    #[serde(default)]
+    pub keyframe_weight: f64,
+}
+
+impl PolicyConfig {
+    /// Rows the head predicts: the chunk, and the keyframe when its loss is on.
+    pub fn output_rows(&self) -> i64 {
+        self.chunk + i64::from(self.keyframe_weight > 0.0)
+    }
 }
 
 fn default_conv2_stride() -> i64 {
@@ -71,6 +87,19 @@ pub enum ActionScaling {
     Standard,
     /// Per dimension, the training range mapped to [−1, 1] (Diffusion Policy, ACT).
     Range,
+}
+
+/// Where the positions of a predicted chunk are measured from; rotations are always absolute.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionFrame {
+    /// The world frame: each action is the tool position to reach.
+    #[default]
+    Absolute,
+    /// Offsets from the tool position measured when the chunk is predicted (UMI's relative
+    /// trajectories): the network says how far to go from where it is, which the wrist camera
+    /// sees directly, instead of where the object is on the table.
+    Relative,
 }
 
 /// The loss on the regressed action values (the gripper is always a logistic loss).
@@ -104,6 +133,8 @@ impl Default for PolicyConfig {
             conv2_stride: 2,
             word_order: WordOrder::Bag,
             text_encoder: TextEncoderKind::Words,
+            action_frame: ActionFrame::Absolute,
+            keyframe_weight: 0.0,
         }
     }
 }
@@ -213,12 +244,13 @@ impl PolicyNet {
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
-        let l3 = nn::linear(root / "l3", h, config.chunk * ACTION, Default::default());
+        let l3 = nn::linear(root / "l3", h, config.output_rows() * ACTION, Default::default());
         PolicyNet { config, encoders, text, l1, l2, l3 }
     }
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
-    /// [B, chunk, 10] (9 regressed values, then the gripper's logit).
+    /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
+    /// keyframe's if [`PolicyConfig::output_rows`] has it).
     pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str]) -> Tensor {
         let task = self.text.encode(tasks);
         let mut feats: Vec<Tensor> = self
@@ -231,6 +263,6 @@ impl PolicyNet {
         feats.push(task);
         let x = Tensor::cat(&feats, 1);
         let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
-        self.l3.forward(&y).view([-1, self.config.chunk, ACTION])
+        self.l3.forward(&y).view([-1, self.config.output_rows(), ACTION])
     }
 }

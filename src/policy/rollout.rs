@@ -6,6 +6,7 @@ use tch::Tensor;
 
 use super::PolicyError;
 use super::checkpoint::Policy;
+use super::net::ActionFrame;
 use crate::act::{ArmModel, IkParams, solve_ik};
 use crate::data::{action_from_pose, pose_from_action};
 use crate::sense::{Camera, render};
@@ -82,6 +83,11 @@ pub fn rollout(
         None => options.execute.unwrap_or(cfg.execute as usize).clamp(1, cfg.chunk as usize),
     };
     let norm = &policy.norm;
+    if options.clamp && cfg.action_frame != ActionFrame::Absolute {
+        return Err(PolicyError::Config(
+            "--clamp bounds absolute target positions; this policy predicts relative ones".into(),
+        ));
+    }
     let bounds = (options.clamp && norm.action_min.len() >= 3 && norm.action_max.len() >= 3).then(|| {
         std::array::from_fn::<_, 3, _>(|k| (norm.action_min[k] - CLAMP_MARGIN_M, norm.action_max[k] + CLAMP_MARGIN_M))
     });

@@ -162,7 +162,20 @@ pub struct TrainProgress {
 }
 
 /// The loss of a prediction [B, chunk, 10] against its target.
-pub fn loss(pred: &Tensor, target: &Tensor, kind: RegressionLoss) -> Tensor {
+pub fn loss(pred: &Tensor, target: &Tensor, config: &PolicyConfig) -> Tensor {
+    let chunk = config.chunk;
+    let actions = row_loss(&pred.narrow(1, 0, chunk), &target.narrow(1, 0, chunk), config.regression_loss);
+    if config.output_rows() > chunk {
+        actions
+            + config.keyframe_weight
+                * row_loss(&pred.narrow(1, chunk, 1), &target.narrow(1, chunk, 1), config.regression_loss)
+    } else {
+        actions
+    }
+}
+
+/// The regression loss of rows of 10-D actions plus the gripper's logistic loss.
+fn row_loss(pred: &Tensor, target: &Tensor, kind: RegressionLoss) -> Tensor {
     let (p, t) = (pred.narrow(2, 0, 9), target.narrow(2, 0, 9));
     let reg = match kind {
         RegressionLoss::Mse => p.mse_loss(&t, tch::Reduction::Mean),
@@ -302,7 +315,7 @@ pub fn train(
             let l = loss(
                 &policy.net.forward(&b.images.to_device(dev), &proprio.to_device(dev), &tasks),
                 &b.target.to_device(dev),
-                config.regression_loss,
+                &config,
             );
             opt.backward_step_clip_norm(&l, 1.0);
             if let Some(e) = &mut ema {
@@ -341,7 +354,7 @@ pub fn train(
                     loss(
                         &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
                         &b.target.to_device(dev),
-                        config.regression_loss,
+                        &config,
                     )
                 })
                 .double_value(&[])
