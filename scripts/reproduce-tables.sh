@@ -6,6 +6,8 @@
 #   STEPS3 (gradient steps of Table 3's policy, 8000) and SELECT3 (validation rollouts per task
 #   that choose Table 3's checkpoint among the last 5 epochs, 10; 0: the last epoch) for Table 3;
 #   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
+#   STEPS5 (gradient steps at batch 64 of Table 5's second protocol, 1000; its first is the
+#   paper's, one pass over the demonstrations at batch 256);
 #   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's task encoders:
 #   `words`, `minilm` — the pretrained sentence encoder, scripts/text-model.sh — or `both`, the
 #   default: their policies side by side on the same collection and seeds).
@@ -21,6 +23,7 @@ select3=${SELECT3:-10}
 demos=${DEMOS:-50}
 episodes=${EPISODES:-20}
 steps=${STEPS:-8000}
+steps5=${STEPS5:-1000}
 noise=${NOISE:-0.01}
 text=${TEXT:-both}
 case "$text" in words) encoders=(words) ;; minilm) encoders=(minilm) ;; both) encoders=(words minilm) ;;
@@ -79,7 +82,9 @@ fi
 
 if [[ $which == 5 || $which == all ]]; then
   # Table 5: fine-tuning on four new tasks with 20/50/80/100 demonstrations, from scratch and from
-  # the 10-, 30- and 60-task policies of Table 4 (run Table 4 first for those rows).
+  # the 10-, 30- and 60-task word-bag policies of Table 4 (run Table 4 first for those rows), by
+  # two protocols: the paper's (one pass over the demonstrations at batch 256: `paper-…`) and
+  # STEPS5 gradient steps at batch 64 (`steps-…`).
   collect suites/table5.json "$out/table5/demos" 100
   for pre in 0 10 30 60; do
     init=()
@@ -88,10 +93,31 @@ if [[ $which == 5 || $which == all ]]; then
       init=(--init "$out/table4/policy$pre")
     fi
     for n in 20 50 80 100; do
-      train "$out/table5/demos" "$out/table5/pre$pre-n$n" "$steps" --demos-per-task "$n" "${init[@]}"
-      $b eval --policy "$out/table5/pre$pre-n$n" --tasks suites/table5.json --episodes "$episodes" \
-        --out "$out/table5/eval-pre$pre-n$n"
+      $b train --data "$out/table5/demos" --out "$out/table5/paper-pre$pre-n$n" --wrist --epochs 1 --batch 256 \
+        --demos-per-task "$n" "${init[@]}"
+      train "$out/table5/demos" "$out/table5/steps-pre$pre-n$n" "$steps5" --demos-per-task "$n" "${init[@]}"
+      for protocol in paper steps; do
+        $b eval --policy "$out/table5/$protocol-pre$pre-n$n" --tasks suites/table5.json --episodes "$episodes" \
+          --out "$out/table5/eval-$protocol-pre$pre-n$n"
+      done
     done
   done
+  # One table per protocol: the average over the four tasks, pre-training by demonstrations.
+  for protocol in paper steps; do
+    {
+      echo "| $protocol: pre-trained on | 20 demos | 50 demos | 80 demos | 100 demos |"
+      echo "|---|---:|---:|---:|---:|"
+      for pre in 0 10 30 60; do
+        row="| $pre tasks |"
+        for n in 20 50 80 100; do
+          f=$out/table5/eval-$protocol-pre$pre-n$n/eval.md
+          cell=$([[ -f $f ]] && grep -m1 '^| \*\*average' "$f" | cut -d'|' -f3 | sed 's/\*//g; s/^ *//; s/ *$//' || echo "—")
+          row="$row ${cell:-—} |"
+        done
+        echo "$row"
+      done
+    } >"$out/table5/table5-$protocol.md"
+    cat "$out/table5/table5-$protocol.md"
+  done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder), table5/eval-*/eval.md"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
