@@ -678,3 +678,63 @@ fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
     assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0]));
     assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
 }
+
+/// Frame keypoints: a crop shifted by one keypoint cell (4 pixels) sees the frame's content one
+/// cell over; with the offset added back its keypoints are the central crop's, without it they
+/// move by the cell's width, and a policy without the option ignores the offsets.
+#[test]
+fn frame_keypoints_undo_the_random_crop_shift() {
+    use tch::{Device, Kind, Tensor};
+    tch::manual_seed(11);
+    let cfg = PolicyConfig { frame_keypoints: true, ..PolicyConfig::default() };
+    let (s, c) = (cfg.image_size, cfg.crop);
+    let centre = (s - c) / 2;
+    let policy = Policy::fresh(cfg.clone(), vec!["push".into()], unit_norm(), vec!["push".into()]);
+    // Sharpen every encoder's spatial softmax (its last convolution's logits ×200), so each
+    // keypoint sits on one cell instead of spreading over the map.
+    tch::no_grad(|| {
+        for (name, mut t) in policy.vs.variables() {
+            if name.contains("camera") && name.contains("c3") {
+                let _ = t.g_mul_scalar_(200.0);
+            }
+        }
+    });
+    let frame = Tensor::randint(256, [4 * cfg.cameras.len() as i64, s, s], (Kind::Uint8, Device::Cpu));
+    let crop = |ox: i64| frame.narrow(1, centre, c).narrow(2, ox, c).to_kind(Kind::Float).unsqueeze(0) / 255.0;
+    let kp = |ox: i64, shift: Option<&Tensor>| policy.net.keypoints(&crop(ox), &["push"], shift);
+    let k0 = kp(centre, None);
+    let shift = Tensor::from_slice(&[4f32, 0.0]).view([1, 2]);
+    let with = kp(centre + 4, Some(&shift));
+    let without = kp(centre + 4, None);
+    let k = cfg.keypoints;
+    // The x coordinates (the first K of each camera's 2K) moved; the y's did not.
+    let x_error = |a: &Tensor| -> Vec<f64> {
+        let d = (a - &k0).abs();
+        let xs: Vec<Tensor> = (0..cfg.cameras.len() as i64).map(|i| d.narrow(1, 2 * k * i, k)).collect();
+        let mut v: Vec<f64> = Vec::<f64>::try_from(Tensor::cat(&xs, 1).view([-1]).to_kind(Kind::Double)).unwrap();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let median = |v: Vec<f64>| v[v.len() / 2];
+    let cell = 2.0 / 9.0;
+    let (m_with, m_without) = (median(x_error(&with)), median(x_error(&without)));
+    assert!(m_with < 0.01, "with the offset added back the keypoints stay: median error {m_with}");
+    assert!((m_without - cell).abs() < 0.01, "without it they move by one cell ({cell}): {m_without}");
+    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], unit_norm(), vec![]);
+    let p = |shift| plain.net.keypoints(&crop(centre + 4), &["push"], shift);
+    assert!(p(Some(&shift)).equal(&p(None)), "without frame_keypoints the offsets are ignored");
+}
+
+/// A normalisation that leaves every value as it is.
+fn unit_norm() -> bbsea::policy::Norm {
+    bbsea::policy::Norm {
+        proprio_mean: vec![0.0; 10],
+        proprio_std: vec![1.0; 10],
+        action_mean: vec![0.0; 9],
+        action_std: vec![1.0; 9],
+        action_min: vec![-1.0; 9],
+        action_max: vec![1.0; 9],
+        offset_min: Vec::new(),
+        offset_max: Vec::new(),
+    }
+}

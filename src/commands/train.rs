@@ -65,6 +65,10 @@ pub struct TrainArgs {
     /// grasp's or the release's pose), predicted beside the chunk (0: none).
     #[arg(long, default_value_t = PolicyConfig::default().keyframe_weight)]
     pub keyframe_weight: f64,
+    /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
+    /// the shift augmentation does not move where a fixed camera sees an object.
+    #[arg(long)]
+    pub frame_keypoints: bool,
     /// The loss on the regressed action values: `mse` or `l1`.
     #[arg(long = "loss", value_enum, default_value_t = PolicyConfig::default().regression_loss)]
     pub regression_loss: RegressionLoss,
@@ -182,6 +186,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         action_scaling: a.action_scaling,
         action_frame: a.action_frame,
         keyframe_weight: a.keyframe_weight,
+        frame_keypoints: a.frame_keypoints,
         regression_loss: a.regression_loss,
         chunk: a.chunk,
         execute: a.execute,

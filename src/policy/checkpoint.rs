@@ -196,7 +196,7 @@ impl Policy {
         let x =
             images.narrow(1, off, c).narrow(2, off, c).to_device(dev).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
         let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
-        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task])).to_device(Device::Cpu);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None)).to_device(Device::Cpu);
         let v: Vec<f32> = y.view([-1]).try_into().unwrap_or_default();
         let now = history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)

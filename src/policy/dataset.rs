@@ -472,6 +472,8 @@ pub struct Batch {
     pub target: Tensor,
     /// Task per row.
     pub tasks: Vec<String>,
+    /// Each sample's crop offset from the central crop, in pixels (x, y): [B, 2].
+    pub shifts: Tensor,
 }
 
 /// Normalised proprioception of a history of tool poses (oldest first).
@@ -517,6 +519,7 @@ pub fn sample_batch(
     let mut target = Vec::with_capacity(batch * (cfg.output_rows() * ACTION) as usize);
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
+    let mut shifts = Vec::with_capacity(2 * batch);
     for _ in 0..batch {
         let di = if val {
             d.val[rng.random_range(0..d.val.len())]
@@ -540,6 +543,7 @@ pub fn sample_batch(
             ((s - c) / 2, (s - c) / 2)
         };
         imgs.push(demo.frame(t).narrow(1, oy, c).narrow(2, ox, c));
+        shifts.extend([(ox - (s - c) / 2) as f32, (oy - (s - c) / 2) as f32]);
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
         for (k, row) in affine.iter().enumerate() {
@@ -581,5 +585,6 @@ pub fn sample_batch(
         proprio: Tensor::from_slice(&proprio).view([b, cfg.history * PROPRIO]),
         target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
         tasks,
+        shifts: Tensor::from_slice(&shifts).view([b, 2]),
     })
 }

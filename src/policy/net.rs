@@ -65,6 +65,12 @@ pub struct PolicyConfig {
     /// older checkpoints: no such row).
     #[serde(default)]
     pub keyframe_weight: f64,
+    /// Keypoints in the coordinates of the whole frame rather than of the crop: the random
+    /// crop's offset from the centre is added back to each expected keypoint, so a shift
+    /// augmentation no longer moves where a fixed camera sees an object (`false` in older
+    /// checkpoints: crop coordinates).
+    #[serde(default)]
+    pub frame_keypoints: bool,
 }
 
 impl PolicyConfig {
@@ -135,6 +141,7 @@ impl Default for PolicyConfig {
             text_encoder: TextEncoderKind::Words,
             action_frame: ActionFrame::Absolute,
             keyframe_weight: 0.0,
+            frame_keypoints: false,
         }
     }
 }
@@ -176,6 +183,7 @@ struct Encoder {
     c1: nn::Conv2D,
     c2: nn::Conv2D,
     c3: nn::Conv2D,
+    conv2_stride: i64,
     film: Option<[Film; 2]>,
 }
 
@@ -187,13 +195,15 @@ impl Encoder {
             c1: nn::conv2d(&p / "c1", 4, a, 5, s2),
             c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: conv2_stride, ..Default::default() }),
             c3: nn::conv2d(&p / "c3", b, keypoints, 3, Default::default()),
+            conv2_stride,
             film: film_text_dim.map(|d| [Film::new(&p / "film1", d, a), Film::new(&p / "film2", d, b)]),
         }
     }
 
     /// [B, 4, S, S] and the task vectors [B, text_dim] → [B, 2K] expected keypoint coordinates
-    /// in [-1, 1].
-    fn forward(&self, x: &Tensor, task: &Tensor) -> Tensor {
+    /// in [-1, 1] of the crop, or, given each sample's crop offset from the centre `shifts`
+    /// [B, 2] (x, y pixels), of the frame (the same scale, moved by the offset).
+    fn forward(&self, x: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
         let modulate = |k: usize, y: Tensor| match &self.film {
             Some(f) => f[k].apply(&y, task),
             None => y,
@@ -210,7 +220,22 @@ impl Encoder {
         );
         let ex = (&p * xs.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
         let ey = (&p * ys.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
-        Tensor::cat(&[ex, ey], 1)
+        match shifts {
+            Some(s) => {
+                // The map's first and last cells are centred `stride · (cells − 1)` input pixels
+                // apart (valid convolutions of strides 2, conv2_stride and 1): that span is 2.
+                let stride = (2 * self.conv2_stride) as f64;
+                let (sx, sy) = (s.narrow(1, 0, 1), s.narrow(1, 1, 1));
+                Tensor::cat(
+                    &[
+                        ex + sx * (2.0 / (stride * (w - 1).max(1) as f64)),
+                        ey + sy * (2.0 / (stride * (h - 1).max(1) as f64)),
+                    ],
+                    1,
+                )
+            }
+            None => Tensor::cat(&[ex, ey], 1),
+        }
     }
 }
 
@@ -250,19 +275,31 @@ impl PolicyNet {
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
     /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
-    /// keyframe's if [`PolicyConfig::output_rows`] has it).
-    pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str]) -> Tensor {
+    /// keyframe's if [`PolicyConfig::output_rows`] has it). `shifts` [B, 2]: each sample's crop
+    /// offset from the centre in pixels (x, y), used with [`PolicyConfig::frame_keypoints`]
+    /// (`None`: central crops).
+    pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
         let task = self.text.encode(tasks);
-        let mut feats: Vec<Tensor> = self
+        let x = Tensor::cat(&[self.keypoints_for(images, &task, shifts), proprio.shallow_clone(), task], 1);
+        let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
+        self.l3.forward(&y).view([-1, self.config.output_rows(), ACTION])
+    }
+
+    /// The expected keypoints the head sees, [B, cameras·2·keypoints] in [-1, 1] (per camera
+    /// the x's, then the y's), for the same inputs as [`PolicyNet::forward`]: where each
+    /// keypoint of each encoder looks.
+    pub fn keypoints(&self, images: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
+        self.keypoints_for(images, &self.text.encode(tasks), shifts)
+    }
+
+    fn keypoints_for(&self, images: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+        let shifts = shifts.filter(|_| self.config.frame_keypoints);
+        let per_camera: Vec<Tensor> = self
             .encoders
             .iter()
             .enumerate()
-            .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), &task))
+            .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), task, shifts))
             .collect();
-        feats.push(proprio.shallow_clone());
-        feats.push(task);
-        let x = Tensor::cat(&feats, 1);
-        let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
-        self.l3.forward(&y).view([-1, self.config.output_rows(), ACTION])
+        Tensor::cat(&per_camera, 1)
     }
 }

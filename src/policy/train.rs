@@ -313,7 +313,12 @@ pub fn train(
                 b.proprio.shallow_clone()
             };
             let l = loss(
-                &policy.net.forward(&b.images.to_device(dev), &proprio.to_device(dev), &tasks),
+                &policy.net.forward(
+                    &b.images.to_device(dev),
+                    &proprio.to_device(dev),
+                    &tasks,
+                    Some(&b.shifts.to_device(dev)),
+                ),
                 &b.target.to_device(dev),
                 &config,
             );
@@ -352,7 +357,7 @@ pub fn train(
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
                 tch::no_grad(|| {
                     loss(
-                        &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks),
+                        &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks, None),
                         &b.target.to_device(dev),
                         &config,
                     )
