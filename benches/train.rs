@@ -53,16 +53,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
         })
         .collect();
     let train = (0..8).map(|t| (0..40).filter(|i| i % 8 == t).collect()).collect();
-    let norm = Norm {
-        proprio_mean: vec![0.0; 10],
-        proprio_std: vec![1.0; 10],
-        action_mean: vec![0.0; 9],
-        action_std: vec![1.0; 9],
-        action_min: vec![-1.0; 9],
-        action_max: vec![1.0; 9],
-        offset_min: Vec::new(),
-        offset_max: Vec::new(),
-    };
+    let norm = Norm::identity();
     let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
     let mut policy = Policy::fresh(cfg.clone(), bbsea::policy::text::vocabulary(&tasks), norm, tasks);
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");

@@ -689,7 +689,7 @@ fn frame_keypoints_undo_the_random_crop_shift() {
     let cfg = PolicyConfig { frame_keypoints: true, ..PolicyConfig::default() };
     let (s, c) = (cfg.image_size, cfg.crop);
     let centre = (s - c) / 2;
-    let policy = Policy::fresh(cfg.clone(), vec!["push".into()], unit_norm(), vec!["push".into()]);
+    let policy = Policy::fresh(cfg.clone(), vec!["push".into()], bbsea::policy::Norm::identity(), vec!["push".into()]);
     // Sharpen every encoder's spatial softmax (its last convolution's logits ×200), so each
     // keypoint sits on one cell instead of spreading over the map.
     tch::no_grad(|| {
@@ -720,21 +720,7 @@ fn frame_keypoints_undo_the_random_crop_shift() {
     let (m_with, m_without) = (median(x_error(&with)), median(x_error(&without)));
     assert!(m_with < 0.01, "with the offset added back the keypoints stay: median error {m_with}");
     assert!((m_without - cell).abs() < 0.01, "without it they move by one cell ({cell}): {m_without}");
-    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], unit_norm(), vec![]);
+    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
     let p = |shift| plain.net.keypoints(&crop(centre + 4), &["push"], shift);
     assert!(p(Some(&shift)).equal(&p(None)), "without frame_keypoints the offsets are ignored");
-}
-
-/// A normalisation that leaves every value as it is.
-fn unit_norm() -> bbsea::policy::Norm {
-    bbsea::policy::Norm {
-        proprio_mean: vec![0.0; 10],
-        proprio_std: vec![1.0; 10],
-        action_mean: vec![0.0; 9],
-        action_std: vec![1.0; 9],
-        action_min: vec![-1.0; 9],
-        action_max: vec![1.0; 9],
-        offset_min: Vec::new(),
-        offset_max: Vec::new(),
-    }
 }

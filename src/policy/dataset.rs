@@ -218,6 +218,21 @@ pub struct Norm {
 }
 
 impl Norm {
+    /// The normalisation that leaves every value as it is (zero mean, unit spread, the range
+    /// [−1, 1]), for synthetic data in tests and benchmarks.
+    pub fn identity() -> Norm {
+        Norm {
+            proprio_mean: vec![0.0; PROPRIO as usize],
+            proprio_std: vec![1.0; PROPRIO as usize],
+            action_mean: vec![0.0; 9],
+            action_std: vec![1.0; 9],
+            action_min: vec![-1.0; 9],
+            action_max: vec![1.0; 9],
+            offset_min: Vec::new(),
+            offset_max: Vec::new(),
+        }
+    }
+
     /// The offset and scale of action value `j` under `scaling`: the network sees
     /// `(v − offset) / scale`.
     pub fn action_affine(&self, j: usize, scaling: ActionScaling) -> (f32, f32) {
