@@ -556,6 +556,7 @@ fn dagger_relabelling_records_the_primitives_from_where_the_policy_left_the_arm(
             options: Default::default(),
             brain: &brain,
             rt: rt.handle(),
+            expert: Default::default(),
         }))
     };
     let controller = CollectController { label: "dagger test".into(), make: &relabel };

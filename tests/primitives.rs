@@ -1,7 +1,8 @@
 //! Each primitive on a scene made for it, from the sensed graph, judged by ground truth.
 
 use bbsea::act::ArmModel;
-use bbsea::act::primitives::{Held, execute};
+use bbsea::act::motion::{move_tcp_line, top_down};
+use bbsea::act::primitives::{Held, execute, execute_continuing};
 use bbsea::brain::PrimitiveCall as P;
 use bbsea::graph::{SceneGraph, build_graph};
 use bbsea::sense::{Camera, observe};
@@ -48,6 +49,40 @@ fn pick_lifts_the_block() {
     let z = w.ground_truth().objects[0].pose.translation.z;
     assert!(z - z0 > 0.10, "lifted: {z0} -> {z}");
     assert_eq!(held.map(|h| h.object), Some("red block".to_string()));
+}
+
+/// The highest the tool centre point goes, metres.
+struct HighestTool(f64);
+
+impl StepObserver for HighestTool {
+    fn after_step(&mut self, world: &World) {
+        self.0 = self.0.max(world.tcp_pose().translation.z);
+    }
+}
+
+#[test]
+fn a_continuing_pick_goes_down_from_where_the_tool_is_and_a_replanned_one_rises_first() {
+    let arm = ArmModel::builtin();
+    let mut highest = Vec::new();
+    for continuing in [false, true] {
+        let mut w = settled(BLOCK_AND_PLATE);
+        // Another controller left the tool 3.6 cm off the block, 12 cm up.
+        move_tcp_line(&mut w, &mut (), &arm, &top_down([0.48, -0.10, 0.12], 0.4), 0.3).unwrap();
+        w.run_for(0.3);
+        let z0 = w.ground_truth().objects[0].pose.translation.z;
+        let g = sensed(&w);
+        let (mut obs, mut held) = (HighestTool(0.0), None);
+        let call = P::Pick("red block".into());
+        let step = if continuing { execute_continuing } else { execute };
+        step(&mut w, &mut obs, &arm, &g, &call, &mut held).unwrap_or_else(|e| panic!("{call}: {e}"));
+        let z = w.ground_truth().objects[0].pose.translation.z;
+        assert!(z - z0 > 0.10, "continuing {continuing}: lifted {z0} -> {z}");
+        highest.push(obs.0);
+    }
+    // The replanned pick crosses at the 0.28 m transit height; the continuing one only rises to
+    // the pre-grasp (block top + 10 cm) and, holding the block, to its lift (top + 15 cm).
+    assert!(highest[0] > 0.27, "replanned: highest {:.3} m", highest[0]);
+    assert!(highest[1] < 0.21, "continuing: highest {:.3} m", highest[1]);
 }
 
 #[test]

@@ -192,8 +192,36 @@ pub fn execute(
     call: &PrimitiveCall,
     held: &mut Option<Held>,
 ) -> Result<(), ActError> {
+    execute_with(world, obs, arm, g, call, held, false)
+}
+
+/// [`execute`] continuing from wherever another controller left the tool: the call's first
+/// transit (Pick, Push, Press) goes straight from the tool's pose to above its next waypoint —
+/// along the line, or up to that waypoint's height and then across — when the planning scene
+/// is free along it, instead of rising to the transit height first; otherwise the usual transit.
+/// DAgger's relabelling expert, so the recovery it records continues the phase it finds.
+pub fn execute_continuing(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    g: &SceneGraph,
+    call: &PrimitiveCall,
+    held: &mut Option<Held>,
+) -> Result<(), ActError> {
+    execute_with(world, obs, arm, g, call, held, true)
+}
+
+fn execute_with(
+    world: &mut World,
+    obs: &mut dyn StepObserver,
+    arm: &ArmModel,
+    g: &SceneGraph,
+    call: &PrimitiveCall,
+    held: &mut Option<Held>,
+    direct: bool,
+) -> Result<(), ActError> {
     let scene = planning_scene(world, arm, g, held.as_ref());
-    let mut m = Motion { world, obs, arm, scene: &scene };
+    let mut m = Motion { world, obs, arm, scene: &scene, direct };
     match call {
         PrimitiveCall::Pick(name) => {
             *held = Some(pick(&mut m, node(g, name)?)?);
@@ -236,6 +264,8 @@ struct Motion<'a> {
     obs: &'a mut dyn StepObserver,
     arm: &'a ArmModel,
     scene: &'a CollisionModel,
+    /// The next transit may go straight from the tool's pose (see [`execute_continuing`]).
+    direct: bool,
 }
 
 impl Motion<'_> {
@@ -243,8 +273,40 @@ impl Motion<'_> {
         go(self.world, self.obs, self.arm, p, yaw, speed)
     }
 
-    fn transit(&mut self, xy: [f64; 2], yaw: f64) -> Result<(), ActError> {
+    /// To above (x, y) at `yaw`, from where the next move descends to `next_z`: the transit, or
+    /// with `direct` set (once) the straight way when it is free.
+    fn transit(&mut self, xy: [f64; 2], yaw: f64, next_z: f64) -> Result<(), ActError> {
+        if std::mem::take(&mut self.direct) {
+            let now = self.world.tcp_pose().translation.vector;
+            let z = now.z.max(next_z);
+            let to = [xy[0], xy[1], z];
+            if self.line_is_free([now.x, now.y, now.z], to, yaw) {
+                return self.go(to, yaw, FAST);
+            }
+            let up = [now.x, now.y, z];
+            if self.line_is_free(up, to, yaw) {
+                self.go(up, yaw_now(self.world), FAST)?;
+                return self.go(to, yaw, FAST);
+            }
+        }
         transit(self.world, self.obs, self.arm, self.scene, xy, yaw)
+    }
+
+    /// Whether the tool's straight line from `from` to `to` (top-down, turning to `yaw`) is
+    /// reachable and free of the planning scene, checked every centimetre.
+    fn line_is_free(&self, from: [f64; 3], to: [f64; 3], yaw: f64) -> bool {
+        let start = top_down(from, yaw_now(self.world));
+        let goal = top_down(to, yaw);
+        let n = ((0..3).map(|i| (to[i] - from[i]).powi(2)).sum::<f64>().sqrt() / 0.01).ceil().max(1.0) as usize;
+        let mut q = self.world.arm_q();
+        for k in 0..=n {
+            let pose = start.lerp_slerp(&goal, k as f64 / n as f64);
+            match solve_ik(self.arm, &pose, &[q], &IkParams::default()) {
+                Ok(next) if self.scene.is_free(&next) => q = next,
+                _ => return false,
+            }
+        }
+        true
     }
 
     fn hold(&mut self, seconds: f64) {
@@ -260,7 +322,7 @@ fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
     // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
     let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
     m.world.set_gripper(GripperCommand::Open);
-    m.transit(c, yaw)?;
+    m.transit(c, yaw, top + 0.10)?;
     m.go([c[0], c[1], top + 0.10], yaw, FAST)?;
     m.go([c[0], c[1], grasp_z], yaw, SLOW)?;
     m.world.set_gripper(GripperCommand::Close);
@@ -356,7 +418,7 @@ fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Res
     // Fingers closed, the pad across the push direction.
     let yaw = d[1].atan2(d[0]);
     m.world.set_gripper(GripperCommand::Close);
-    m.transit(start, yaw)?;
+    m.transit(start, yaw, z + 0.08)?;
     m.go([start[0], start[1], z + 0.08], yaw, FAST)?;
     m.go([start[0], start[1], z], yaw, SLOW)?;
     let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
@@ -376,7 +438,7 @@ const PRESS_M: f64 = 0.011;
 fn press(m: &mut Motion<'_>, n: &Node) -> Result<(), ActError> {
     let (c, top) = top_surface(n);
     m.world.set_gripper(GripperCommand::Close);
-    m.transit(c, 0.0)?;
+    m.transit(c, 0.0, top + 0.06)?;
     m.go([c[0], c[1], top + 0.06], 0.0, FAST)?;
     // The fingertips are 1 cm below the TCP: this presses the button PRESS_M down, most of its
     // travel, well past the trigger point.

@@ -2,7 +2,7 @@
 //! graph, and the primitives execute the plan call by call, sensing after each.
 
 use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind};
-use crate::act::primitives::execute;
+use crate::act::primitives::{execute, execute_continuing};
 use crate::brain::{Brain, Plan, PlanError};
 use crate::graph::SceneGraph;
 
@@ -59,12 +59,24 @@ impl Primitives<'_> {
     /// Executes the plan made by [`Controller::plan`] call by call, the first from `before` (the
     /// graph the plan was made from), sensing after each.
     pub fn act_from(&mut self, body: &mut Body<'_>, before: SceneGraph) -> Acted {
+        self.act_with(body, before, false)
+    }
+
+    /// [`Primitives::act_from`] continuing from the tool's pose: the first call's transit goes
+    /// straight to its next waypoint when it can ([`execute_continuing`]), as DAgger's
+    /// continuing expert does after another controller.
+    pub fn continue_from(&mut self, body: &mut Body<'_>, before: SceneGraph) -> Acted {
+        self.act_with(body, before, true)
+    }
+
+    fn act_with(&mut self, body: &mut Body<'_>, before: SceneGraph, continuing: bool) -> Acted {
         let mut acted = Acted::default();
         let Some(plan) = self.plan.take() else { return acted };
         let mut before = before;
         let mut held = None;
-        for call in plan.calls() {
-            if let Err(e) = execute(body.world, body.observer, body.arm, &before, call, &mut held) {
+        for (k, call) in plan.calls().enumerate() {
+            let step = if continuing && k == 0 { execute_continuing } else { execute };
+            if let Err(e) = step(body.world, body.observer, body.arm, &before, call, &mut held) {
                 acted.failure =
                     Some(Failure::new(FailureKind::of_act(&e), format!("{call}: {}", crate::error_chain(&e))));
                 break;

@@ -10,7 +10,7 @@ use clap::Args;
 use crate::collect::{
     CollectConfig, CollectController, Controller, EpisodeConfig, EpisodeError, Judge, Shard, run_collect_with,
 };
-use crate::eval::Relabel;
+use crate::eval::{Relabel, RelabelExpert};
 use crate::policy::{Policy, RolloutOptions};
 use crate::sense::Camera;
 use crate::tasks::Suite;
@@ -71,6 +71,10 @@ pub struct CollectArgs {
     /// With `--dagger`: see `--dagger-steps-min`.
     #[arg(long, default_value_t = 48)]
     pub dagger_steps_max: usize,
+    /// With `--dagger`: how the primitives take over (`replan`: as in collection, rising to the
+    /// transit height first; `continue`: straight on from the tool's pose when the way is free).
+    #[arg(long, value_enum, default_value_t = RelabelExpert::Replan)]
+    pub dagger_expert: RelabelExpert,
     #[command(flatten)]
     pub llm: super::llm_args::LlmArgs,
 }
@@ -122,10 +126,20 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
                     options: RolloutOptions::default(),
                     brain: &brain,
                     rt: handle,
+                    expert: a.dagger_expert,
                 }))
             };
-            let controller =
-                CollectController { label: format!("dagger {} steps {lo}..={hi}", dir.display()), make: &relabel };
+            let controller = CollectController {
+                label: format!(
+                    "dagger {} steps {lo}..={hi}{}",
+                    dir.display(),
+                    match a.dagger_expert {
+                        RelabelExpert::Replan => "",
+                        RelabelExpert::Continue => ", continuing",
+                    }
+                ),
+                make: &relabel,
+            };
             run_collect_with(&suite, judge, &cfg, Some(&controller), &|p| bars.collect(p))
         }
         _ => run_collect_with(&suite, judge, &cfg, None, &|p| bars.collect(p)),

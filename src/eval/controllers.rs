@@ -49,6 +49,20 @@ pub struct Relabel<'a> {
     pub brain: &'a Brain,
     /// The runtime its calls run on.
     pub rt: &'a tokio::runtime::Handle,
+    /// How the primitives take over.
+    pub expert: RelabelExpert,
+}
+
+/// How DAgger's expert takes over from the policy's last state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum RelabelExpert {
+    /// The plan executed as in collection: each transit rises out of contact and crosses at the
+    /// transit height, whatever the phase the policy left.
+    #[default]
+    Replan,
+    /// The plan's first transit goes straight from the tool's pose to above its next waypoint
+    /// when the way is free, so a policy left over its grasp is taken down, not up.
+    Continue,
 }
 
 impl Relabel<'_> {
@@ -79,7 +93,10 @@ impl Controller for Relabel<'_> {
             Ok(lines) => lines,
             Err(failure) => return Ok(Acted { failure: Some(failure), control_steps: r.steps, ..Acted::default() }),
         };
-        let mut acted = primitives.act_from(body, now);
+        let mut acted = match self.expert {
+            RelabelExpert::Replan => primitives.act_from(body, now),
+            RelabelExpert::Continue => primitives.continue_from(body, now),
+        };
         acted.notes = lines;
         acted.control_steps = r.steps;
         acted.unreachable = r.ik_failures;
