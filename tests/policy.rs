@@ -256,23 +256,27 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
 #[test]
 fn save_then_load_gives_identical_actions() {
     let (tmp, data) = one_demonstration();
-    let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
-    let trained = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
-    let loaded = Policy::load(&ckpt).unwrap();
-    let d = &data.demos[0];
-    let hist = [d.tcp[3], d.tcp[4]];
-    for task in
-        ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
-    {
-        let a = trained.act(&d.frame(4), &hist, task);
-        let b = loaded.act(&d.frame(4), &hist, task);
-        assert_eq!(a, b, "{task}");
-        assert_eq!(a.len(), 16);
-        assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
-    }
-    for f in ["model.safetensors", "config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
-        assert!(ckpt.join(f).exists(), "{f}");
+    let wide = PolicyConfig { encoder_channels: [8, 24], ..PolicyConfig::default() };
+    for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide)] {
+        let ckpt = tmp.path().join(name);
+        let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+        let trained = train(&data, config.clone(), &cfg, &ckpt, &|_| {}, None).unwrap();
+        let loaded = Policy::load(&ckpt).unwrap();
+        assert_eq!(loaded.net.config.encoder_channels, config.encoder_channels, "{name}");
+        let d = &data.demos[0];
+        let hist = [d.tcp[3], d.tcp[4]];
+        for task in
+            ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
+        {
+            let a = trained.act(&d.frame(4), &hist, task);
+            let b = loaded.act(&d.frame(4), &hist, task);
+            assert_eq!(a, b, "{name}: {task}");
+            assert_eq!(a.len(), 16);
+            assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
+        }
+        for f in ["model.safetensors", "config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
+            assert!(ckpt.join(f).exists(), "{name}: {f}");
+        }
     }
 }
 

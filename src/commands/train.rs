@@ -69,6 +69,10 @@ pub struct TrainArgs {
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
     pub frame_keypoints: bool,
+    /// Channels of each camera encoder's first two convolutions, e.g. `32,64` (twice the
+    /// default's width, about twice its work).
+    #[arg(long, value_delimiter = ',', default_values_t = PolicyConfig::default().encoder_channels)]
+    pub encoder_channels: Vec<i64>,
     /// The loss on the regressed action values: `mse` or `l1`.
     #[arg(long = "loss", value_enum, default_value_t = PolicyConfig::default().regression_loss)]
     pub regression_loss: RegressionLoss,
@@ -165,6 +169,10 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let base = PolicyConfig { image_size: a.image_size, ..PolicyConfig::default() };
     anyhow::ensure!((16..=512).contains(&a.image_size), "--image-size must be in 16..=512");
     anyhow::ensure!((1..=64).contains(&a.chunk), "--chunk must be in 1..=64");
+    anyhow::ensure!(
+        a.encoder_channels.len() == 2 && a.encoder_channels.iter().all(|c| (1..=256).contains(c)),
+        "--encoder-channels must be two widths in 1..=256, e.g. 32,64"
+    );
     anyhow::ensure!(a.keyframe_weight.is_finite() && a.keyframe_weight >= 0.0, "--keyframe-weight must be 0 or more");
     anyhow::ensure!(
         a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
@@ -187,6 +195,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         action_frame: a.action_frame,
         keyframe_weight: a.keyframe_weight,
         frame_keypoints: a.frame_keypoints,
+        encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         regression_loss: a.regression_loss,
         chunk: a.chunk,
         execute: a.execute,

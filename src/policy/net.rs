@@ -71,6 +71,10 @@ pub struct PolicyConfig {
     /// checkpoints: crop coordinates).
     #[serde(default)]
     pub frame_keypoints: bool,
+    /// Channels of each camera encoder's first two convolutions (16, 32 in older checkpoints);
+    /// the third has one per keypoint.
+    #[serde(default = "default_encoder_channels")]
+    pub encoder_channels: [i64; 2],
 }
 
 impl PolicyConfig {
@@ -82,6 +86,10 @@ impl PolicyConfig {
 
 fn default_conv2_stride() -> i64 {
     2
+}
+
+fn default_encoder_channels() -> [i64; 2] {
+    [16, 32]
 }
 
 /// How regressed action values are scaled before the network sees them as targets.
@@ -142,6 +150,7 @@ impl Default for PolicyConfig {
             action_frame: ActionFrame::Absolute,
             keyframe_weight: 0.0,
             frame_keypoints: false,
+            encoder_channels: default_encoder_channels(),
         }
     }
 }
@@ -150,9 +159,6 @@ impl Default for PolicyConfig {
 pub const PROPRIO: i64 = 10;
 /// Action size.
 pub const ACTION: i64 = 10;
-
-/// Channels of the encoder's first two convolutions.
-const ENCODER_CHANNELS: [i64; 2] = [16, 32];
 
 /// A task-conditioned scale and shift per channel (FiLM), starting as the identity.
 #[derive(Debug)]
@@ -188,9 +194,10 @@ struct Encoder {
 }
 
 impl Encoder {
-    fn new(p: nn::Path, keypoints: i64, conv2_stride: i64, film_text_dim: Option<i64>) -> Encoder {
+    fn new(p: nn::Path, config: &PolicyConfig, film_text_dim: Option<i64>) -> Encoder {
         let s2 = nn::ConvConfig { stride: 2, ..Default::default() };
-        let [a, b] = ENCODER_CHANNELS;
+        let [a, b] = config.encoder_channels;
+        let (keypoints, conv2_stride) = (config.keypoints, config.conv2_stride);
         Encoder {
             c1: nn::conv2d(&p / "c1", 4, a, 5, s2),
             c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: conv2_stride, ..Default::default() }),
@@ -256,9 +263,8 @@ impl PolicyNet {
     /// A fresh network under `root`.
     pub fn new(root: &nn::Path, config: PolicyConfig, vocab: Vec<String>) -> PolicyNet {
         let film = config.film.then_some(config.text_dim);
-        let encoders = (0..config.cameras.len())
-            .map(|i| Encoder::new(root / format!("camera{i}"), config.keypoints, config.conv2_stride, film))
-            .collect();
+        let encoders =
+            (0..config.cameras.len()).map(|i| Encoder::new(root / format!("camera{i}"), &config, film)).collect();
         let text = match config.text_encoder {
             TextEncoderKind::Words => {
                 TaskText::Words(Box::new(WordBag::new(root / "text", vocab, config.text_dim, config.word_order)))
