@@ -87,6 +87,7 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let kinds: Vec<Segment> = ol.segments.iter().map(|s| s.0).collect();
     assert_eq!(kinds, [Segment::Approach, Segment::Release, Segment::Retreat], "{ol:?}");
     assert!(ol.close_timing_s.is_none(), "{ol:?}");
+    assert!(ol.grasp_foresight.is_empty() && r.episodes.iter().all(|e| e.first_close.is_none()), "a push has no grasp");
     assert!(ol.to_markdown().contains("| approach |"));
     // The rollout options run: temporal ensembling, the clamp box.
     let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), clamp: true, ..Default::default() };
@@ -256,13 +257,17 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
 #[test]
 fn save_then_load_gives_identical_actions() {
     let (tmp, data) = one_demonstration();
-    let wide = PolicyConfig { encoder_channels: [8, 24], ..PolicyConfig::default() };
+    let wide = PolicyConfig { encoder_channels: [8, 24], keypoints: 12, hidden: 96, ..PolicyConfig::default() };
     for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide)] {
         let ckpt = tmp.path().join(name);
         let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
         let trained = train(&data, config.clone(), &cfg, &ckpt, &|_| {}, None).unwrap();
         let loaded = Policy::load(&ckpt).unwrap();
-        assert_eq!(loaded.net.config.encoder_channels, config.encoder_channels, "{name}");
+        let c = &loaded.net.config;
+        assert_eq!(
+            (c.encoder_channels, c.keypoints, c.hidden),
+            (config.encoder_channels, config.keypoints, config.hidden)
+        );
         let d = &data.demos[0];
         let hist = [d.tcp[3], d.tcp[4]];
         for task in
@@ -489,6 +494,7 @@ fn training_settings_out_of_range_are_refused_by_name() {
         (TrainConfig { proprio_dropout: 1.0, ..TrainConfig::default() }, "--proprio-dropout"),
         (TrainConfig { grasp_focus: 1.5, ..TrainConfig::default() }, "--grasp-focus"),
         (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "--ema"),
+        (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "--proprio-noise"),
     ] {
         let e = cfg.validate().expect_err(flag).to_string();
         assert!(e.contains(flag), "{e}");
@@ -728,4 +734,45 @@ fn frame_keypoints_undo_the_random_crop_shift() {
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
     let p = |shift| plain.net.keypoints(&crop(centre + 4), &["push"], shift);
     assert!(p(Some(&shift)).equal(&p(None)), "without frame_keypoints the offsets are ignored");
+}
+
+/// Where the gripper first closes, beside the object to grasp: the primitives close over the
+/// block's centre on every seed (the eval table lists it), and the spread's slope is 1 for a
+/// gripper that follows the object and 0 for one that closes in one place.
+#[test]
+fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_from_staying() {
+    use bbsea::eval::{CloseAt, CloseSpread};
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let mut t = full["tasks"][3].clone();
+    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("drawer.json");
+    std::fs::write(&path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
+    let suite = Suite::from_file(&path).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let ecfg = EvalConfig { episodes: 2, seed_base: 0, record: None };
+    let report = run_suite(
+        &suite,
+        &[EvalController::Primitives],
+        bbsea::collect::Judge { brain: &brain, rt: rt.handle() },
+        &ecfg,
+        &|_| {},
+    )
+    .unwrap();
+    let task = &report.results[0].tasks[0];
+    for e in &task.episodes {
+        let c = e.first_close.unwrap_or_else(|| panic!("seed {}: no close recorded", e.seed));
+        let xy = (c.tool[0] - c.object[0]).hypot(c.tool[1] - c.object[1]);
+        assert!(xy < 0.015, "seed {}: closed {xy:.3} m from the block's centre", e.seed);
+    }
+    assert!(report.to_markdown().contains("first closed the gripper"), "{}", report.to_markdown());
+    let objects = [[0.40, -0.10, 0.02], [0.44, -0.07, 0.02], [0.42, -0.12, 0.02]];
+    let following: Vec<CloseAt> = objects.iter().map(|&o| CloseAt { tool: [o[0], o[1], 0.04], object: o }).collect();
+    let staying: Vec<CloseAt> = objects.iter().map(|&o| CloseAt { tool: [0.42, -0.10, 0.04], object: o }).collect();
+    let (f, s) = (CloseSpread::of(&following).unwrap(), CloseSpread::of(&staying).unwrap());
+    assert!((f.slope - 1.0).abs() < 1e-9 && f.xy_offset_cm < 1e-9 && (f.z_offset_cm - 2.0).abs() < 1e-6, "{f:?}");
+    assert!(s.slope.abs() < 1e-9 && s.xy_offset_cm > 1.0, "{s:?}");
+    assert!(CloseSpread::of(&[]).is_none());
 }

@@ -215,7 +215,11 @@ pub struct GripTrace {
     pub holding_steps: u64,
     /// The longest run of consecutive holding steps.
     pub longest_hold_steps: u64,
+    /// The tool centre point's position when the fingers were first commanded to close after
+    /// being open (world frame, metres): where a grasp was tried.
+    pub first_close_tcp: Option<[f64; 3]>,
     run: u64,
+    commanded_closed: bool,
 }
 
 impl GripTrace {
@@ -235,7 +239,13 @@ struct GripWatch<'a> {
 impl StepObserver for GripWatch<'_> {
     fn after_step(&mut self, world: &World) {
         self.inner.after_step(world);
-        if world.gripper_command() == crate::sim::GripperCommand::Close {
+        let closed = world.gripper_command() == crate::sim::GripperCommand::Close;
+        if closed && !self.trace.commanded_closed && self.trace.first_close_tcp.is_none() {
+            let p = world.tcp_pose().translation.vector;
+            self.trace.first_close_tcp = Some([p.x, p.y, p.z]);
+        }
+        self.trace.commanded_closed = closed;
+        if closed {
             self.trace.closed_steps += 1;
             if world.gripper_width() > crate::act::primitives::EMPTY_GRIP_M {
                 self.trace.holding_steps += 1;

@@ -73,6 +73,12 @@ pub struct TrainArgs {
     /// default's width, about twice its work).
     #[arg(long, value_delimiter = ',', default_values_t = PolicyConfig::default().encoder_channels)]
     pub encoder_channels: Vec<i64>,
+    /// Spatial-softmax keypoints per camera (the encoder's last convolution's channels).
+    #[arg(long, default_value_t = PolicyConfig::default().keypoints)]
+    pub keypoints: i64,
+    /// Width of the head's two hidden layers.
+    #[arg(long, default_value_t = PolicyConfig::default().hidden)]
+    pub hidden: i64,
     /// The loss on the regressed action values: `mse` or `l1`.
     #[arg(long = "loss", value_enum, default_value_t = PolicyConfig::default().regression_loss)]
     pub regression_loss: RegressionLoss,
@@ -94,6 +100,11 @@ pub struct TrainArgs {
     /// network must find the objects in the images (0: never).
     #[arg(long, default_value_t = TrainConfig::default().proprio_dropout)]
     pub proprio_dropout: f64,
+    /// Standard deviation of a Gaussian offset added to each training sample's tool position
+    /// (the same over its history), metres, so the network must find the object in the images
+    /// rather than continue the demonstration's path (0: none).
+    #[arg(long = "proprio-noise", default_value_t = TrainConfig::default().proprio_noise_m)]
+    pub proprio_noise_m: f64,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -161,6 +172,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         select_last: a.select_last,
         grasp_focus: a.grasp_focus,
         proprio_dropout: a.proprio_dropout,
+        proprio_noise_m: a.proprio_noise_m,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };
@@ -173,6 +185,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         a.encoder_channels.len() == 2 && a.encoder_channels.iter().all(|c| (1..=256).contains(c)),
         "--encoder-channels must be two widths in 1..=256, e.g. 32,64"
     );
+    anyhow::ensure!((1..=256).contains(&a.keypoints), "--keypoints must be in 1..=256");
+    anyhow::ensure!((8..=4096).contains(&a.hidden), "--hidden must be in 8..=4096");
     anyhow::ensure!(a.keyframe_weight.is_finite() && a.keyframe_weight >= 0.0, "--keyframe-weight must be 0 or more");
     anyhow::ensure!(
         a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
@@ -196,6 +210,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         keyframe_weight: a.keyframe_weight,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
+        keypoints: a.keypoints,
+        hidden: a.hidden,
         regression_loss: a.regression_loss,
         chunk: a.chunk,
         execute: a.execute,

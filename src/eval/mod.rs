@@ -21,10 +21,10 @@ pub use diversity::{
 pub use feasibility::{
     Cell, Feasibility, FeasibilityConfig, PAPER_TABLE1, TaskCheck, analyze_feasibility, md_cell, view_name,
 };
-pub use report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
+pub use report::{CloseAt, CloseSpread, ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 pub use run::{
-    Baseline, EvalConfig, EvalController, EvalProgress, VALIDATION_SEED_BASE, failure_kind, policy_success, run_suite,
-    zero_shot_check,
+    Baseline, EvalConfig, EvalController, EvalProgress, VALIDATION_SEED_BASE, failure_kind, first_close,
+    policy_success, run_suite, zero_shot_check,
 };
 
 use std::path::PathBuf;

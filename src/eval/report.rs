@@ -26,8 +26,59 @@ pub struct EpisodeOutcome {
     pub unreachable: usize,
     /// Why it failed, by kind (see [`super::failure_kind`]); none for a success.
     pub failure: Option<String>,
+    /// For a task that needs a grasp: where the gripper first closed beside where the task's
+    /// first object was (ground truth before the episode); none when it never closed.
+    pub first_close: Option<CloseAt>,
     /// Wall time, seconds.
     pub wall_s: f64,
+}
+
+/// Where a grasp was tried: the tool centre point at the first close command and the centre of
+/// the object to grasp before the episode (its box's), world frame, metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CloseAt {
+    /// The tool centre point.
+    pub tool: [f64; 3],
+    /// The object's box centre.
+    pub object: [f64; 3],
+}
+
+/// How a task's first closes sit over their objects, over the episodes that closed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CloseSpread {
+    /// Episodes with a close.
+    pub episodes: usize,
+    /// Mean distance in the table plane from the tool to the object's centre, cm.
+    pub xy_offset_cm: f64,
+    /// Mean height of the tool over the object's centre, cm.
+    pub z_offset_cm: f64,
+    /// Least-squares slope of the tool's position on the object's, both about their means, x
+    /// and y pooled: 1 when the gripper follows the object, 0 when it closes in one place.
+    pub slope: f64,
+}
+
+impl CloseSpread {
+    /// The spread of `closes`, or none without any.
+    pub fn of(closes: &[CloseAt]) -> Option<CloseSpread> {
+        let n = closes.len();
+        if n == 0 {
+            return None;
+        }
+        let mean = |f: &dyn Fn(&CloseAt) -> f64| closes.iter().map(f).sum::<f64>() / n as f64;
+        let (tx, ty) = (mean(&|c| c.tool[0]), mean(&|c| c.tool[1]));
+        let (ox, oy) = (mean(&|c| c.object[0]), mean(&|c| c.object[1]));
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for c in closes {
+            sxy += (c.tool[0] - tx) * (c.object[0] - ox) + (c.tool[1] - ty) * (c.object[1] - oy);
+            sxx += (c.object[0] - ox).powi(2) + (c.object[1] - oy).powi(2);
+        }
+        Some(CloseSpread {
+            episodes: n,
+            xy_offset_cm: 100.0 * mean(&|c| (c.tool[0] - c.object[0]).hypot(c.tool[1] - c.object[1])),
+            z_offset_cm: 100.0 * mean(&|c| c.tool[2] - c.object[2]),
+            slope: if sxx > 0.0 { sxy / sxx } else { f64::NAN },
+        })
+    }
 }
 
 /// One task's line.
@@ -55,6 +106,11 @@ impl TaskResult {
 
     fn successes(&self) -> usize {
         self.episodes.iter().filter(|e| e.success).count()
+    }
+
+    /// Where its episodes' first closes sat over the object to grasp (tasks that need a grasp).
+    pub fn close_spread(&self) -> Option<CloseSpread> {
+        CloseSpread::of(&self.episodes.iter().filter_map(|e| e.first_close).collect::<Vec<_>>())
     }
 
     /// The failed episodes by kind, most frequent first: `never grasped 12, wrong place 3`.
@@ -184,6 +240,20 @@ impl EvalReport {
             ));
             for t in c.tasks.iter().filter(|t| !t.failures().is_empty()) {
                 s.push_str(&format!("| {} | {} |\n", t.task, t.failures()));
+            }
+        }
+        for c in self.results.iter().filter(|c| c.tasks.iter().any(|t| t.close_spread().is_some())) {
+            s.push_str(&format!(
+                "\nWhere the {} first closed the gripper, over the object to grasp (slope 1: it follows the object; 0: it closes in one place):\n\n| task | episodes | from the object's centre in the plane (cm) | above it (cm) | slope |\n|---|---:|---:|---:|---:|\n",
+                c.controller
+            ));
+            for t in &c.tasks {
+                if let Some(sp) = t.close_spread() {
+                    s.push_str(&format!(
+                        "| {} | {} | {:.2} | {:.2} | {:.2} |\n",
+                        t.task, sp.episodes, sp.xy_offset_cm, sp.z_offset_cm, sp.slope
+                    ));
+                }
             }
         }
         s

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::EvalError;
 use super::controllers::{Idle, PolicyController, RandomBaseline};
-use super::report::{ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
+use super::report::{CloseAt, ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 use crate::brain::Answer;
 use crate::collect::{
     Controller, EpisodeConfig, EpisodeResult, FailureKind, Judge, Primitives, episode_path, run_episode, write_episode,
@@ -178,6 +178,14 @@ pub fn failure_kind(task: &SuiteTask, r: &EpisodeResult) -> Option<String> {
     Some(kind.to_string())
 }
 
+/// Where a task that needs a grasp first closed the gripper, beside its first object's centre
+/// before the episode; none for other tasks or when the gripper never closed.
+pub fn first_close(task: &SuiteTask, r: &EpisodeResult) -> Option<CloseAt> {
+    let pred = task.success.as_ref().filter(|p| p.needs_grasp())?;
+    let object = r.truth_before.object(pred.first_object()?)?.aabb.center();
+    Some(CloseAt { tool: r.grip.first_close_tcp?, object: [object[0], object[1], object[2]] })
+}
+
 /// Seeds of the rollouts that choose a checkpoint: away from collection (0 on) and from
 /// evaluation (1,000,000 on).
 pub const VALIDATION_SEED_BASE: u64 = 2_000_000;
@@ -288,6 +296,7 @@ pub fn run_suite(
                     steps: r.control_steps,
                     unreachable: r.unreachable,
                     failure: failure_kind(task, &r),
+                    first_close: first_close(task, &r),
                     wall_s: t0.elapsed().as_secs_f64(),
                 });
             }

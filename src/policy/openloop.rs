@@ -1,8 +1,9 @@
 //! The open-loop report: the policy fed each step of held-out demonstrations as recorded,
 //! its first predicted action compared with the recorded one — position error in cm, rotation
 //! error in degrees, gripper agreement — per segment of the demonstration, and how far off in
-//! time its gripper closes and opens. Closed-loop failures that this report does not show are
-//! drift, not fitting.
+//! time its gripper closes and opens, and how well the chunks predicted before the first grasp
+//! foresee where it closes. Closed-loop failures that this report does not show are drift, not
+//! fitting.
 
 use std::fmt::Write as _;
 
@@ -77,6 +78,68 @@ pub struct OpenLoopReport {
     pub close_timing_s: Option<f64>,
     /// The same for the first open command after it.
     pub open_timing_s: Option<f64>,
+    /// Where the first grasp is foreseen from steps before it, per lead time.
+    pub grasp_foresight: Vec<GraspForesight>,
+}
+
+/// How well the chunk predicted `lead_steps` before a demonstration's first close command
+/// foresees where the gripper closes: its row for the close step against the recorded target
+/// there, in the table plane. A policy that locates the object has a slope near 1; one that
+/// closes where the object usually is, near 0.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct GraspForesight {
+    /// Control steps before the close the chunk was predicted at.
+    pub lead_steps: usize,
+    /// Episodes with a close at least that late.
+    pub episodes: usize,
+    /// Mean distance in the table plane of the predicted from the recorded close position, cm.
+    pub xy_error_cm: f64,
+    /// The same for the task's mean recorded close position (what predicting the mean scores), cm.
+    pub mean_xy_error_cm: f64,
+    /// Least-squares slope of the predicted on the recorded close position, both about their
+    /// task's mean recorded one, x and y pooled.
+    pub slope: f64,
+}
+
+/// Lead times of the grasp foresight, control steps (within a 16-step chunk).
+const FORESIGHT_LEADS: [usize; 3] = [4, 8, 15];
+
+/// Per episode: its task, the recorded close position (x, y) and, per lead, the predicted one.
+type CloseSample = (usize, [f64; 2], Vec<Option<[f64; 2]>>);
+
+fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
+    let mut mean_of: std::collections::BTreeMap<usize, ([f64; 2], usize)> = Default::default();
+    for (task, rec, _) in samples {
+        let e = mean_of.entry(*task).or_insert(([0.0; 2], 0));
+        e.0 = [e.0[0] + rec[0], e.0[1] + rec[1]];
+        e.1 += 1;
+    }
+    let mean = |task: usize| mean_of.get(&task).map_or([0.0; 2], |(s, n)| [s[0] / *n as f64, s[1] / *n as f64]);
+    FORESIGHT_LEADS
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &lead)| {
+            let (mut n, mut err, mut base, mut sxy, mut sxx) = (0usize, 0.0, 0.0, 0.0, 0.0);
+            for (task, rec, preds) in samples {
+                let Some(Some(p)) = preds.get(k) else { continue };
+                let m = mean(*task);
+                n += 1;
+                err += (p[0] - rec[0]).hypot(p[1] - rec[1]);
+                base += (m[0] - rec[0]).hypot(m[1] - rec[1]);
+                for a in 0..2 {
+                    sxy += (p[a] - m[a]) * (rec[a] - m[a]);
+                    sxx += (rec[a] - m[a]).powi(2);
+                }
+            }
+            (n > 0).then(|| GraspForesight {
+                lead_steps: lead,
+                episodes: n,
+                xy_error_cm: 100.0 * err / n as f64,
+                mean_xy_error_cm: 100.0 * base / n as f64,
+                slope: if sxx > 0.0 { sxy / sxx } else { f64::NAN },
+            })
+        })
+        .collect()
 }
 
 /// The segment of every step of a recorded gripper command sequence (`true` closed): within
@@ -157,6 +220,8 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
     let mut per: Vec<Acc> = Segment::ALL.iter().map(|_| Acc::default()).collect();
     let mut all = Acc::default();
     let (mut close_dt, mut open_dt) = (Vec::new(), Vec::new());
+    let mut closes: Vec<CloseSample> = Vec::new();
+    let chunk = policy.net.config.chunk as usize;
     let dt = 1.0 / policy.net.config.control_hz;
     for &i in &data.val {
         let demo = &data.demos[i];
@@ -176,6 +241,19 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
             all.push(e);
         }
         if let Some(c) = first_change(&rec_grip, 0, true) {
+            let history_at =
+                |t: usize| -> Vec<[f32; 10]> { (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect() };
+            let predicted: Vec<Option<[f64; 2]>> = FORESIGHT_LEADS
+                .iter()
+                .map(|&lead| {
+                    (lead <= c && lead < chunk).then(|| {
+                        let at = policy.act(&demo.frame(c - lead), &history_at(c - lead), task);
+                        at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
+                    })
+                })
+                .collect();
+            let rec = demo.actions[c];
+            closes.push((demo.task, [f64::from(rec[0]), f64::from(rec[1])], predicted));
             let pc = first_change(&pred_grip, 0, true).unwrap_or(rec_grip.len());
             close_dt.push((pc as f64 - c as f64).abs() * dt);
             if let Some(o) = first_change(&rec_grip, c, false) {
@@ -191,6 +269,7 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         overall: all.finish(),
         close_timing_s: mean(&close_dt),
         open_timing_s: mean(&open_dt),
+        grasp_foresight: foresight(&closes),
     })
 }
 
@@ -222,6 +301,20 @@ impl OpenLoopReport {
             t(self.close_timing_s),
             t(self.open_timing_s)
         );
+        if !self.grasp_foresight.is_empty() {
+            s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
+            s.push_str(
+                "| predicted before the close | episodes | error (cm) | the task's mean position (cm) | slope |\n",
+            );
+            s.push_str("|---|---:|---:|---:|---:|\n");
+            for f in &self.grasp_foresight {
+                let _ = writeln!(
+                    s,
+                    "| {} steps | {} | {:.2} | {:.2} | {:.2} |",
+                    f.lead_steps, f.episodes, f.xy_error_cm, f.mean_xy_error_cm, f.slope
+                );
+            }
+        }
         s
     }
 }

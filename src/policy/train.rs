@@ -11,8 +11,8 @@ use tch::{Tensor, nn};
 
 use super::PolicyError;
 use super::checkpoint::Policy;
-use super::dataset::{Dataset, sample_batch};
-use super::net::{PolicyConfig, RegressionLoss};
+use super::dataset::{Dataset, Norm, sample_batch};
+use super::net::{PROPRIO, PolicyConfig, RegressionLoss};
 
 /// The settings of a training run.
 #[derive(Clone, Debug)]
@@ -46,6 +46,11 @@ pub struct TrainConfig {
     /// Probability that a training sample's proprioception is replaced by the mean pose (its
     /// normalised zero), so the network cannot lean on where the tool is alone (0: never).
     pub proprio_dropout: f64,
+    /// Standard deviation of a Gaussian offset added to each training sample's tool position
+    /// (the same for every step of its history, so its velocity is intact), metres: the
+    /// demonstrations' tool is always on its way to the true object, so without it the network
+    /// can continue the path it sees instead of finding the object (0: none).
+    pub proprio_noise_m: f64,
     /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
     pub text_model: Option<PathBuf>,
 }
@@ -118,6 +123,7 @@ impl Default for TrainConfig {
             select_last: 5,
             grasp_focus: 0.0,
             proprio_dropout: 0.0,
+            proprio_noise_m: 0.0,
             text_model: None,
         }
     }
@@ -134,6 +140,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--lr must be positive".into()))
         } else if !(0.0..1.0).contains(&self.proprio_dropout) {
             Err(PolicyError::Config("--proprio-dropout must be in [0, 1)".into()))
+        } else if !(0.0..=0.5).contains(&self.proprio_noise_m) {
+            Err(PolicyError::Config("--proprio-noise must be in [0, 0.5] metres".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
             Err(PolicyError::Config("--grasp-focus must be in [0, 1]".into()))
         } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
@@ -312,6 +320,11 @@ pub fn train(
             } else {
                 b.proprio.shallow_clone()
             };
+            let proprio = if cfg.proprio_noise_m > 0.0 {
+                &proprio + position_noise(&mut rng, b.tasks.len(), &config, &data.norm, cfg.proprio_noise_m)
+            } else {
+                proprio
+            };
             let l = loss(
                 &policy.net.forward(
                     &b.images.to_device(dev),
@@ -389,4 +402,47 @@ pub fn train(
         e.swap();
     }
     Ok(policy)
+}
+
+/// A normalised proprioception offset [B, history·10]: per sample one Gaussian position offset
+/// of `sigma_m` metres per axis, the same in every history step; rotations and gap untouched.
+fn position_noise(rng: &mut impl Rng, batch: usize, config: &PolicyConfig, norm: &Norm, sigma_m: f64) -> Tensor {
+    let h = config.history as usize;
+    let width = h * PROPRIO as usize;
+    let mut v = vec![0f32; batch * width];
+    for b in 0..batch {
+        for k in 0..3 {
+            // Box–Muller: two uniforms give one standard normal.
+            let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-12), rng.random::<f64>());
+            let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+            let d = (sigma_m * z) as f32 / norm.proprio_std.get(k).copied().unwrap_or(1.0).max(1e-6);
+            for step in 0..h {
+                v[b * width + step * PROPRIO as usize + k] = d;
+            }
+        }
+    }
+    Tensor::from_slice(&v).view([batch as i64, width as i64])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn position_noise_moves_every_history_step_alike_and_only_the_position() {
+        let config = PolicyConfig { history: 2, ..PolicyConfig::default() };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = position_noise(&mut rng, 4000, &config, &Norm::identity(), 0.02);
+        let v: Vec<f32> = n.flatten(0, -1).try_into().unwrap_or_default();
+        let row = |b: usize| &v[b * 20..(b + 1) * 20];
+        for b in 0..4000 {
+            let r = row(b);
+            assert_eq!(r[0..3], r[10..13], "the same offset in both history steps");
+            assert!(r[3..10].iter().chain(&r[13..20]).all(|x| *x == 0.0), "rotations and gap untouched");
+        }
+        let xs: Vec<f64> = (0..4000).map(|b| f64::from(row(b)[0])).collect();
+        let mean = xs.iter().sum::<f64>() / 4000.0;
+        let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 4000.0).sqrt();
+        assert!(mean.abs() < 0.002 && (sd - 0.02).abs() < 0.002, "mean {mean}, sd {sd}");
+    }
 }
