@@ -690,6 +690,43 @@ fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
     assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
 }
 
+/// The locator: a second head on the image keypoints and the task vector alone predicts the
+/// keyframe (one more row, after the head's keyframe); it does not move with the tool's pose
+/// while the chunk does, its loss adds a term, and it is never executed but comes back from a
+/// saved checkpoint.
+#[test]
+fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
+    use rand::SeedableRng;
+    let (tmp, data) = one_demonstration();
+    let d = &data.demos[0];
+    let pc = PolicyConfig { keyframe_weight: 0.5, locate_weight: 1.0, locate_feed: true, ..PolicyConfig::default() };
+    assert_eq!((pc.head_rows(), pc.output_rows(), pc.auxiliary_weights()), (17, 18, vec![0.5, 1.0]));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let b = bbsea::policy::sample_batch(&data, &pc, &mut rng, 4, false, false, 0.0).unwrap();
+    assert_eq!(b.target.size(), [4, 18, 10]);
+    assert!(b.target.narrow(1, 16, 1).equal(&b.target.narrow(1, 17, 1)), "both auxiliary rows are the keyframe");
+    let zero = tch::Tensor::zeros([4, 18, 10], (tch::Kind::Float, tch::Device::Cpu));
+    let without = PolicyConfig { locate_weight: 0.0, locate_feed: false, ..pc.clone() };
+    let l_without = bbsea::policy::loss(&zero.narrow(1, 0, 17), &b.target.narrow(1, 0, 17), &without).double_value(&[]);
+    let l_with = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
+    assert!(l_with > l_without, "{l_with} vs {l_without}");
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    let task = &data.tasks[0];
+    let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
+    assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
+    let located = trained.located(&d.frame(4), &here, task).unwrap();
+    assert_eq!(Some(located), trained.located(&d.frame(4), &elsewhere, task), "the locator ignores the tool's pose");
+    assert_ne!(trained.act(&d.frame(4), &here, task), trained.act(&d.frame(4), &elsewhere, task));
+    let loaded = Policy::load(&ckpt).unwrap();
+    assert_eq!(loaded.net.config.locate_weight, 1.0);
+    assert_eq!(loaded.located(&d.frame(4), &here, task), Some(located));
+    assert_eq!(trained.act(&d.frame(4), &here, task).len(), 16, "the locator's row is not an action to execute");
+    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
+    assert_eq!(plain.located(&d.frame(4), &here, "push"), None);
+}
+
 /// Frame keypoints: a crop shifted by one keypoint cell (4 pixels) sees the frame's content one
 /// cell over; with the offset added back its keypoints are the central crop's, without it they
 /// move by the cell's width, and a policy without the option ignores the offsets.

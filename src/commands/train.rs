@@ -65,6 +65,14 @@ pub struct TrainArgs {
     /// grasp's or the release's pose), predicted beside the chunk (0: none).
     #[arg(long, default_value_t = PolicyConfig::default().keyframe_weight)]
     pub keyframe_weight: f64,
+    /// Weight of the locator's loss: a second head that sees only the images and the task (not
+    /// the tool's pose) predicts the demonstration's next gripper-change action, so the encoders
+    /// must locate the object (0: no locator).
+    #[arg(long, default_value_t = PolicyConfig::default().locate_weight)]
+    pub locate_weight: f64,
+    /// The head also reads the locator's prediction (needs --locate-weight above 0).
+    #[arg(long)]
+    pub locate_feed: bool,
     /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
@@ -192,6 +200,12 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
         "--keyframe-weight needs --action-frame absolute (the keyframe is a position on the table)"
     );
+    anyhow::ensure!(a.locate_weight.is_finite() && a.locate_weight >= 0.0, "--locate-weight must be 0 or more");
+    anyhow::ensure!(
+        a.locate_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
+        "--locate-weight needs --action-frame absolute (the keyframe is a position on the table)"
+    );
+    anyhow::ensure!(!a.locate_feed || a.locate_weight > 0.0, "--locate-feed needs --locate-weight above 0");
     anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
     anyhow::ensure!(
         (16..=base.image_size).contains(&a.crop),
@@ -208,6 +222,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         action_scaling: a.action_scaling,
         action_frame: a.action_frame,
         keyframe_weight: a.keyframe_weight,
+        locate_weight: a.locate_weight,
+        locate_feed: a.locate_feed,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         keypoints: a.keypoints,

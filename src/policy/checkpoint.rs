@@ -190,14 +190,7 @@ impl Policy {
     /// predicted (orthonormalised at use), the gripper as a probability.
     pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
-        let (s, c) = (cfg.image_size, cfg.crop);
-        let off = (s - c) / 2;
-        let dev = self.device();
-        let x =
-            images.narrow(1, off, c).narrow(2, off, c).to_device(dev).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
-        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
-        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None)).to_device(Device::Cpu);
-        let v: Vec<f32> = y.view([-1]).try_into().unwrap_or_default();
+        let v = self.output_rows(images, history, task);
         let now = history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
             .take(cfg.chunk as usize)
@@ -217,5 +210,37 @@ impl Policy {
                 out
             })
             .collect()
+    }
+
+    /// The locator's prediction for one observation (as for [`Policy::act`]): the action at the
+    /// next gripper change, seen from the images and the task alone, in the world frame with the
+    /// gripper as a probability; `None` for a policy without a locator.
+    pub fn located(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Option<[f64; 10]> {
+        let cfg = &self.net.config;
+        if cfg.locate_weight <= 0.0 {
+            return None;
+        }
+        let v = self.output_rows(images, history, task);
+        let row = v.chunks(ACTION as usize).nth(cfg.head_rows() as usize)?;
+        let mut out = [0.0; 10];
+        for j in 0..9 {
+            let (offset, scale) = self.norm.action_affine(j, cfg.action_scaling);
+            out[j] = (row[j] * scale + offset) as f64;
+        }
+        out[9] = 1.0 / (1.0 + (-(row[9] as f64)).exp());
+        Some(out)
+    }
+
+    /// Every output row of the network for one observation, flattened (normalised values).
+    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<f32> {
+        let cfg = &self.net.config;
+        let (s, c) = (cfg.image_size, cfg.crop);
+        let off = (s - c) / 2;
+        let dev = self.device();
+        let x =
+            images.narrow(1, off, c).narrow(2, off, c).to_device(dev).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
+        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None)).to_device(Device::Cpu);
+        y.view([-1]).try_into().unwrap_or_default()
     }
 }

@@ -476,8 +476,8 @@ impl Dataset {
 }
 
 /// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10] and
-/// targets [B, rows, 10] (9 normalised values, gripper 0/1; the chunk, then the keyframe when
-/// the configuration predicts it), and the tasks.
+/// targets [B, rows, 10] (9 normalised values, gripper 0/1; the chunk, then the keyframe for
+/// each auxiliary row the configuration has), and the tasks.
 pub struct Batch {
     /// Images.
     pub images: Tensor,
@@ -568,7 +568,7 @@ pub fn sample_batch(
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }
-        if cfg.output_rows() > cfg.chunk {
+        for _ in cfg.auxiliary_weights() {
             let a = demo.keyframe(t);
             for (j, v) in a.iter().take(9).enumerate() {
                 let (offset, scale) = d.norm.action_affine(j, cfg.action_scaling);

@@ -15,7 +15,7 @@ mod train;
 pub use checkpoint::{Policy, TrainState};
 pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
 pub use net::{ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RegressionLoss};
-pub use openloop::{OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
+pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{RolloutOptions, RolloutResult, observe_u8, rollout};
 pub use sentence::SentenceEncoder;
 pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};

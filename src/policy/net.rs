@@ -75,14 +75,39 @@ pub struct PolicyConfig {
     /// the third has one per keypoint.
     #[serde(default = "default_encoder_channels")]
     pub encoder_channels: [i64; 2],
+    /// Weight of the locator's loss: with it above 0 a small second head that sees only the
+    /// image keypoints and the task vector — not the tool's pose — predicts the action at the
+    /// demonstration's next gripper change, one row after the head's, never executed. The
+    /// demonstrations' tool is always on its way to the true object, so the head can continue
+    /// that path; the locator cannot, and its gradient makes the encoders locate the object in
+    /// the images (0 in older checkpoints: no locator).
+    #[serde(default)]
+    pub locate_weight: f64,
+    /// The head also reads the locator's prediction (`false` in older checkpoints).
+    #[serde(default)]
+    pub locate_feed: bool,
 }
 
 impl PolicyConfig {
-    /// Rows the head predicts: the chunk, and the keyframe when its loss is on.
-    pub fn output_rows(&self) -> i64 {
+    /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
+    pub fn head_rows(&self) -> i64 {
         self.chunk + i64::from(self.keyframe_weight > 0.0)
     }
+
+    /// Rows the network outputs: the head's, then the locator's when it has one.
+    pub fn output_rows(&self) -> i64 {
+        self.head_rows() + i64::from(self.locate_weight > 0.0)
+    }
+
+    /// The weights of the auxiliary rows after the chunk, in output order (the head's keyframe,
+    /// the locator's); each is trained on the demonstration's keyframe.
+    pub fn auxiliary_weights(&self) -> Vec<f64> {
+        [self.keyframe_weight, self.locate_weight].into_iter().filter(|w| *w > 0.0).collect()
+    }
 }
+
+/// Hidden width of the locator.
+const LOCATOR_HIDDEN: i64 = 128;
 
 fn default_conv2_stride() -> i64 {
     2
@@ -151,6 +176,8 @@ impl Default for PolicyConfig {
             keyframe_weight: 0.0,
             frame_keypoints: false,
             encoder_channels: default_encoder_channels(),
+            locate_weight: 0.0,
+            locate_feed: false,
         }
     }
 }
@@ -257,6 +284,8 @@ pub struct PolicyNet {
     l1: nn::Linear,
     l2: nn::Linear,
     l3: nn::Linear,
+    /// The locator's two layers, when [`PolicyConfig::locate_weight`] is on.
+    locator: Option<(nn::Linear, nn::Linear)>,
 }
 
 impl PolicyNet {
@@ -271,24 +300,41 @@ impl PolicyNet {
             }
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
-        let input = config.cameras.len() as i64 * 2 * config.keypoints + config.history * PROPRIO + config.text_dim;
+        let seen = config.cameras.len() as i64 * 2 * config.keypoints + config.text_dim;
+        let locator = (config.locate_weight > 0.0).then(|| {
+            (
+                nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
+                nn::linear(root / "locate2", LOCATOR_HIDDEN, ACTION, Default::default()),
+            )
+        });
+        let fed = if config.locate_feed && locator.is_some() { ACTION } else { 0 };
+        let input = seen + config.history * PROPRIO + fed;
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
-        let l3 = nn::linear(root / "l3", h, config.output_rows() * ACTION, Default::default());
-        PolicyNet { config, encoders, text, l1, l2, l3 }
+        let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
+        PolicyNet { config, encoders, text, l1, l2, l3, locator }
     }
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
     /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
-    /// keyframe's if [`PolicyConfig::output_rows`] has it). `shifts` [B, 2]: each sample's crop
-    /// offset from the centre in pixels (x, y), used with [`PolicyConfig::frame_keypoints`]
-    /// (`None`: central crops).
+    /// keyframe's and the locator's if [`PolicyConfig::output_rows`] has them). `shifts` [B, 2]:
+    /// each sample's crop offset from the centre in pixels (x, y), used with
+    /// [`PolicyConfig::frame_keypoints`] (`None`: central crops).
     pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
         let task = self.text.encode(tasks);
-        let x = Tensor::cat(&[self.keypoints_for(images, &task, shifts), proprio.shallow_clone(), task], 1);
-        let y = x.apply(&self.l1).relu().apply(&self.l2).relu();
-        self.l3.forward(&y).view([-1, self.config.output_rows(), ACTION])
+        let keypoints = self.keypoints_for(images, &task, shifts);
+        let located = self.locator.as_ref().map(|(a, b)| Tensor::cat(&[&keypoints, &task], 1).apply(a).relu().apply(b));
+        let mut parts = vec![keypoints, proprio.shallow_clone(), task];
+        if let Some(l) = located.as_ref().filter(|_| self.config.locate_feed) {
+            parts.push(l.shallow_clone());
+        }
+        let y = Tensor::cat(&parts, 1).apply(&self.l1).relu().apply(&self.l2).relu();
+        let rows = self.l3.forward(&y).view([-1, self.config.head_rows(), ACTION]);
+        match located {
+            Some(l) => Tensor::cat(&[rows, l.view([-1, 1, ACTION])], 1),
+            None => rows,
+        }
     }
 
     /// The expected keypoints the head sees, [B, cameras·2·keypoints] in [-1, 1] (per camera

@@ -86,10 +86,13 @@ pub struct OpenLoopReport {
 /// foresees where the gripper closes: its row for the close step against the recorded target
 /// there, in the table plane. A policy that locates the object has a slope near 1; one that
 /// closes where the object usually is, near 0.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct GraspForesight {
-    /// Control steps before the close the chunk was predicted at.
-    pub lead_steps: usize,
+    /// What predicted the close position.
+    pub by: Foreseer,
+    /// Control steps before the close it was predicted at (`None`: at the episode's first step,
+    /// a lead that differs per episode).
+    pub lead_steps: Option<usize>,
     /// Episodes with a close at least that late.
     pub episodes: usize,
     /// Mean distance in the table plane of the predicted from the recorded close position, cm.
@@ -101,10 +104,34 @@ pub struct GraspForesight {
     pub slope: f64,
 }
 
+/// What foresaw a grasp in the open-loop report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Foreseer {
+    /// The head's chunk, its row for the close step.
+    Chunk,
+    /// The locator ([`super::net::PolicyConfig::locate_weight`]): the images and the task alone.
+    Locator,
+}
+
 /// Lead times of the grasp foresight, control steps (within a 16-step chunk).
 const FORESIGHT_LEADS: [usize; 3] = [4, 8, 15];
 
-/// Per episode: its task, the recorded close position (x, y) and, per lead, the predicted one.
+/// The locator's predictions in the report, after the chunk's: from the episode's first step,
+/// then 8 steps before the close.
+const LOCATOR_LEADS: [Option<usize>; 2] = [None, Some(8)];
+
+/// The foresight rows in the order of a [`CloseSample`]'s predictions.
+fn foreseers() -> Vec<(Foreseer, Option<usize>)> {
+    FORESIGHT_LEADS
+        .iter()
+        .map(|&l| (Foreseer::Chunk, Some(l)))
+        .chain(LOCATOR_LEADS.iter().map(|&l| (Foreseer::Locator, l)))
+        .collect()
+}
+
+/// Per episode: its task, the recorded close position (x, y) and, per [`foreseers`] row, the
+/// predicted one.
 type CloseSample = (usize, [f64; 2], Vec<Option<[f64; 2]>>);
 
 fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
@@ -115,10 +142,10 @@ fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
         e.1 += 1;
     }
     let mean = |task: usize| mean_of.get(&task).map_or([0.0; 2], |(s, n)| [s[0] / *n as f64, s[1] / *n as f64]);
-    FORESIGHT_LEADS
-        .iter()
+    foreseers()
+        .into_iter()
         .enumerate()
-        .filter_map(|(k, &lead)| {
+        .filter_map(|(k, (by, lead))| {
             let (mut n, mut err, mut base, mut sxy, mut sxx) = (0usize, 0.0, 0.0, 0.0, 0.0);
             for (task, rec, preds) in samples {
                 let Some(Some(p)) = preds.get(k) else { continue };
@@ -132,6 +159,7 @@ fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
                 }
             }
             (n > 0).then(|| GraspForesight {
+                by,
                 lead_steps: lead,
                 episodes: n,
                 xy_error_cm: 100.0 * err / n as f64,
@@ -243,13 +271,17 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         if let Some(c) = first_change(&rec_grip, 0, true) {
             let history_at =
                 |t: usize| -> Vec<[f32; 10]> { (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect() };
-            let predicted: Vec<Option<[f64; 2]>> = FORESIGHT_LEADS
-                .iter()
-                .map(|&lead| {
-                    (lead <= c && lead < chunk).then(|| {
+            let predicted: Vec<Option<[f64; 2]>> = foreseers()
+                .into_iter()
+                .map(|(by, lead)| match by {
+                    Foreseer::Chunk => lead.filter(|&l| l <= c && l < chunk).map(|lead| {
                         let at = policy.act(&demo.frame(c - lead), &history_at(c - lead), task);
                         at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
-                    })
+                    }),
+                    Foreseer::Locator => {
+                        let t = lead.map_or(Some(0), |l| c.checked_sub(l))?;
+                        policy.located(&demo.frame(t), &history_at(t), task).map(|a| [a[0], a[1]])
+                    }
                 })
                 .collect();
             let rec = demo.actions[c];
@@ -302,16 +334,21 @@ impl OpenLoopReport {
             t(self.open_timing_s)
         );
         if !self.grasp_foresight.is_empty() {
-            s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
+            s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, or the locator's keyframe from the images alone, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
             s.push_str(
-                "| predicted before the close | episodes | error (cm) | the task's mean position (cm) | slope |\n",
+                "| predicted | before the close | episodes | error (cm) | the task's mean position (cm) | slope |\n",
             );
-            s.push_str("|---|---:|---:|---:|---:|\n");
+            s.push_str("|---|---|---:|---:|---:|---:|\n");
             for f in &self.grasp_foresight {
+                let by = match f.by {
+                    Foreseer::Chunk => "the chunk",
+                    Foreseer::Locator => "the locator",
+                };
+                let when = f.lead_steps.map_or("from the first step".to_string(), |l| format!("{l} steps"));
                 let _ = writeln!(
                     s,
-                    "| {} steps | {} | {:.2} | {:.2} | {:.2} |",
-                    f.lead_steps, f.episodes, f.xy_error_cm, f.mean_xy_error_cm, f.slope
+                    "| {by} | {when} | {} | {:.2} | {:.2} | {:.2} |",
+                    f.episodes, f.xy_error_cm, f.mean_xy_error_cm, f.slope
                 );
             }
         }

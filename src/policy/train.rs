@@ -169,17 +169,14 @@ pub struct TrainProgress {
     pub val_loss: Option<f64>,
 }
 
-/// The loss of a prediction [B, chunk, 10] against its target.
+/// The loss of a prediction [B, rows, 10] against its target: the chunk's, plus each
+/// auxiliary row's ([`PolicyConfig::auxiliary_weights`]) times its weight.
 pub fn loss(pred: &Tensor, target: &Tensor, config: &PolicyConfig) -> Tensor {
     let chunk = config.chunk;
     let actions = row_loss(&pred.narrow(1, 0, chunk), &target.narrow(1, 0, chunk), config.regression_loss);
-    if config.output_rows() > chunk {
-        actions
-            + config.keyframe_weight
-                * row_loss(&pred.narrow(1, chunk, 1), &target.narrow(1, chunk, 1), config.regression_loss)
-    } else {
-        actions
-    }
+    config.auxiliary_weights().into_iter().zip(chunk..).fold(actions, |sum, (w, row)| {
+        sum + w * row_loss(&pred.narrow(1, row, 1), &target.narrow(1, row, 1), config.regression_loss)
+    })
 }
 
 /// The regression loss of rows of 10-D actions plus the gripper's logistic loss.
