@@ -258,16 +258,20 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
 fn save_then_load_gives_identical_actions() {
     let (tmp, data) = one_demonstration();
     let wide = PolicyConfig { encoder_channels: [8, 24], keypoints: 12, hidden: 96, ..PolicyConfig::default() };
-    for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide)] {
+    let readouts = PolicyConfig {
+        coord_channels: true,
+        pooled_features: true,
+        flat_readout: 8,
+        keypoint_gain: 5.0,
+        ..PolicyConfig::default()
+    };
+    for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide), ("readouts", readouts)] {
         let ckpt = tmp.path().join(name);
         let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
         let trained = train(&data, config.clone(), &cfg, &ckpt, &|_| {}, None).unwrap();
         let loaded = Policy::load(&ckpt).unwrap();
         let c = &loaded.net.config;
-        assert_eq!(
-            (c.encoder_channels, c.keypoints, c.hidden),
-            (config.encoder_channels, config.keypoints, config.hidden)
-        );
+        assert_eq!(c, &config, "{name}: the configuration comes back");
         let d = &data.demos[0];
         let hist = [d.tcp[3], d.tcp[4]];
         for task in
@@ -725,6 +729,31 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     assert_eq!(trained.act(&d.frame(4), &here, task).len(), 16, "the locator's row is not an action to execute");
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
     assert_eq!(plain.located(&d.frame(4), &here, "push"), None);
+}
+
+/// The keypoint gain: a fresh network's spatial softmaxes spread over nearly the whole map
+/// (the keypoints average the frame); a learned per-keypoint gain, saved with the checkpoint,
+/// concentrates them from the start.
+#[test]
+fn a_keypoint_gain_concentrates_the_spatial_softmax() {
+    use tch::{Device, Kind, Tensor};
+    tch::manual_seed(3);
+    let fresh = |gain: f64| {
+        let cfg = PolicyConfig { keypoint_gain: gain, ..PolicyConfig::default() };
+        Policy::fresh(cfg, vec!["push".into()], bbsea::policy::Norm::identity(), vec!["push".into()])
+    };
+    let frame = Tensor::randint(256, [8, 64, 64], (Kind::Uint8, Device::Cpu));
+    let plain = fresh(0.0).keypoint_spread(&frame, "push");
+    let sharp = fresh(50.0).keypoint_spread(&frame, "push");
+    assert_eq!(plain.len(), 2, "one spread per camera");
+    for ((p, map), (s, _)) in plain.iter().zip(&sharp) {
+        assert_eq!(*map, 100, "a 10×10 map on the 56-pixel crop");
+        assert!(*p > 90.0, "without a gain a softmax spreads over {p:.1} of 100 cells");
+        assert!(*s < p / 2.0, "with gain 50 it covers {s:.1} cells, against {p:.1}");
+    }
+    let names: Vec<String> = fresh(10.0).vs.variables().into_keys().collect();
+    assert!(names.iter().any(|n| n == "camera0.log_gain"), "{names:?}");
+    assert!(!fresh(0.0).vs.variables().contains_key("camera0.log_gain"));
 }
 
 /// Frame keypoints: a crop shifted by one keypoint cell (4 pixels) sees the frame's content one

@@ -73,6 +73,19 @@ pub struct TrainArgs {
     /// The head also reads the locator's prediction (needs --locate-weight above 0).
     #[arg(long)]
     pub locate_feed: bool,
+    /// Initial gain of a learned per-keypoint scale on the spatial softmax's logits, e.g. 10
+    /// (0: none; the softmax then starts spread over nearly the whole map).
+    #[arg(long, default_value_t = PolicyConfig::default().keypoint_gain)]
+    pub keypoint_gain: f64,
+    /// Append x and y coordinate channels to every camera's input (CoordConv).
+    #[arg(long)]
+    pub coord_channels: bool,
+    /// Every camera also gives the spatial mean of each of its keypoint maps.
+    #[arg(long)]
+    pub pooled_features: bool,
+    /// Features of a learned linear readout of every camera's flattened last map (0: none).
+    #[arg(long, default_value_t = PolicyConfig::default().flat_readout)]
+    pub flat_readout: i64,
     /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
@@ -195,6 +208,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     );
     anyhow::ensure!((1..=256).contains(&a.keypoints), "--keypoints must be in 1..=256");
     anyhow::ensure!((8..=4096).contains(&a.hidden), "--hidden must be in 8..=4096");
+    anyhow::ensure!((0..=1024).contains(&a.flat_readout), "--flat-readout must be in 0..=1024");
     anyhow::ensure!(a.keyframe_weight.is_finite() && a.keyframe_weight >= 0.0, "--keyframe-weight must be 0 or more");
     anyhow::ensure!(
         a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
@@ -204,6 +218,10 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
         a.locate_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
         "--locate-weight needs --action-frame absolute (the keyframe is a position on the table)"
+    );
+    anyhow::ensure!(
+        a.keypoint_gain.is_finite() && (0.0..=1000.0).contains(&a.keypoint_gain),
+        "--keypoint-gain must be in [0, 1000]"
     );
     anyhow::ensure!(!a.locate_feed || a.locate_weight > 0.0, "--locate-feed needs --locate-weight above 0");
     anyhow::ensure!((1..=a.chunk).contains(&a.execute), "--execute must be in 1..=--chunk ({})", a.chunk);
@@ -224,6 +242,10 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         keyframe_weight: a.keyframe_weight,
         locate_weight: a.locate_weight,
         locate_feed: a.locate_feed,
+        keypoint_gain: a.keypoint_gain,
+        coord_channels: a.coord_channels,
+        pooled_features: a.pooled_features,
+        flat_readout: a.flat_readout,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         keypoints: a.keypoints,

@@ -231,14 +231,28 @@ impl Policy {
         Some(out)
     }
 
-    /// Every output row of the network for one observation, flattened (normalised values).
-    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<f32> {
+    /// Per camera, how many cells of its keypoint map each softmax spreads over for one
+    /// observation (the median over keypoints, see [`PolicyNet::keypoint_spread`]) and the map's
+    /// cells.
+    pub fn keypoint_spread(&self, images: &Tensor, task: &str) -> Vec<(f64, i64)> {
+        let x = self.network_input(images);
+        tch::no_grad(|| self.net.keypoint_spread(&x, &[task]))
+    }
+
+    /// A recorded frame [4·cameras, S, S] u8 as the network's input: the central crop, a batch
+    /// of one in [0, 1], on the policy's device.
+    fn network_input(&self, images: &Tensor) -> Tensor {
         let cfg = &self.net.config;
         let (s, c) = (cfg.image_size, cfg.crop);
         let off = (s - c) / 2;
+        images.narrow(1, off, c).narrow(2, off, c).to_device(self.device()).to_kind(tch::Kind::Float).unsqueeze(0)
+            / 255.0
+    }
+
+    /// Every output row of the network for one observation, flattened (normalised values).
+    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<f32> {
         let dev = self.device();
-        let x =
-            images.narrow(1, off, c).narrow(2, off, c).to_device(dev).to_kind(tch::Kind::Float).unsqueeze(0) / 255.0;
+        let x = self.network_input(images);
         let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
         let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None)).to_device(Device::Cpu);
         y.view([-1]).try_into().unwrap_or_default()

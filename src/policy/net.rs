@@ -86,9 +86,41 @@ pub struct PolicyConfig {
     /// The head also reads the locator's prediction (`false` in older checkpoints).
     #[serde(default)]
     pub locate_feed: bool,
+    /// Initial gain of a learned per-keypoint scale on the spatial softmax's logits (0: no
+    /// such scale, as in older checkpoints). At the default initialisation the logits are small
+    /// and each softmax spreads over nearly the whole map, so a keypoint is a weak average of
+    /// the frame rather than where one thing is; a gain sharpens it from the start.
+    #[serde(default)]
+    pub keypoint_gain: f64,
+    /// Two coordinate channels (x and y across the crop, in [-1, 1]) appended to every camera's
+    /// input, CoordConv: a convolution can then compute where a feature is, not only whether
+    /// (`false` in older checkpoints).
+    #[serde(default)]
+    pub coord_channels: bool,
+    /// Every camera also gives the spatial mean of each of its keypoint maps (its last
+    /// convolution's output): with coordinate channels a feature's mean can carry a position
+    /// (`false` in older checkpoints).
+    #[serde(default)]
+    pub pooled_features: bool,
+    /// Features of a learned linear readout of every camera's whole last map, flattened, so
+    /// which cell responds says where (0: none, as in older checkpoints).
+    #[serde(default)]
+    pub flat_readout: i64,
 }
 
 impl PolicyConfig {
+    /// The side of each camera's last map (valid convolutions 5/2, 3/`conv2_stride`, 3/1 on
+    /// the crop).
+    pub fn map_side(&self) -> i64 {
+        let c1 = (self.crop - 5) / 2 + 1;
+        (c1 - 3) / self.conv2_stride.max(1) + 1 - 2
+    }
+
+    /// Image features per camera: the keypoints' x's and y's, the pooled maps, the flat readout.
+    pub fn camera_features(&self) -> i64 {
+        2 * self.keypoints + if self.pooled_features { self.keypoints } else { 0 } + self.flat_readout
+    }
+
     /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
     pub fn head_rows(&self) -> i64 {
         self.chunk + i64::from(self.keyframe_weight > 0.0)
@@ -178,6 +210,10 @@ impl Default for PolicyConfig {
             encoder_channels: default_encoder_channels(),
             locate_weight: 0.0,
             locate_feed: false,
+            keypoint_gain: 0.0,
+            coord_channels: false,
+            pooled_features: false,
+            flat_readout: 0,
         }
     }
 }
@@ -218,6 +254,14 @@ struct Encoder {
     c3: nn::Conv2D,
     conv2_stride: i64,
     film: Option<[Film; 2]>,
+    /// The log of each keypoint's softmax gain [1, K, 1], with [`PolicyConfig::keypoint_gain`].
+    log_gain: Option<Tensor>,
+    /// Append coordinate channels to the input.
+    coord_channels: bool,
+    /// Give the maps' spatial means.
+    pooled: bool,
+    /// The flat readout of the last map.
+    flat: Option<nn::Linear>,
 }
 
 impl Encoder {
@@ -226,28 +270,79 @@ impl Encoder {
         let [a, b] = config.encoder_channels;
         let (keypoints, conv2_stride) = (config.keypoints, config.conv2_stride);
         Encoder {
-            c1: nn::conv2d(&p / "c1", 4, a, 5, s2),
+            c1: nn::conv2d(&p / "c1", if config.coord_channels { 6 } else { 4 }, a, 5, s2),
             c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: conv2_stride, ..Default::default() }),
             c3: nn::conv2d(&p / "c3", b, keypoints, 3, Default::default()),
             conv2_stride,
             film: film_text_dim.map(|d| [Film::new(&p / "film1", d, a), Film::new(&p / "film2", d, b)]),
+            log_gain: (config.keypoint_gain > 0.0)
+                .then(|| p.var("log_gain", &[1, keypoints, 1], nn::Init::Const(config.keypoint_gain.ln()))),
+            coord_channels: config.coord_channels,
+            pooled: config.pooled_features,
+            flat: (config.flat_readout > 0).then(|| {
+                let cells = config.map_side().pow(2);
+                nn::linear(&p / "flat", keypoints * cells, config.flat_readout, Default::default())
+            }),
         }
     }
 
-    /// [B, 4, S, S] and the task vectors [B, text_dim] → [B, 2K] expected keypoint coordinates
-    /// in [-1, 1] of the crop, or, given each sample's crop offset from the centre `shifts`
-    /// [B, 2] (x, y pixels), of the frame (the same scale, moved by the offset).
-    fn forward(&self, x: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+    /// The last convolution's maps [B, K, H, W] of [B, 4, S, S] images and the task vectors
+    /// [B, text_dim].
+    fn maps(&self, x: &Tensor, task: &Tensor) -> Tensor {
         let modulate = |k: usize, y: Tensor| match &self.film {
             Some(f) => f[k].apply(&y, task),
             None => y,
         };
+        let x = if self.coord_channels {
+            let (b, _, h, w) = x.size4().unwrap_or((1, 1, 1, 1));
+            let opts = (Kind::Float, x.device());
+            let xs = Tensor::linspace(-1.0, 1.0, w, opts).view([1, 1, 1, w]).expand([b, 1, h, w], false);
+            let ys = Tensor::linspace(-1.0, 1.0, h, opts).view([1, 1, h, 1]).expand([b, 1, h, w], false);
+            Tensor::cat(&[x.shallow_clone(), xs, ys], 1)
+        } else {
+            x.shallow_clone()
+        };
         let f = modulate(0, x.apply(&self.c1)).relu();
-        let f = modulate(1, f.apply(&self.c2)).relu().apply(&self.c3);
+        modulate(1, f.apply(&self.c2)).relu().apply(&self.c3)
+    }
+
+    /// Each keypoint's softmax over the map: [B, K, H·W] and the map's (H, W).
+    fn attention(&self, x: &Tensor, task: &Tensor) -> (Tensor, (i64, i64)) {
+        self.attention_of(&self.maps(x, task))
+    }
+
+    /// The softmax of maps `f` [B, K, H, W].
+    fn attention_of(&self, f: &Tensor) -> (Tensor, (i64, i64)) {
         let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
-        let p = f.view([b, k, h * w]).softmax(-1, Kind::Float);
-        let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, f.device())).repeat([h]);
-        let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, f.device())).repeat_interleave_self_int(
+        let logits = f.view([b, k, h * w]);
+        let logits = match &self.log_gain {
+            Some(g) => logits * g.exp(),
+            None => logits,
+        };
+        (logits.softmax(-1, Kind::Float), (h, w))
+    }
+
+    /// [B, 4, S, S] and the task vectors → [B, features]: the keypoints ([`Encoder::keypoints`]),
+    /// then the pooled maps and the flat readout when configured.
+    fn forward(&self, x: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+        let f = self.maps(x, task);
+        let mut parts = vec![self.keypoints(&f, shifts)];
+        if self.pooled {
+            parts.push(f.mean_dim([2i64, 3].as_slice(), false, Kind::Float));
+        }
+        if let Some(l) = &self.flat {
+            parts.push(f.flatten(1, -1).apply(l));
+        }
+        if parts.len() == 1 { parts.remove(0) } else { Tensor::cat(&parts, 1) }
+    }
+
+    /// Maps [B, K, H, W] → [B, 2K] expected keypoint coordinates in [-1, 1] of the crop, or,
+    /// given each sample's crop offset from the centre `shifts` [B, 2] (x, y pixels), of the
+    /// frame (the same scale, moved by the offset).
+    fn keypoints(&self, f: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+        let (p, (h, w)) = self.attention_of(f);
+        let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, p.device())).repeat([h]);
+        let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, p.device())).repeat_interleave_self_int(
             w,
             None::<i64>,
             None::<i64>,
@@ -300,7 +395,7 @@ impl PolicyNet {
             }
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
-        let seen = config.cameras.len() as i64 * 2 * config.keypoints + config.text_dim;
+        let seen = config.cameras.len() as i64 * config.camera_features() + config.text_dim;
         let locator = (config.locate_weight > 0.0).then(|| {
             (
                 nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
@@ -342,6 +437,24 @@ impl PolicyNet {
     /// keypoint of each encoder looks.
     pub fn keypoints(&self, images: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
         self.keypoints_for(images, &self.text.encode(tasks), shifts)
+    }
+
+    /// How spread each camera's keypoints are for the same inputs as [`PolicyNet::forward`]
+    /// (central crops): per camera, the median over samples and keypoints of the softmax's
+    /// effective cells (the exponential of its entropy), and the map's cells. A spread near the
+    /// whole map means the keypoints average the frame rather than mark where something is.
+    pub fn keypoint_spread(&self, images: &Tensor, tasks: &[&str]) -> Vec<(f64, i64)> {
+        let task = self.text.encode(tasks);
+        self.encoders
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let (p, (h, w)) = e.attention(&images.narrow(1, 4 * i as i64, 4), &task);
+                let cells = (-(&p * (&p + 1e-12).log())).sum_dim_intlist([2i64].as_slice(), false, Kind::Float).exp();
+                let median = cells.flatten(0, -1).median().double_value(&[]);
+                (median, h * w)
+            })
+            .collect()
     }
 
     fn keypoints_for(&self, images: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {

@@ -80,6 +80,9 @@ pub struct OpenLoopReport {
     pub open_timing_s: Option<f64>,
     /// Where the first grasp is foreseen from steps before it, per lead time.
     pub grasp_foresight: Vec<GraspForesight>,
+    /// Per camera (in the policy's order): its name, the mean over the episodes' first frames of
+    /// how many cells its keypoints' softmaxes spread over, and the map's cells.
+    pub keypoint_spread: Vec<(String, f64, i64)>,
 }
 
 /// How well the chunk predicted `lead_steps` before a demonstration's first close command
@@ -251,9 +254,15 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
     let mut closes: Vec<CloseSample> = Vec::new();
     let chunk = policy.net.config.chunk as usize;
     let dt = 1.0 / policy.net.config.control_hz;
+    let cameras = &policy.net.config.cameras;
+    let mut spread: Vec<(String, f64, i64)> = cameras.iter().map(|c| (c.clone(), 0.0, 0)).collect();
     for &i in &data.val {
         let demo = &data.demos[i];
         let task = &data.tasks[demo.task];
+        for (acc, (cells, map)) in spread.iter_mut().zip(policy.keypoint_spread(&demo.frame(0), task)) {
+            acc.1 += cells / data.val.len() as f64;
+            acc.2 = map;
+        }
         let h = policy.net.config.history as usize;
         let preds: Vec<[f64; 10]> = (0..demo.tcp.len())
             .map(|t| {
@@ -302,6 +311,7 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         close_timing_s: mean(&close_dt),
         open_timing_s: mean(&open_dt),
         grasp_foresight: foresight(&closes),
+        keypoint_spread: if data.val.is_empty() { Vec::new() } else { spread },
     })
 }
 
@@ -333,6 +343,15 @@ impl OpenLoopReport {
             t(self.close_timing_s),
             t(self.open_timing_s)
         );
+        if !self.keypoint_spread.is_empty() {
+            let cams: Vec<String> =
+                self.keypoint_spread.iter().map(|(name, cells, map)| format!("{name} {cells:.1} of {map}")).collect();
+            let _ = writeln!(
+                s,
+                "\nKeypoint spread at the first step (cells each softmax covers, of the map's; near the whole map, a keypoint averages the frame instead of marking one thing): {}",
+                cams.join(", ")
+            );
+        }
         if !self.grasp_foresight.is_empty() {
             s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, or the locator's keyframe from the images alone, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
             s.push_str(
