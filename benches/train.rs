@@ -13,7 +13,7 @@ use tch::nn::OptimizerConfig;
 
 use bbsea::act::ArmModel;
 use bbsea::policy::text::WordOrder;
-use bbsea::policy::{Dataset, Demo, Norm, Policy, PolicyConfig, loss, rollout, sample_batch};
+use bbsea::policy::{Dataset, Demo, Instruction, Norm, Policy, PolicyConfig, loss, rollout, sample_batch};
 use bbsea::sim::{SceneSpec, World};
 
 fn main() {
@@ -61,7 +61,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     let mut step = |policy: &mut Policy| {
         let b = sample_batch(&data, &cfg, &mut rng, batch, false, true, 0.0).expect("batch");
         let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks, Some(&b.shifts)), &b.target, &cfg);
+        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks, Some(&b.shifts), Some(&b.scene)), &b.target, &cfg);
         opt.backward_step_clip_norm(&l, 1.0);
     };
     for _ in 0..5 {
@@ -96,7 +96,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
             &mut (),
             &arm,
             &policy,
-            "push the block number 1 towards the right",
+            Instruction { task: "push the block number 1 towards the right", scene: &[] },
             100,
             &Default::default(),
         )

@@ -158,7 +158,7 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let tcfg = TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() };
     let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}, None).unwrap();
     let d = &data.demos[0];
-    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task);
+    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[]);
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
 }
 
@@ -192,8 +192,8 @@ fn ema_weights_are_saved_returned_and_resumed() {
     let d = &data.demos[0];
     let task = "push the red block towards the right";
     assert_eq!(
-        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task),
-        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task)
+        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[]),
+        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[])
     );
     let raw = std::fs::read(ckpt.join("train_weights.safetensors")).unwrap();
     let avg = std::fs::read(ckpt.join("model.safetensors")).unwrap();
@@ -218,7 +218,7 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     let mut after_epoch = Vec::new();
     let d = &data.demos[0];
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task));
+        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]));
         k += 1;
         Ok(scores[k - 1])
     };
@@ -227,15 +227,15 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     assert_eq!(last.state.best_epoch, Some(4));
     let best = Policy::load(&ckpt.join(BEST_DIR)).unwrap();
     assert_eq!(best.net.config, pc);
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), after_epoch[2]);
-    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), after_epoch[2]);
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), after_epoch[2]);
+    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), after_epoch[2]);
     // An earlier best stays in best/ while later epochs score lower.
     let ckpt2 = tmp.path().join("ckpt2");
     let scores = [0.5, 0.25];
     let mut k = 0;
     let mut firsts = Vec::new();
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task));
+        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]));
         k += 1;
         Ok(scores[k - 1])
     };
@@ -243,7 +243,7 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     train(&data, pc.clone(), &cfg2, &ckpt2, &|_| {}, Some(&mut scorer)).unwrap();
     let best = Policy::load(&ckpt2.join(BEST_DIR)).unwrap();
     assert_eq!((best.state.best_epoch, best.state.epoch), (Some(1), 1));
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task), firsts[0]);
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), firsts[0]);
     assert_ne!(firsts[0], firsts[1]);
     // The real score: rollouts of the one task on validation seeds, by ground truth.
     let suite = Suite::from_file(&one_task_suite(tmp.path())).unwrap();
@@ -277,8 +277,8 @@ fn save_then_load_gives_identical_actions() {
         for task in
             ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
         {
-            let a = trained.act(&d.frame(4), &hist, task);
-            let b = loaded.act(&d.frame(4), &hist, task);
+            let a = trained.act(&d.frame(4), &hist, task, &[]);
+            let b = loaded.act(&d.frame(4), &hist, task, &[]);
             assert_eq!(a, b, "{name}: {task}");
             assert_eq!(a.len(), 16);
             assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
@@ -530,7 +530,7 @@ fn a_sentence_encoder_policy_round_trips_and_encodes_new_wordings() {
     assert_eq!(saved["vectors"][task].as_array().map(Vec::len), Some(384));
     assert_eq!(saved["model"].as_str().map(std::path::PathBuf::from), Some(model.clone()));
     let d = &data.demos[0];
-    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t);
+    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t, &[]);
     // Loaded with the model's directory gone from the record: its own task still runs.
     let mut loaded = Policy::load(&ckpt).unwrap();
     loaded.text_model = None;
@@ -571,6 +571,7 @@ fn dagger_relabelling_records_the_primitives_from_where_the_policy_left_the_arm(
             brain: &brain,
             rt: rt.handle(),
             expert: Default::default(),
+            scene: Vec::new(),
         }))
     };
     let controller = CollectController { label: "dagger test".into(), make: &relabel };
@@ -689,8 +690,8 @@ fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.keyframe_weight, 1.0);
     let hist = [d.tcp[3], d.tcp[4]];
-    let a = trained.act(&d.frame(4), &hist, &data.tasks[0]);
-    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0]));
+    let a = trained.act(&d.frame(4), &hist, &data.tasks[0], &[]);
+    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0], &[]));
     assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
 }
 
@@ -720,15 +721,15 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let task = &data.tasks[0];
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
-    let located = trained.located(&d.frame(4), &here, task).unwrap();
-    assert_eq!(Some(located), trained.located(&d.frame(4), &elsewhere, task), "the locator ignores the tool's pose");
-    assert_ne!(trained.act(&d.frame(4), &here, task), trained.act(&d.frame(4), &elsewhere, task));
+    let located = trained.located(&d.frame(4), &here, task, &[]).unwrap();
+    assert_eq!(Some(located), trained.located(&d.frame(4), &elsewhere, task, &[]), "the locator ignores the tool's pose");
+    assert_ne!(trained.act(&d.frame(4), &here, task, &[]), trained.act(&d.frame(4), &elsewhere, task, &[]));
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.locate_weight, 1.0);
-    assert_eq!(loaded.located(&d.frame(4), &here, task), Some(located));
-    assert_eq!(trained.act(&d.frame(4), &here, task).len(), 16, "the locator's row is not an action to execute");
+    assert_eq!(loaded.located(&d.frame(4), &here, task, &[]), Some(located));
+    assert_eq!(trained.act(&d.frame(4), &here, task, &[]).len(), 16, "the locator's row is not an action to execute");
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
-    assert_eq!(plain.located(&d.frame(4), &here, "push"), None);
+    assert_eq!(plain.located(&d.frame(4), &here, "push", &[]), None);
 }
 
 /// The keypoint gain: a fresh network's spatial softmaxes spread over nearly the whole map
@@ -841,4 +842,61 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
     assert!((f.slope - 1.0).abs() < 1e-9 && f.xy_offset_cm < 1e-9 && (f.z_offset_cm - 2.0).abs() < 1e-6, "{f:?}");
     assert!(s.slope.abs() < 1e-9 && s.xy_offset_cm > 1.0, "{s:?}");
     assert!(CloseSpread::of(&[]).is_none());
+}
+
+/// The scene attention: the dataset reads each demonstration's first sensed graph (the one the
+/// brain planned from, kept in the episode file) as objects; the network's slots attend over
+/// them, so moving the task's block moves the predicted chunk; the weights of each slot sum to
+/// one over "nothing" and the objects; save → load gives identical actions; a policy without
+/// slots ignores the scene.
+#[test]
+fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = one_task_suite(tmp.path());
+    let demos = tmp.path().join("demos");
+    collect_demos(&suite, &demos, 1);
+    let pc = PolicyConfig { scene_slots: 2, ..PolicyConfig::default() };
+    let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
+    let d = &data.demos[0];
+    let file = walk_mcap(&demos).remove(0);
+    let meta = bbsea::data::read_episode(&file).unwrap().meta;
+    assert_eq!(d.scene, bbsea::policy::scene_objects(&meta.graphs[0]).unwrap());
+    let block = d.scene.iter().position(|o| o.name == "red block").expect("the red block was sensed");
+    assert!(d.scene[block].size.iter().all(|s| *s > 0.01 && *s < 0.1), "{:?}", d.scene[block]);
+    assert!(data.scene_names().contains(&"red block".to_string()));
+    let ckpt = tmp.path().join("ckpt");
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    let task = &data.tasks[0];
+    let hist = [d.tcp[3], d.tcp[4]];
+    let here = trained.act(&d.frame(4), &hist, task, &d.scene);
+    let mut moved = d.scene.clone();
+    moved[block].centre[1] += 0.1;
+    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &moved), "the chunk follows the sensed block");
+    let weights = trained.scene_attention(task, &d.scene).unwrap();
+    assert_eq!(weights.len(), 2);
+    for w in &weights {
+        assert_eq!(w.len(), 1 + d.scene.len());
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-5, "{w:?}");
+    }
+    let loaded = Policy::load(&ckpt).unwrap();
+    assert_eq!(loaded.net.config.scene_slots, 2);
+    assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene), here);
+    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], data.norm.clone(), vec![]);
+    assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene), plain.act(&d.frame(4), &hist, task, &[]));
+    assert_eq!(plain.scene_attention(task, &d.scene), None);
+}
+
+fn walk_mcap(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walk_mcap(&p));
+        } else if p.extension().is_some_and(|x| x == "mcap") {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
 }

@@ -127,6 +127,7 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
                     brain: &brain,
                     rt: handle,
                     expert: a.dagger_expert,
+                    scene: Vec::new(),
                 }))
             };
             let controller = CollectController {

@@ -86,6 +86,15 @@ pub struct TrainArgs {
     /// Features of a learned linear readout of every camera's flattened last map (0: none).
     #[arg(long, default_value_t = PolicyConfig::default().flat_readout)]
     pub flat_readout: i64,
+    /// Object slots of the scene attention (0: none): each slot, queried by the task, attends
+    /// over the objects of the scene graph sensed at the episode's start and gives the head the
+    /// chosen object's box (centre and size), e.g. 4.
+    #[arg(long, default_value_t = PolicyConfig::default().scene_slots)]
+    pub scene_slots: i64,
+    /// Anchor predicted positions on the scene slots' objects: each position is a learned
+    /// mixture of the attended centres (or none) plus an offset (needs --scene-slots).
+    #[arg(long)]
+    pub scene_anchor: bool,
     /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
@@ -209,6 +218,12 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!((1..=256).contains(&a.keypoints), "--keypoints must be in 1..=256");
     anyhow::ensure!((8..=4096).contains(&a.hidden), "--hidden must be in 8..=4096");
     anyhow::ensure!((0..=1024).contains(&a.flat_readout), "--flat-readout must be in 0..=1024");
+    anyhow::ensure!((0..=16).contains(&a.scene_slots), "--scene-slots must be in 0..=16");
+    anyhow::ensure!(!a.scene_anchor || a.scene_slots > 0, "--scene-anchor needs --scene-slots above 0");
+    anyhow::ensure!(
+        !a.scene_anchor || a.action_frame == ActionFrame::Absolute,
+        "--scene-anchor needs --action-frame absolute (an anchor is a position on the table)"
+    );
     anyhow::ensure!(a.keyframe_weight.is_finite() && a.keyframe_weight >= 0.0, "--keyframe-weight must be 0 or more");
     anyhow::ensure!(
         a.keyframe_weight == 0.0 || a.action_frame == ActionFrame::Absolute,
@@ -246,6 +261,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         coord_channels: a.coord_channels,
         pooled_features: a.pooled_features,
         flat_readout: a.flat_readout,
+        scene_slots: a.scene_slots,
+        scene_anchor: a.scene_anchor,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         keypoints: a.keypoints,

@@ -7,8 +7,8 @@ use crate::act::motion::top_down;
 use crate::act::{IkParams, solve_ik};
 use crate::brain::Brain;
 use crate::collect::{Acted, Body, Controller, EpisodeError, Failure, Primitives};
-use crate::graph::SceneGraph;
-use crate::policy::{Policy, RolloutOptions, rollout};
+use crate::graph::{Detail, SceneGraph};
+use crate::policy::{Instruction, Policy, RolloutOptions, SceneObject, rollout, scene_objects};
 use crate::sim::{GripperCommand, PHYSICS_DT};
 
 /// The distilled policy, closed-loop for at most `max_steps` control steps.
@@ -19,11 +19,28 @@ pub struct PolicyController<'a> {
     pub max_steps: usize,
     /// How predicted chunks become targets.
     pub options: RolloutOptions,
+    /// The objects of the episode's first sensed graph (set by `plan`).
+    pub scene: Vec<SceneObject>,
+}
+
+/// The objects of a sensed graph as a policy reads them: through the graph's full text, as the
+/// demonstrations keep it, so the policy sees the same two-decimal numbers it was trained on.
+pub fn policy_scene(graph: &SceneGraph) -> Result<Vec<SceneObject>, EpisodeError> {
+    scene_objects(&graph.to_text(Detail::Full)).map_err(|e| EpisodeError::Controller {
+        what: "distilled policy: reading the sensed scene".into(),
+        source: e.into(),
+    })
 }
 
 impl Controller for PolicyController<'_> {
+    fn plan(&mut self, _task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        self.scene = policy_scene(first)?;
+        Ok(Ok(Vec::new()))
+    }
+
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
-        let r = rollout(body.world, body.observer, body.arm, self.policy, task, self.max_steps, &self.options)
+        let instruction = Instruction { task, scene: &self.scene };
+        let r = rollout(body.world, body.observer, body.arm, self.policy, instruction, self.max_steps, &self.options)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         Ok(Acted {
             notes: vec![format!("distilled policy, {} control steps", r.steps)],
@@ -51,6 +68,8 @@ pub struct Relabel<'a> {
     pub rt: &'a tokio::runtime::Handle,
     /// How the primitives take over.
     pub expert: RelabelExpert,
+    /// The objects of the episode's first sensed graph (set by `plan`).
+    pub scene: Vec<SceneObject>,
 }
 
 /// How DAgger's expert takes over from the policy's last state.
@@ -76,7 +95,8 @@ impl Relabel<'_> {
 }
 
 impl Controller for Relabel<'_> {
-    fn plan(&mut self, _task: &str, _first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+    fn plan(&mut self, _task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+        self.scene = policy_scene(first)?;
         Ok(Ok(vec![format!(
             "DAgger: the distilled policy for {} control steps, then the brain's plan from the scene it left (recorded from there)",
             self.policy_steps
@@ -84,7 +104,8 @@ impl Controller for Relabel<'_> {
     }
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
-        let r = rollout(body.world, body.observer, body.arm, &self.policy, task, self.policy_steps, &self.options)
+        let instruction = Instruction { task, scene: &self.scene };
+        let r = rollout(body.world, body.observer, body.arm, &self.policy, instruction, self.policy_steps, &self.options)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         body.observer.restart(body.world);
         let now = body.sense();

@@ -16,6 +16,7 @@ use tch::{Device, Tensor};
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
 use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
+use super::scene::{SceneBatch, SceneObject};
 use super::text::TaskText;
 
 /// `sentences.json`: where the sentence encoder was and the vectors it gave.
@@ -187,10 +188,12 @@ impl Policy {
     /// The action chunk for one observation (its task prepared, see [`Policy::prepare_tasks`]): `images` [4·cameras, S, S] u8 as recorded, the
     /// tool pose history (oldest first). Positions in the world frame whatever the policy's
     /// [`ActionFrame`] (relative ones are added to the last pose of `history`); rotation rows as
-    /// predicted (orthonormalised at use), the gripper as a probability.
-    pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<[f64; 10]> {
+    /// predicted (orthonormalised at use), the gripper as a probability. `scene`: the objects
+    /// sensed at the episode's start, read by a policy with a scene attention (ignored by one
+    /// without; their names prepared like the task).
+    pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str, scene: &[SceneObject]) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
-        let v = self.output_rows(images, history, task);
+        let v = self.output_rows(images, history, task, scene);
         let now = history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
             .take(cfg.chunk as usize)
@@ -215,12 +218,18 @@ impl Policy {
     /// The locator's prediction for one observation (as for [`Policy::act`]): the action at the
     /// next gripper change, seen from the images and the task alone, in the world frame with the
     /// gripper as a probability; `None` for a policy without a locator.
-    pub fn located(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Option<[f64; 10]> {
+    pub fn located(
+        &self,
+        images: &Tensor,
+        history: &[[f32; 10]],
+        task: &str,
+        scene: &[SceneObject],
+    ) -> Option<[f64; 10]> {
         let cfg = &self.net.config;
         if cfg.locate_weight <= 0.0 {
             return None;
         }
-        let v = self.output_rows(images, history, task);
+        let v = self.output_rows(images, history, task, scene);
         let row = v.chunks(ACTION as usize).nth(cfg.head_rows() as usize)?;
         let mut out = [0.0; 10];
         for j in 0..9 {
@@ -229,6 +238,12 @@ impl Policy {
         }
         out[9] = 1.0 / (1.0 + (-(row[9] as f64)).exp());
         Some(out)
+    }
+
+    /// Each scene slot's attention for a task and scene: per slot, the weight of "nothing"
+    /// and of each object in `scene`'s order (`None` without a scene attention).
+    pub fn scene_attention(&self, task: &str, scene: &[SceneObject]) -> Option<Vec<Vec<f64>>> {
+        tch::no_grad(|| self.net.scene_attention(task, &SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling)))
     }
 
     /// Per camera, how many cells of its keypoint map each softmax spreads over for one
@@ -250,11 +265,12 @@ impl Policy {
     }
 
     /// Every output row of the network for one observation, flattened (normalised values).
-    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str) -> Vec<f32> {
+    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str, scene: &[SceneObject]) -> Vec<f32> {
         let dev = self.device();
         let x = self.network_input(images);
         let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
-        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None)).to_device(Device::Cpu);
+        let scene = SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None, Some(&scene))).to_device(Device::Cpu);
         y.view([-1]).try_into().unwrap_or_default()
     }
 }

@@ -12,6 +12,7 @@ use tch::{Kind, Tensor};
 
 use super::PolicyError;
 use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
+use super::scene::{SceneBatch, SceneObject, scene_objects};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -32,6 +33,8 @@ pub struct Demo {
     pub tcp: Vec<[f32; 10]>,
     /// The action per step.
     pub actions: Vec<[f32; 10]>,
+    /// The objects of the scene graph sensed before the task (empty when not read).
+    pub scene: Vec<SceneObject>,
 }
 
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
@@ -91,7 +94,7 @@ impl Demo {
             let bytes: Vec<u8> = frames.get(k).contiguous().view([-1]).try_into()?;
             spans.push(compress_frame(&bytes, &mut store)?);
         }
-        Ok(Demo { task, seed, store: Arc::new(store), spans, frame_shape: [c, h, w], tcp, actions })
+        Ok(Demo { task, seed, store: Arc::new(store), spans, frame_shape: [c, h, w], tcp, actions, scene: Vec::new() })
     }
 
     /// Steps in the episode.
@@ -351,8 +354,8 @@ impl Dataset {
             return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
-        // (task, seed, spans, tcp, actions) per episode, their frames in `store`.
-        type Pending = (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>);
+        // (task, seed, spans, tcp, actions, scene) per episode, their frames in `store`.
+        type Pending = (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>, Vec<SceneObject>);
         let mut pending: Vec<Pending> = Vec::new();
         let mut store = Vec::new();
         let mut per_task = vec![0usize; tasks.len()];
@@ -396,7 +399,15 @@ impl Dataset {
             }
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
-            pending.push((ti, seed, spans, tcp, actions));
+            let scene = if cfg.scene_slots > 0 {
+                let first = e.meta.graphs.first().ok_or_else(|| {
+                    PolicyError::Data(format!("{}: no scene graph before the task (the scene attention needs one)", path.display()))
+                })?;
+                scene_objects(first).map_err(|err| PolicyError::Data(format!("{}: {err}", path.display())))?
+            } else {
+                Vec::new()
+            };
+            pending.push((ti, seed, spans, tcp, actions, scene));
             per_task[ti] += 1;
         }
         store.shrink_to_fit();
@@ -404,7 +415,7 @@ impl Dataset {
         let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
         let demos: Vec<Demo> = pending
             .into_iter()
-            .map(|(task, seed, spans, tcp, actions)| Demo {
+            .map(|(task, seed, spans, tcp, actions, scene)| Demo {
                 task,
                 seed,
                 store: Arc::clone(&store),
@@ -412,6 +423,7 @@ impl Dataset {
                 frame_shape,
                 tcp,
                 actions,
+                scene,
             })
             .collect();
         // Validation: every k-th episode of a task with enough of them.
@@ -469,6 +481,15 @@ impl Dataset {
         self.demos.iter().map(Demo::frame_bytes).sum()
     }
 
+    /// The distinct names of the sensed objects of every episode, sorted (empty when the scenes
+    /// were not read).
+    pub fn scene_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self.demos.iter().flat_map(|d| d.scene.iter().map(|o| o.name.clone())).collect();
+        names.sort();
+        names.dedup();
+        names
+    }
+
     /// Training samples (steps of training episodes).
     pub fn train_samples(&self) -> usize {
         self.train.iter().flatten().map(|&i| self.demos[i].tcp.len()).sum()
@@ -489,6 +510,8 @@ pub struct Batch {
     pub tasks: Vec<String>,
     /// Each sample's crop offset from the central crop, in pixels (x, y): [B, 2].
     pub shifts: Tensor,
+    /// Each sample's sensed objects, for a configuration with a scene attention (else empty).
+    pub scene: SceneBatch,
 }
 
 /// Normalised proprioception of a history of tool poses (oldest first).
@@ -535,6 +558,7 @@ pub fn sample_batch(
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
     let mut shifts = Vec::with_capacity(2 * batch);
+    let mut scenes: Vec<&[SceneObject]> = Vec::with_capacity(batch);
     for _ in 0..batch {
         let di = if val {
             d.val[rng.random_range(0..d.val.len())]
@@ -577,6 +601,7 @@ pub fn sample_batch(
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }
         tasks.push(d.tasks[demo.task].clone());
+        scenes.push(&demo.scene);
         gains.push(if augment { rng.random_range(0.8f32..1.2) } else { 1.0 });
     }
     let b = batch as i64;
@@ -601,5 +626,6 @@ pub fn sample_batch(
         target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
         tasks,
         shifts: Tensor::from_slice(&shifts).view([b, 2]),
+        scene: if cfg.scene_slots > 0 { SceneBatch::new(&scenes, &d.norm, cfg.action_scaling) } else { SceneBatch::default() },
     })
 }

@@ -8,6 +8,7 @@ mod dataset;
 mod net;
 mod openloop;
 mod rollout;
+mod scene;
 mod sentence;
 pub mod text;
 mod train;
@@ -16,7 +17,8 @@ pub use checkpoint::{Policy, TrainState};
 pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
 pub use net::{ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RegressionLoss};
 pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
-pub use rollout::{RolloutOptions, RolloutResult, observe_u8, rollout};
+pub use rollout::{Instruction, RolloutOptions, RolloutResult, observe_u8, rollout};
+pub use scene::{OBJECT_GEOMETRY, SceneBatch, SceneObject, scene_objects};
 pub use sentence::SentenceEncoder;
 pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};
 

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
+use super::scene::{OBJECT_GEOMETRY, SceneBatch};
 use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag, WordOrder};
 
 /// The architecture and the data layout it expects; saved with every checkpoint.
@@ -106,6 +107,20 @@ pub struct PolicyConfig {
     /// which cell responds says where (0: none, as in older checkpoints).
     #[serde(default)]
     pub flat_readout: i64,
+    /// Object slots of the scene attention (0: none, as in older checkpoints): each slot's
+    /// query, from the task vector, attends over the objects of the scene graph the senses
+    /// built at the episode's start (keys from their names through the task encoder), and
+    /// gives the head the attended box centre and size, so where the task's objects are comes
+    /// from sensing rather than from keypoints that must find a 4 cm block in a 64-pixel frame.
+    #[serde(default)]
+    pub scene_slots: i64,
+    /// Anchored positions: every predicted position is a learned mixture, per row, of the scene
+    /// slots' attended object centres (or none) plus the regressed offset, so a chunk that
+    /// anchors on the block moves with the sensed block by construction instead of continuing
+    /// the path the tool is on (needs `scene_slots` and absolute actions; `false` in older
+    /// checkpoints).
+    #[serde(default)]
+    pub scene_anchor: bool,
 }
 
 impl PolicyConfig {
@@ -119,6 +134,11 @@ impl PolicyConfig {
     /// Image features per camera: the keypoints' x's and y's, the pooled maps, the flat readout.
     pub fn camera_features(&self) -> i64 {
         2 * self.keypoints + if self.pooled_features { self.keypoints } else { 0 } + self.flat_readout
+    }
+
+    /// Features of the scene attention: the geometry of each slot's attended object.
+    pub fn scene_features(&self) -> i64 {
+        self.scene_slots * OBJECT_GEOMETRY as i64
     }
 
     /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
@@ -214,6 +234,8 @@ impl Default for PolicyConfig {
             coord_channels: false,
             pooled_features: false,
             flat_readout: 0,
+            scene_slots: 0,
+            scene_anchor: false,
         }
     }
 }
@@ -368,6 +390,72 @@ impl Encoder {
     }
 }
 
+/// Width of the scene attention's queries and keys.
+const SCENE_KEY: i64 = 32;
+
+/// Attention of task-made queries over the sensed objects' names; a learned "nothing" key
+/// with zero geometry is always there, so a scene without the object a slot wants (or no
+/// scene) gives zeros rather than an arbitrary object.
+#[derive(Debug)]
+struct SceneAttention {
+    query: nn::Linear,
+    key: nn::Linear,
+    nothing: Tensor,
+    slots: i64,
+}
+
+impl SceneAttention {
+    fn new(p: nn::Path, text_dim: i64, slots: i64) -> SceneAttention {
+        SceneAttention {
+            query: nn::linear(&p / "query", text_dim, slots * SCENE_KEY, Default::default()),
+            key: nn::linear(&p / "key", text_dim, SCENE_KEY, Default::default()),
+            nothing: p.var("nothing", &[1, 1, SCENE_KEY], nn::Init::Randn { mean: 0.0, stdev: 0.1 }),
+            slots,
+        }
+    }
+
+    /// For task vectors `task` [B, text_dim], the encoded names [U, text_dim] of `scene` and
+    /// its slots: the attended geometry [B, slots·6], the weights [B, slots, 1 + objects] and
+    /// the attended anchors [B, slots, 3].
+    fn forward(&self, task: &Tensor, names: Option<&Tensor>, scene: &SceneBatch) -> Attended {
+        let b = task.size()[0];
+        let dev = task.device();
+        let q = task.apply(&self.query).view([b, self.slots, SCENE_KEY]);
+        let mut keys = vec![self.nothing.expand([b, 1, SCENE_KEY], false)];
+        let mut geometry = vec![Tensor::zeros([b, 1, OBJECT_GEOMETRY as i64], (Kind::Float, dev))];
+        let mut present = vec![Tensor::ones([b, 1], (Kind::Float, dev))];
+        let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
+        let n = scene.objects as i64;
+        if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
+            let index = Tensor::from_slice(&scene.index).to_device(dev);
+            keys.push(names.apply(&self.key).index_select(0, &index).view([b, n, SCENE_KEY]));
+            geometry.push(Tensor::from_slice(&scene.geometry).to_device(dev).view([b, n, OBJECT_GEOMETRY as i64]));
+            present.push(Tensor::from_slice(&scene.present).to_device(dev).view([b, n]));
+            anchors.push(Tensor::from_slice(&scene.anchor).to_device(dev).view([b, n, 3]));
+        }
+        let keys = Tensor::cat(&keys, 1);
+        let present = Tensor::cat(&present, 1).unsqueeze(1);
+        let logits = q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt();
+        let logits = logits.masked_fill(&present.eq(0.0), -1e9);
+        let weights = logits.softmax(-1, Kind::Float);
+        Attended {
+            features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]),
+            anchors: weights.matmul(&Tensor::cat(&anchors, 1)),
+            weights,
+        }
+    }
+}
+
+/// What the scene attention gives for a batch.
+struct Attended {
+    /// The attended geometry [B, slots·6].
+    features: Tensor,
+    /// The weights [B, slots, 1 + objects], the first column the "nothing" key's.
+    weights: Tensor,
+    /// The attended centres [B, slots, 3] in the action positions' scale.
+    anchors: Tensor,
+}
+
 /// The policy network.
 #[derive(Debug)]
 pub struct PolicyNet {
@@ -381,6 +469,11 @@ pub struct PolicyNet {
     l3: nn::Linear,
     /// The locator's two layers, when [`PolicyConfig::locate_weight`] is on.
     locator: Option<(nn::Linear, nn::Linear)>,
+    /// The scene attention, when [`PolicyConfig::scene_slots`] is above 0.
+    scene: Option<SceneAttention>,
+    /// Per output row of the head, the logits of anchoring on each slot or on none, with
+    /// [`PolicyConfig::scene_anchor`].
+    anchor: Option<nn::Linear>,
 }
 
 impl PolicyNet {
@@ -395,7 +488,8 @@ impl PolicyNet {
             }
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
-        let seen = config.cameras.len() as i64 * config.camera_features() + config.text_dim;
+        let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
+        let scene = (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots));
         let locator = (config.locate_weight > 0.0).then(|| {
             (
                 nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
@@ -408,17 +502,33 @@ impl PolicyNet {
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
         let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
-        PolicyNet { config, encoders, text, l1, l2, l3, locator }
+        let anchor = (config.scene_anchor && config.scene_slots > 0).then(|| {
+            nn::linear(root / "anchor", h, config.head_rows() * (config.scene_slots + 1), Default::default())
+        });
+        PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
     }
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
     /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
     /// keyframe's and the locator's if [`PolicyConfig::output_rows`] has them). `shifts` [B, 2]:
     /// each sample's crop offset from the centre in pixels (x, y), used with
-    /// [`PolicyConfig::frame_keypoints`] (`None`: central crops).
-    pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
+    /// [`PolicyConfig::frame_keypoints`] (`None`: central crops). `scene`: each sample's sensed
+    /// objects, read by the scene attention when the configuration has one (`None`: no object).
+    pub fn forward(
+        &self,
+        images: &Tensor,
+        proprio: &Tensor,
+        tasks: &[&str],
+        shifts: Option<&Tensor>,
+        scene: Option<&SceneBatch>,
+    ) -> Tensor {
         let task = self.text.encode(tasks);
         let keypoints = self.keypoints_for(images, &task, shifts);
+        let attended = self.scene_geometry(&task, scene);
+        let keypoints = match &attended {
+            Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
+            None => keypoints,
+        };
         let located = self.locator.as_ref().map(|(a, b)| Tensor::cat(&[&keypoints, &task], 1).apply(a).relu().apply(b));
         let mut parts = vec![keypoints, proprio.shallow_clone(), task];
         if let Some(l) = located.as_ref().filter(|_| self.config.locate_feed) {
@@ -426,10 +536,40 @@ impl PolicyNet {
         }
         let y = Tensor::cat(&parts, 1).apply(&self.l1).relu().apply(&self.l2).relu();
         let rows = self.l3.forward(&y).view([-1, self.config.head_rows(), ACTION]);
+        let rows = match (&self.anchor, &attended) {
+            (Some(anchor), Some(a)) => {
+                let slots = self.config.scene_slots;
+                let b = rows.size()[0];
+                let weights = y.apply(anchor).view([b, self.config.head_rows(), slots + 1]).softmax(-1, Kind::Float);
+                let none = Tensor::zeros([b, 1, 3], (Kind::Float, rows.device()));
+                let centres = weights.matmul(&Tensor::cat(&[&a.anchors, &none], 1));
+                let zeros = Tensor::zeros([b, self.config.head_rows(), ACTION - 3], (Kind::Float, rows.device()));
+                rows + Tensor::cat(&[centres, zeros], 2)
+            }
+            _ => rows,
+        };
         match located {
             Some(l) => Tensor::cat(&[rows, l.view([-1, 1, ACTION])], 1),
             None => rows,
         }
+    }
+
+    /// The scene attention's output for a batch, when the configuration has one.
+    fn scene_geometry(&self, task: &Tensor, scene: Option<&SceneBatch>) -> Option<Attended> {
+        let attention = self.scene.as_ref()?;
+        let empty = SceneBatch::default();
+        let scene = scene.unwrap_or(&empty);
+        let names: Vec<&str> = scene.names.iter().map(String::as_str).collect();
+        let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
+        Some(attention.forward(task, encoded.as_ref(), scene))
+    }
+
+    /// Each scene slot's attention weights for one task and scene: [slots][1 + objects], the
+    /// first the "nothing" key's (`None` without a scene attention).
+    pub fn scene_attention(&self, task: &str, scene: &SceneBatch) -> Option<Vec<Vec<f64>>> {
+        let t = self.text.encode(&[task]);
+        let w = self.scene_geometry(&t, Some(scene))?.weights.squeeze_dim(0).to_kind(Kind::Double);
+        Some((0..w.size()[0]).map(|k| Vec::<f64>::try_from(w.get(k)).unwrap_or_default()).collect())
     }
 
     /// The expected keypoints the head sees, [B, cameras·2·keypoints] in [-1, 1] (per camera

@@ -246,7 +246,8 @@ impl Acc {
 /// Runs the policy open-loop over `data`'s validation episodes (an error when the policy
 /// cannot encode one of their tasks).
 pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, super::PolicyError> {
-    let tasks: Vec<&str> = data.tasks.iter().map(String::as_str).collect();
+    let names = if policy.net.config.scene_slots > 0 { data.scene_names() } else { Vec::new() };
+    let tasks: Vec<&str> = data.tasks.iter().chain(&names).map(String::as_str).collect();
     policy.prepare_tasks(&tasks, None)?;
     let mut per: Vec<Acc> = Segment::ALL.iter().map(|_| Acc::default()).collect();
     let mut all = Acc::default();
@@ -267,7 +268,7 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         let preds: Vec<[f64; 10]> = (0..demo.tcp.len())
             .map(|t| {
                 let history: Vec<[f32; 10]> = (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect();
-                policy.act(&demo.frame(t), &history, task).first().copied().unwrap_or([f64::NAN; 10])
+                policy.act(&demo.frame(t), &history, task, &demo.scene).first().copied().unwrap_or([f64::NAN; 10])
             })
             .collect();
         let rec_grip: Vec<bool> = demo.actions.iter().map(|a| a[9] > 0.5).collect();
@@ -284,12 +285,12 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
                 .into_iter()
                 .map(|(by, lead)| match by {
                     Foreseer::Chunk => lead.filter(|&l| l <= c && l < chunk).map(|lead| {
-                        let at = policy.act(&demo.frame(c - lead), &history_at(c - lead), task);
+                        let at = policy.act(&demo.frame(c - lead), &history_at(c - lead), task, &demo.scene);
                         at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
                     }),
                     Foreseer::Locator => {
                         let t = lead.map_or(Some(0), |l| c.checked_sub(l))?;
-                        policy.located(&demo.frame(t), &history_at(t), task).map(|a| [a[0], a[1]])
+                        policy.located(&demo.frame(t), &history_at(t), task, &demo.scene).map(|a| [a[0], a[1]])
                     }
                 })
                 .collect();

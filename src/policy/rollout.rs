@@ -7,6 +7,7 @@ use tch::Tensor;
 use super::PolicyError;
 use super::checkpoint::Policy;
 use super::net::ActionFrame;
+use super::scene::SceneObject;
 use crate::act::{ArmModel, IkParams, solve_ik};
 use crate::data::{action_from_pose, pose_from_action};
 use crate::sense::{Camera, render};
@@ -58,18 +59,35 @@ pub struct RolloutOptions {
 /// Margin of the clamp box around the training actions, metres.
 const CLAMP_MARGIN_M: f32 = 0.02;
 
-/// Runs the policy on `task` from the world's current state for at most `max_steps` control
-/// steps; `observer` sees every physics step.
+/// What the policy is asked to do: the task in words and the objects the senses saw at the
+/// episode's start (read by a policy with a scene attention, [`PolicyConfig::scene_slots`]).
+///
+/// [`PolicyConfig::scene_slots`]: super::PolicyConfig::scene_slots
+#[derive(Clone, Copy, Debug)]
+pub struct Instruction<'a> {
+    /// The task.
+    pub task: &'a str,
+    /// The sensed objects (see [`super::scene_objects`]).
+    pub scene: &'a [SceneObject],
+}
+
+/// Runs the policy on `instruction` from the world's current state for at most `max_steps`
+/// control steps; `observer` sees every physics step.
 pub fn rollout(
     world: &mut World,
     observer: &mut dyn StepObserver,
     arm: &ArmModel,
     policy: &Policy,
-    task: &str,
+    instruction: Instruction<'_>,
     max_steps: usize,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
-    policy.prepare_tasks(&[task], None)?;
+    let Instruction { task, scene } = instruction;
+    let mut texts = vec![task];
+    if policy.net.config.scene_slots > 0 {
+        texts.extend(scene.iter().map(|o| o.name.as_str()));
+    }
+    policy.prepare_tasks(&texts, None)?;
     let cfg = &policy.net.config;
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;
@@ -95,7 +113,7 @@ pub fn rollout(
     let mut chunks: Vec<(usize, Vec<[f64; 10]>)> = Vec::new();
     while out.steps < max_steps {
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        chunks.push((out.steps, policy.act(&obs, &history, task)));
+        chunks.push((out.steps, policy.act(&obs, &history, task, scene)));
         for _ in 0..execute {
             if out.steps >= max_steps {
                 break;

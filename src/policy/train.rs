@@ -233,7 +233,7 @@ pub fn train(
     mut scorer: Option<&mut EpochScorer<'_>>,
 ) -> Result<Policy, PolicyError> {
     tch::manual_seed(cfg.seed as i64);
-    let vocab = super::text::vocabulary(&data.tasks);
+    let vocab = super::text::vocabulary(&[data.tasks.clone(), data.scene_names()].concat());
     let dev = cfg.device;
     let mut policy = Policy::fresh_on(config.clone(), vocab, data.norm.clone(), data.tasks.clone(), dev);
     let mut start_epoch = 0;
@@ -273,7 +273,8 @@ pub fn train(
         let n = copy_matching(&mut policy, &from);
         tracing::info!("initialised {n} tensors from {}", init.display());
     }
-    let tasks: Vec<&str> = data.tasks.iter().map(String::as_str).collect();
+    let names = data.scene_names();
+    let tasks: Vec<&str> = data.tasks.iter().chain(&names).map(String::as_str).collect();
     policy.prepare_tasks(&tasks, cfg.text_model.as_deref())?;
     policy.state.epochs = cfg.epochs;
     policy.state.max_steps = policy.state.max_steps.max(data.max_steps);
@@ -328,6 +329,7 @@ pub fn train(
                     &proprio.to_device(dev),
                     &tasks,
                     Some(&b.shifts.to_device(dev)),
+                    Some(&b.scene),
                 ),
                 &b.target.to_device(dev),
                 &config,
@@ -367,7 +369,13 @@ pub fn train(
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
                 tch::no_grad(|| {
                     loss(
-                        &policy.net.forward(&b.images.to_device(dev), &b.proprio.to_device(dev), &tasks, None),
+                        &policy.net.forward(
+                            &b.images.to_device(dev),
+                            &b.proprio.to_device(dev),
+                            &tasks,
+                            None,
+                            Some(&b.scene),
+                        ),
                         &b.target.to_device(dev),
                         &config,
                     )
