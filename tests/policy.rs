@@ -722,7 +722,11 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
     let located = trained.located(&d.frame(4), &here, task, &[]).unwrap();
-    assert_eq!(Some(located), trained.located(&d.frame(4), &elsewhere, task, &[]), "the locator ignores the tool's pose");
+    assert_eq!(
+        Some(located),
+        trained.located(&d.frame(4), &elsewhere, task, &[]),
+        "the locator ignores the tool's pose"
+    );
     assert_ne!(trained.act(&d.frame(4), &here, task, &[]), trained.act(&d.frame(4), &elsewhere, task, &[]));
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.locate_weight, 1.0);
@@ -846,16 +850,16 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
 
 /// The scene attention: the dataset reads each demonstration's first sensed graph (the one the
 /// brain planned from, kept in the episode file) as objects; the network's slots attend over
-/// them, so moving the task's block moves the predicted chunk; the weights of each slot sum to
-/// one over "nothing" and the objects; save → load gives identical actions; a policy without
-/// slots ignores the scene.
+/// them and its positions are anchored on them, so moving the task's block moves the predicted
+/// chunk; the weights of each slot sum to one over "nothing" and the objects; save → load gives
+/// identical actions; a policy without slots ignores the scene.
 #[test]
 fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
     let suite = one_task_suite(tmp.path());
     let demos = tmp.path().join("demos");
     collect_demos(&suite, &demos, 1);
-    let pc = PolicyConfig { scene_slots: 2, ..PolicyConfig::default() };
+    let pc = PolicyConfig { scene_slots: 2, scene_anchor: true, ..PolicyConfig::default() };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
     let d = &data.demos[0];
     let file = walk_mcap(&demos).remove(0);
@@ -880,11 +884,17 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-5, "{w:?}");
     }
     let loaded = Policy::load(&ckpt).unwrap();
-    assert_eq!(loaded.net.config.scene_slots, 2);
+    assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
     assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene), here);
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], data.norm.clone(), vec![]);
     assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene), plain.act(&d.frame(4), &hist, task, &[]));
     assert_eq!(plain.scene_attention(task, &d.scene), None);
+    let mut held = data;
+    held.val = vec![0];
+    let ol = bbsea::policy::open_loop(&loaded, &held).unwrap();
+    assert_eq!(ol.scene_attention.len(), 1, "{ol:?}");
+    assert_eq!(ol.scene_attention[0].1.len(), 2, "one most attended object per slot");
+    assert!(ol.to_markdown().contains("Scene attention"));
 }
 
 fn walk_mcap(dir: &Path) -> Vec<std::path::PathBuf> {

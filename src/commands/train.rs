@@ -135,6 +135,11 @@ pub struct TrainArgs {
     /// rather than continue the demonstration's path (0: none).
     #[arg(long = "proprio-noise", default_value_t = TrainConfig::default().proprio_noise_m)]
     pub proprio_noise_m: f64,
+    /// Half-width of a uniform shift in the table plane (metres) applied per training sample to
+    /// the tool's history, the sensed objects and the target positions, not the images, so only
+    /// predictions anchored on the sensed objects stay right (0: none; needs --scene-slots).
+    #[arg(long = "scene-shift", default_value_t = TrainConfig::default().scene_shift_m)]
+    pub scene_shift_m: f64,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -203,6 +208,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         grasp_focus: a.grasp_focus,
         proprio_dropout: a.proprio_dropout,
         proprio_noise_m: a.proprio_noise_m,
+        scene_shift_m: a.scene_shift_m,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };

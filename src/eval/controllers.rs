@@ -105,8 +105,9 @@ impl Controller for Relabel<'_> {
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let instruction = Instruction { task, scene: &self.scene };
-        let r = rollout(body.world, body.observer, body.arm, &self.policy, instruction, self.policy_steps, &self.options)
-            .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        let r =
+            rollout(body.world, body.observer, body.arm, &self.policy, instruction, self.policy_steps, &self.options)
+                .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         body.observer.restart(body.world);
         let now = body.sense();
         let mut primitives = Primitives::new(self.brain, self.rt);

@@ -103,9 +103,12 @@ impl EvalController<'_> {
     fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64) -> Box<dyn Controller + 'a> {
         let control_hz = EpisodeConfig::default().control_hz;
         match self {
-            EvalController::Policy { policy, max_steps, options } => {
-                Box::new(PolicyController { policy, max_steps: *max_steps, options: options.clone(), scene: Vec::new() })
-            }
+            EvalController::Policy { policy, max_steps, options } => Box::new(PolicyController {
+                policy,
+                max_steps: *max_steps,
+                options: options.clone(),
+                scene: Vec::new(),
+            }),
             EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt)),
             EvalController::Idle { max_steps } => Box::new(Idle { max_steps: *max_steps, control_hz }),
             EvalController::Random { max_steps } => {

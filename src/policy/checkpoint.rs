@@ -243,7 +243,9 @@ impl Policy {
     /// Each scene slot's attention for a task and scene: per slot, the weight of "nothing"
     /// and of each object in `scene`'s order (`None` without a scene attention).
     pub fn scene_attention(&self, task: &str, scene: &[SceneObject]) -> Option<Vec<Vec<f64>>> {
-        tch::no_grad(|| self.net.scene_attention(task, &SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling)))
+        tch::no_grad(|| {
+            self.net.scene_attention(task, &SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling))
+        })
     }
 
     /// Per camera, how many cells of its keypoint map each softmax spreads over for one

@@ -401,7 +401,10 @@ impl Dataset {
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
             let scene = if cfg.scene_slots > 0 {
                 let first = e.meta.graphs.first().ok_or_else(|| {
-                    PolicyError::Data(format!("{}: no scene graph before the task (the scene attention needs one)", path.display()))
+                    PolicyError::Data(format!(
+                        "{}: no scene graph before the task (the scene attention needs one)",
+                        path.display()
+                    ))
                 })?;
                 scene_objects(first).map_err(|err| PolicyError::Data(format!("{}: {err}", path.display())))?
             } else {
@@ -626,6 +629,10 @@ pub fn sample_batch(
         target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
         tasks,
         shifts: Tensor::from_slice(&shifts).view([b, 2]),
-        scene: if cfg.scene_slots > 0 { SceneBatch::new(&scenes, &d.norm, cfg.action_scaling) } else { SceneBatch::default() },
+        scene: if cfg.scene_slots > 0 {
+            SceneBatch::new(&scenes, &d.norm, cfg.action_scaling)
+        } else {
+            SceneBatch::default()
+        },
     })
 }

@@ -489,7 +489,8 @@ impl PolicyNet {
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
         let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
-        let scene = (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots));
+        let scene =
+            (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots));
         let locator = (config.locate_weight > 0.0).then(|| {
             (
                 nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
@@ -502,9 +503,8 @@ impl PolicyNet {
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
         let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
-        let anchor = (config.scene_anchor && config.scene_slots > 0).then(|| {
-            nn::linear(root / "anchor", h, config.head_rows() * (config.scene_slots + 1), Default::default())
-        });
+        let anchor = (config.scene_anchor && config.scene_slots > 0)
+            .then(|| nn::linear(root / "anchor", h, config.head_rows() * (config.scene_slots + 1), Default::default()));
         PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
     }
 

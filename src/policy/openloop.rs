@@ -83,6 +83,9 @@ pub struct OpenLoopReport {
     /// Per camera (in the policy's order): its name, the mean over the episodes' first frames of
     /// how many cells its keypoints' softmaxes spread over, and the map's cells.
     pub keypoint_spread: Vec<(String, f64, i64)>,
+    /// With a scene attention, per task (its first held-out episode): each slot's most attended
+    /// object (`nothing` for the null key) and its weight.
+    pub scene_attention: Vec<(String, Vec<(String, f64)>)>,
 }
 
 /// How well the chunk predicted `lead_steps` before a demonstration's first close command
@@ -257,9 +260,24 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
     let dt = 1.0 / policy.net.config.control_hz;
     let cameras = &policy.net.config.cameras;
     let mut spread: Vec<(String, f64, i64)> = cameras.iter().map(|c| (c.clone(), 0.0, 0)).collect();
+    let mut attention: Vec<(String, Vec<(String, f64)>)> = Vec::new();
     for &i in &data.val {
         let demo = &data.demos[i];
         let task = &data.tasks[demo.task];
+        if !attention.iter().any(|(t, _)| t == task)
+            && let Some(weights) = policy.scene_attention(task, &demo.scene)
+        {
+            let top = weights
+                .iter()
+                .map(|w| {
+                    let (k, v) =
+                        w.iter().enumerate().fold((0, f64::MIN), |b, (k, v)| if *v > b.1 { (k, *v) } else { b });
+                    let name = if k == 0 { "nothing".to_string() } else { demo.scene[k - 1].name.clone() };
+                    (name, v)
+                })
+                .collect();
+            attention.push((task.clone(), top));
+        }
         for (acc, (cells, map)) in spread.iter_mut().zip(policy.keypoint_spread(&demo.frame(0), task)) {
             acc.1 += cells / data.val.len() as f64;
             acc.2 = map;
@@ -313,6 +331,7 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         open_timing_s: mean(&open_dt),
         grasp_foresight: foresight(&closes),
         keypoint_spread: if data.val.is_empty() { Vec::new() } else { spread },
+        scene_attention: attention,
     })
 }
 
@@ -352,6 +371,14 @@ impl OpenLoopReport {
                 "\nKeypoint spread at the first step (cells each softmax covers, of the map's; near the whole map, a keypoint averages the frame instead of marking one thing): {}",
                 cams.join(", ")
             );
+        }
+        if !self.scene_attention.is_empty() {
+            s.push_str("\nScene attention at a held-out episode's first step (each slot's most attended object and its weight):\n\n");
+            s.push_str("| task | slots |\n|---|---|\n");
+            for (task, slots) in &self.scene_attention {
+                let cells: Vec<String> = slots.iter().map(|(name, w)| format!("{name} {w:.2}")).collect();
+                let _ = writeln!(s, "| {task} | {} |", cells.join(", "));
+            }
         }
         if !self.grasp_foresight.is_empty() {
             s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, or the locator's keyframe from the images alone, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");

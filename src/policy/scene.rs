@@ -109,7 +109,8 @@ impl SceneBatch {
                 match scene.get(k) {
                     Some(o) => {
                         b.index.push(names.binary_search(&o.name).unwrap_or(0) as i64);
-                        b.geometry.extend(o.centre.iter().zip(&affine).map(|(v, (offset, scale))| (v - offset) / scale));
+                        b.geometry
+                            .extend(o.centre.iter().zip(&affine).map(|(v, (offset, scale))| (v - offset) / scale));
                         b.geometry.extend(o.size.iter().map(|v| v / SIZE_SCALE_M));
                         b.present.push(1.0);
                         b.anchor.extend(o.centre.iter().zip(&action).map(|(v, (offset, scale))| (v - offset) / scale));

@@ -11,8 +11,9 @@ use tch::{Tensor, nn};
 
 use super::PolicyError;
 use super::checkpoint::Policy;
-use super::dataset::{Dataset, Norm, sample_batch};
-use super::net::{PROPRIO, PolicyConfig, RegressionLoss};
+use super::dataset::{Batch, Dataset, Norm, sample_batch};
+use super::net::{ACTION, ActionFrame, PROPRIO, PolicyConfig, RegressionLoss};
+use super::scene::OBJECT_GEOMETRY;
 
 /// The settings of a training run.
 #[derive(Clone, Debug)]
@@ -51,6 +52,13 @@ pub struct TrainConfig {
     /// demonstrations' tool is always on its way to the true object, so without it the network
     /// can continue the path it sees instead of finding the object (0: none).
     pub proprio_noise_m: f64,
+    /// Half-width of a uniform shift in the table plane, metres, applied per training sample
+    /// to everything the network reads or predicts as a position — the tool's history, the
+    /// sensed objects' centres and the target positions — but not to the images: the same
+    /// demonstration then happens at other places, and only predictions made from the sensed
+    /// objects (the scene anchors) stay right (0: none; needs a scene attention and absolute
+    /// actions).
+    pub scene_shift_m: f64,
     /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
     pub text_model: Option<PathBuf>,
 }
@@ -124,6 +132,7 @@ impl Default for TrainConfig {
             grasp_focus: 0.0,
             proprio_dropout: 0.0,
             proprio_noise_m: 0.0,
+            scene_shift_m: 0.0,
             text_model: None,
         }
     }
@@ -142,6 +151,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--proprio-dropout must be in [0, 1)".into()))
         } else if !(0.0..=0.5).contains(&self.proprio_noise_m) {
             Err(PolicyError::Config("--proprio-noise must be in [0, 0.5] metres".into()))
+        } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
+            Err(PolicyError::Config("--scene-shift must be in [0, 0.5] metres".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
             Err(PolicyError::Config("--grasp-focus must be in [0, 1]".into()))
         } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
@@ -232,6 +243,11 @@ pub fn train(
     on_progress: &dyn Fn(&TrainProgress),
     mut scorer: Option<&mut EpochScorer<'_>>,
 ) -> Result<Policy, PolicyError> {
+    if cfg.scene_shift_m > 0.0 && (config.scene_slots == 0 || config.action_frame != ActionFrame::Absolute) {
+        return Err(PolicyError::Config(
+            "--scene-shift needs --scene-slots above 0 and --action-frame absolute (it moves the sensed objects and the target positions together)".into(),
+        ));
+    }
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&[data.tasks.clone(), data.scene_names()].concat());
     let dev = cfg.device;
@@ -309,7 +325,12 @@ pub fn train(
         for k in 0..per_epoch {
             let step = epoch * per_epoch + k;
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
-            let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true, cfg.grasp_focus) else { break };
+            let Some(mut b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true, cfg.grasp_focus) else {
+                break;
+            };
+            if cfg.scene_shift_m > 0.0 {
+                shift_scene(&mut rng, &mut b, &config, &data.norm, cfg.scene_shift_m);
+            }
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
             let proprio = if cfg.proprio_dropout > 0.0 {
                 let keep: Vec<f32> =
@@ -429,6 +450,45 @@ fn position_noise(rng: &mut impl Rng, batch: usize, config: &PolicyConfig, norm:
     Tensor::from_slice(&v).view([batch as i64, width as i64])
 }
 
+/// Moves each sample of `b` by its own uniform shift in the table plane (half-width `m`
+/// metres): the tool's history, the sensed objects' centres and anchors, and the target
+/// positions of every row (absolute actions), each in its own normalised units.
+fn shift_scene(rng: &mut impl Rng, b: &mut Batch, config: &PolicyConfig, norm: &Norm, m: f64) {
+    let n = b.tasks.len();
+    let shifts: Vec<[f32; 2]> = (0..n).map(|_| [0, 1].map(|_| rng.random_range(-m..=m) as f32)).collect();
+    let (h, rows) = (config.history as usize, config.output_rows() as usize);
+    let width = h * PROPRIO as usize;
+    let mut p = vec![0f32; n * width];
+    let mut t = vec![0f32; n * rows * ACTION as usize];
+    let scale: Vec<f32> = (0..2).map(|j| norm.action_affine(j, config.action_scaling).1).collect();
+    for (i, d) in shifts.iter().enumerate() {
+        for j in 0..2 {
+            let std = norm.proprio_std.get(j).copied().unwrap_or(1.0).max(1e-6);
+            for step in 0..h {
+                p[i * width + step * PROPRIO as usize + j] = d[j] / std;
+            }
+            for r in 0..rows {
+                t[(i * rows + r) * ACTION as usize + j] = d[j] / scale[j];
+            }
+        }
+    }
+    b.proprio = &b.proprio + Tensor::from_slice(&p).view([n as i64, width as i64]);
+    b.target = &b.target + Tensor::from_slice(&t).view([n as i64, rows as i64, ACTION]);
+    let objects = b.scene.objects;
+    for (i, d) in shifts.iter().enumerate() {
+        for o in 0..objects {
+            let k = i * objects + o;
+            if b.scene.present.get(k).is_some_and(|v| *v > 0.0) {
+                for j in 0..2 {
+                    let std = norm.proprio_std.get(j).copied().unwrap_or(1.0).max(1e-6);
+                    b.scene.geometry[k * OBJECT_GEOMETRY + j] += d[j] / std;
+                    b.scene.anchor[k * 3 + j] += d[j] / scale[j];
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -449,5 +509,48 @@ mod tests {
         let mean = xs.iter().sum::<f64>() / 4000.0;
         let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 4000.0).sqrt();
         assert!(mean.abs() < 0.002 && (sd - 0.02).abs() < 0.002, "mean {mean}, sd {sd}");
+    }
+
+    #[test]
+    fn a_scene_shift_moves_the_tool_the_objects_and_the_targets_alike() {
+        use crate::policy::scene::{SceneBatch, SceneObject};
+        let config = PolicyConfig { history: 2, scene_slots: 1, keyframe_weight: 1.0, ..PolicyConfig::default() };
+        let norm = Norm::identity();
+        let n = 64;
+        let block = SceneObject { name: "red block".into(), centre: [0.4, -0.1, 0.02], size: [0.04; 3] };
+        let scenes: Vec<&[SceneObject]> = (0..n).map(|_| std::slice::from_ref(&block)).collect();
+        let rows = config.output_rows();
+        let mut b = Batch {
+            images: Tensor::zeros([n as i64, 8, 4, 4], (tch::Kind::Float, tch::Device::Cpu)),
+            proprio: Tensor::zeros([n as i64, 20], (tch::Kind::Float, tch::Device::Cpu)),
+            target: Tensor::zeros([n as i64, rows, ACTION], (tch::Kind::Float, tch::Device::Cpu)),
+            tasks: vec!["push".into(); n],
+            shifts: Tensor::zeros([n as i64, 2], (tch::Kind::Float, tch::Device::Cpu)),
+            scene: SceneBatch::new(&scenes, &norm, config.action_scaling),
+        };
+        let before = b.scene.clone();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        shift_scene(&mut rng, &mut b, &config, &norm, 0.03);
+        let p: Vec<f32> = b.proprio.flatten(0, -1).try_into().unwrap_or_default();
+        let t: Vec<f32> = b.target.flatten(0, -1).try_into().unwrap_or_default();
+        let mut spread = 0f32;
+        for i in 0..n {
+            let d = [p[i * 20], p[i * 20 + 1]];
+            assert!(d.iter().all(|v| v.abs() <= 0.03), "{d:?}");
+            spread = spread.max(d[0].abs());
+            assert_eq!(&p[i * 20 + 10..i * 20 + 12], &d, "both history steps move alike");
+            assert!(p[i * 20 + 2..i * 20 + 10].iter().all(|v| *v == 0.0), "height, rotation and gap stay");
+            for r in 0..rows as usize {
+                let row = &t[(i * rows as usize + r) * 10..][..10];
+                assert_eq!(&row[..2], &d, "row {r} moves with the tool");
+                assert!(row[2..].iter().all(|v| *v == 0.0));
+            }
+            for j in 0..2 {
+                assert!((b.scene.geometry[i * 6 + j] - before.geometry[i * 6 + j] - d[j]).abs() < 1e-6);
+                assert!((b.scene.anchor[i * 3 + j] - before.anchor[i * 3 + j] - d[j]).abs() < 1e-6);
+            }
+            assert_eq!(b.scene.geometry[i * 6 + 2..i * 6 + 6], before.geometry[i * 6 + 2..i * 6 + 6]);
+        }
+        assert!(spread > 0.02, "the shifts span their range: {spread}");
     }
 }
