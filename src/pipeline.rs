@@ -56,6 +56,10 @@ impl PipelineConfig {
     pub const STEPS_PER_EPOCH: usize = 200;
     /// Evaluation episodes per task.
     pub const EPISODES: usize = 5;
+    /// Object slots of the policy's scene attention, its positions anchored on them.
+    pub const SCENE_SLOTS: i64 = 4;
+    /// The Gaussian offset added to the tool positions the policy trains on, metres.
+    pub const PROPRIO_NOISE_M: f64 = 0.02;
     /// Validation rollouts per suite task that choose the checkpoint.
     pub const SELECT_EPISODES: usize = 5;
 
@@ -66,10 +70,13 @@ impl PipelineConfig {
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
         // Many tasks over the same objects: the task must pick the object (FiLM) and the words'
         // order matters ("the red block onto the blue block" and its swap are both proposed).
+        // The sensed scene's objects locate what the task names (the images alone do not).
         let policy = PolicyConfig {
             cameras: vec!["front".into(), "top".into(), "wrist".into()],
             film: true,
             word_order: WordOrder::Gru,
+            scene_slots: Self::SCENE_SLOTS,
+            scene_anchor: true,
             ..PolicyConfig::default()
         };
         let mut collect = CollectConfig {
@@ -89,6 +96,7 @@ impl PipelineConfig {
             train: TrainConfig {
                 epochs: Self::EPOCHS,
                 steps_per_epoch: Some(Self::STEPS_PER_EPOCH),
+                proprio_noise_m: Self::PROPRIO_NOISE_M,
                 ..TrainConfig::default()
             },
             eval: EvalConfig { episodes: Self::EPISODES, ..EvalConfig::default() },

@@ -140,6 +140,11 @@ pub struct TrainArgs {
     /// predictions anchored on the sensed objects stay right (0: none; needs --scene-slots).
     #[arg(long = "scene-shift", default_value_t = TrainConfig::default().scene_shift_m)]
     pub scene_shift_m: f64,
+    /// Weight of the grounding loss: the scene attention's first slot learns to attend to the
+    /// object each demonstration grasps, its second to the one it lets go over (0: none; needs
+    /// --scene-slots).
+    #[arg(long = "scene-ground", default_value_t = TrainConfig::default().scene_ground_weight)]
+    pub scene_ground_weight: f64,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -209,6 +214,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         proprio_dropout: a.proprio_dropout,
         proprio_noise_m: a.proprio_noise_m,
         scene_shift_m: a.scene_shift_m,
+        scene_ground_weight: a.scene_ground_weight,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };

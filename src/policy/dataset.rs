@@ -12,7 +12,7 @@ use tch::{Kind, Tensor};
 
 use super::PolicyError;
 use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
-use super::scene::{SceneBatch, SceneObject, scene_objects};
+use super::scene::{SceneBatch, SceneObject, handled_objects, scene_objects};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -35,6 +35,8 @@ pub struct Demo {
     pub actions: Vec<[f32; 10]>,
     /// The objects of the scene graph sensed before the task (empty when not read).
     pub scene: Vec<SceneObject>,
+    /// Which of them it grasps and lets go over ([`handled_objects`]).
+    pub handled: [Option<usize>; 2],
 }
 
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
@@ -94,7 +96,17 @@ impl Demo {
             let bytes: Vec<u8> = frames.get(k).contiguous().view([-1]).try_into()?;
             spans.push(compress_frame(&bytes, &mut store)?);
         }
-        Ok(Demo { task, seed, store: Arc::new(store), spans, frame_shape: [c, h, w], tcp, actions, scene: Vec::new() })
+        Ok(Demo {
+            task,
+            seed,
+            store: Arc::new(store),
+            spans,
+            frame_shape: [c, h, w],
+            tcp,
+            actions,
+            scene: Vec::new(),
+            handled: [None; 2],
+        })
     }
 
     /// Steps in the episode.
@@ -419,6 +431,7 @@ impl Dataset {
         let demos: Vec<Demo> = pending
             .into_iter()
             .map(|(task, seed, spans, tcp, actions, scene)| Demo {
+                handled: handled_objects(&actions, &scene),
                 task,
                 seed,
                 store: Arc::clone(&store),
@@ -562,6 +575,7 @@ pub fn sample_batch(
     let mut gains = Vec::with_capacity(batch);
     let mut shifts = Vec::with_capacity(2 * batch);
     let mut scenes: Vec<&[SceneObject]> = Vec::with_capacity(batch);
+    let mut handled = Vec::with_capacity(batch);
     for _ in 0..batch {
         let di = if val {
             d.val[rng.random_range(0..d.val.len())]
@@ -605,6 +619,7 @@ pub fn sample_batch(
         }
         tasks.push(d.tasks[demo.task].clone());
         scenes.push(&demo.scene);
+        handled.push(demo.handled);
         gains.push(if augment { rng.random_range(0.8f32..1.2) } else { 1.0 });
     }
     let b = batch as i64;
@@ -630,7 +645,7 @@ pub fn sample_batch(
         tasks,
         shifts: Tensor::from_slice(&shifts).view([b, 2]),
         scene: if cfg.scene_slots > 0 {
-            SceneBatch::new(&scenes, &d.norm, cfg.action_scaling)
+            SceneBatch::new(&scenes, &d.norm, cfg.action_scaling).with_handled(&handled)
         } else {
             SceneBatch::default()
         },

@@ -564,6 +564,30 @@ impl PolicyNet {
         Some(attention.forward(task, encoded.as_ref(), scene))
     }
 
+    /// The grounding loss of a batch: the mean negative log attention of slot 0 on the object
+    /// each sample's demonstration grasps and of slot 1 on the one it lets go over
+    /// ([`SceneBatch::handled`]), over the samples that have them; `None` without a scene
+    /// attention or without any such sample.
+    pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch) -> Option<Tensor> {
+        let task = self.text.encode(tasks);
+        let w = self.scene_geometry(&task, Some(scene))?.weights;
+        let (b, slots, columns) = w.size3().ok()?;
+        let pairs = slots.min(2);
+        if scene.handled.len() as i64 != 2 * b || scene.objects == 0 {
+            return None;
+        }
+        let dev = w.device();
+        let handled = Tensor::from_slice(&scene.handled).to_device(dev).view([b, 2]).narrow(1, 0, pairs);
+        let valid = handled.ge(0).logical_and(&handled.lt(columns)).to_kind(Kind::Float);
+        let count = valid.sum(Kind::Float).double_value(&[]);
+        if count == 0.0 {
+            return None;
+        }
+        let at = handled.clamp(0, columns - 1).unsqueeze(-1);
+        let picked = w.narrow(1, 0, pairs).gather(2, &at, false).squeeze_dim(-1);
+        Some(-((picked + 1e-8).log() * valid).sum(Kind::Float) / count)
+    }
+
     /// Each scene slot's attention weights for one task and scene: [slots][1 + objects], the
     /// first the "nothing" key's (`None` without a scene attention).
     pub fn scene_attention(&self, task: &str, scene: &SceneBatch) -> Option<Vec<Vec<f64>>> {

@@ -70,6 +70,28 @@ fn node_line(node: &str) -> Result<SceneObject, String> {
     Ok(SceneObject { name: name.trim().to_string(), centre: [x, y, z], size })
 }
 
+/// The objects a demonstration handles, from its recorded actions and its sensed objects: the
+/// one under its first gripper close (what it grasps) and the one under the first open after
+/// that (where it lets go), each the object whose box, in the table plane, is nearest the
+/// tool's target there (inside several: the smallest). `None` where the demonstration has no
+/// such change (a push that starts with the gripper closed).
+pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject]) -> [Option<usize>; 2] {
+    let closed = |i: usize| actions[i][9] > 0.5;
+    let close = (1..actions.len()).find(|&i| closed(i) && !closed(i - 1));
+    let open = close.and_then(|c| (c + 1..actions.len()).find(|&i| !closed(i)));
+    let under = |i: usize| -> Option<usize> {
+        let [x, y] = [actions[i][0], actions[i][1]];
+        let gap = |o: &SceneObject| {
+            let dx = ((x - o.centre[0]).abs() - 0.5 * o.size[0]).max(0.0);
+            let dy = ((y - o.centre[1]).abs() - 0.5 * o.size[1]).max(0.0);
+            (dx.hypot(dy), o.size[0] * o.size[1])
+        };
+        (0..scene.len())
+            .min_by(|&a, &b| gap(&scene[a]).partial_cmp(&gap(&scene[b])).unwrap_or(std::cmp::Ordering::Equal))
+    };
+    [close.and_then(under), open.and_then(under)]
+}
+
 /// The scenes of a batch as the network takes them: every distinct object name once (its text
 /// is encoded once), and per sample and object slot the name's index, the normalised geometry
 /// and whether the slot holds an object (samples with fewer objects are padded).
@@ -86,6 +108,10 @@ pub struct SceneBatch {
     pub geometry: Vec<f32>,
     /// [B·objects]: 1 for an object, 0 for padding.
     pub present: Vec<f32>,
+    /// [B·2]: per sample, the attention column (1 + object index; column 0 is "nothing") of the
+    /// object its demonstration grasps and of the one it lets go over (see
+    /// [`handled_objects`]), −1 where there is none: the grounding targets of slots 0 and 1.
+    pub handled: Vec<i64>,
     /// [B·objects·3]: the centre scaled as the (absolute) action positions are, for the anchored
     /// outputs ([`PolicyConfig::scene_anchor`]).
     ///
@@ -125,7 +151,14 @@ impl SceneBatch {
             }
         }
         b.names = names;
+        b.handled = vec![-1; 2 * scenes.len()];
         b
+    }
+
+    /// Sets the grounding targets: one pair per sample, in batch order.
+    pub fn with_handled(mut self, handled: &[[Option<usize>; 2]]) -> SceneBatch {
+        self.handled = handled.iter().flat_map(|h| h.map(|o| o.map_or(-1, |k| k as i64 + 1))).collect();
+        self
     }
 
     /// Samples in the batch.
@@ -156,5 +189,23 @@ mod tests {
         let bad = scene_objects("  [Nodes]:\n    - bowl -- position: [0.1, x, 0.2]\n").unwrap_err();
         assert!(bad.contains("line 2") && bad.contains("position"), "{bad}");
         assert!(scene_objects("  [Nodes]:\n    - bowl\n").unwrap_err().contains("no position"));
+    }
+
+    #[test]
+    fn the_handled_objects_are_under_the_first_close_and_the_open_after_it() {
+        let object = |name: &str, centre: [f32; 3], size: [f32; 3]| SceneObject { name: name.into(), centre, size };
+        let scene = [
+            object("drawer", [0.66, 0.30, 0.08], [0.34, 0.26, 0.16]),
+            object("drawer handle", [0.45, 0.30, 0.12], [0.07, 0.10, 0.01]),
+            object("green block", [0.61, 0.02, 0.02], [0.05, 0.05, 0.04]),
+        ];
+        let at = |x: f32, y: f32, g: f32| [x, y, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, g];
+        let actions =
+            [at(0.3, 0.0, 0.0), at(0.6, 0.03, 0.0), at(0.6, 0.03, 1.0), at(0.62, 0.29, 1.0), at(0.62, 0.29, 0.0)];
+        assert_eq!(handled_objects(&actions, &scene), [Some(2), Some(0)]);
+        let inside_both = [at(0.3, 0.0, 0.0), at(0.46, 0.30, 1.0)];
+        assert_eq!(handled_objects(&inside_both, &scene), [Some(1), None], "the handle, smaller than the drawer");
+        let pushing = [at(0.3, 0.0, 1.0), at(0.5, 0.0, 1.0)];
+        assert_eq!(handled_objects(&pushing, &scene), [None, None]);
     }
 }

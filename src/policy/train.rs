@@ -59,6 +59,11 @@ pub struct TrainConfig {
     /// objects (the scene anchors) stay right (0: none; needs a scene attention and absolute
     /// actions).
     pub scene_shift_m: f64,
+    /// Weight of the grounding loss: the scene attention's first slot is taught to attend to the
+    /// object the demonstration grasps, its second to the one it lets go over (both found
+    /// from the recorded gripper changes and the sensed boxes), so each slot means the same in
+    /// every task (0: none; needs a scene attention with slots).
+    pub scene_ground_weight: f64,
     /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
     pub text_model: Option<PathBuf>,
 }
@@ -133,6 +138,7 @@ impl Default for TrainConfig {
             proprio_dropout: 0.0,
             proprio_noise_m: 0.0,
             scene_shift_m: 0.0,
+            scene_ground_weight: 0.0,
             text_model: None,
         }
     }
@@ -151,6 +157,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--proprio-dropout must be in [0, 1)".into()))
         } else if !(0.0..=0.5).contains(&self.proprio_noise_m) {
             Err(PolicyError::Config("--proprio-noise must be in [0, 0.5] metres".into()))
+        } else if !(self.scene_ground_weight.is_finite() && self.scene_ground_weight >= 0.0) {
+            Err(PolicyError::Config("--scene-ground must be 0 or more".into()))
         } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
             Err(PolicyError::Config("--scene-shift must be in [0, 0.5] metres".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
@@ -247,6 +255,9 @@ pub fn train(
         return Err(PolicyError::Config(
             "--scene-shift needs --scene-slots above 0 and --action-frame absolute (it moves the sensed objects and the target positions together)".into(),
         ));
+    }
+    if cfg.scene_ground_weight > 0.0 && config.scene_slots == 0 {
+        return Err(PolicyError::Config("--scene-ground needs --scene-slots above 0".into()));
     }
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&[data.tasks.clone(), data.scene_names()].concat());
@@ -355,6 +366,11 @@ pub fn train(
                 &b.target.to_device(dev),
                 &config,
             );
+            let l = match (cfg.scene_ground_weight > 0.0).then(|| policy.net.grounding_loss(&tasks, &b.scene)).flatten()
+            {
+                Some(g) => l + g * cfg.scene_ground_weight,
+                None => l,
+            };
             opt.backward_step_clip_norm(&l, 1.0);
             if let Some(e) = &mut ema {
                 e.update();
