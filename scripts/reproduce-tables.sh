@@ -35,12 +35,17 @@ export OMP_WAIT_POLICY=PASSIVE
 cargo build --release --locked --bin bbsea
 b=./target/release/bbsea
 
+# The policy's recipe: the wrist camera, and the sensed scene read by 4 attention slots with the
+# positions anchored on them, the tool positions trained on offset by 10 cm (README, *The
+# policy reads the sensed scene*).
+recipe=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
+
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
 # any further flags.
 train() {
   local data=$1 ckpt=$2 budget=$3
   shift 3
-  $b train --data "$data" --out "$ckpt" --wrist --epochs 20 --steps-per-epoch $((budget / 20)) "$@"
+  $b train --data "$data" --out "$ckpt" "${recipe[@]}" --epochs 20 --steps-per-epoch $((budget / 20)) "$@"
 }
 
 collect() {
@@ -93,7 +98,7 @@ if [[ $which == 5 || $which == all ]]; then
       init=(--init "$out/table4/policy$pre")
     fi
     for n in 20 50 80 100; do
-      $b train --data "$out/table5/demos" --out "$out/table5/paper-pre$pre-n$n" --wrist --epochs 1 --batch 256 \
+      $b train --data "$out/table5/demos" --out "$out/table5/paper-pre$pre-n$n" "${recipe[@]}" --epochs 1 --batch 256 \
         --demos-per-task "$n" "${init[@]}"
       train "$out/table5/demos" "$out/table5/steps-pre$pre-n$n" "$steps5" --demos-per-task "$n" "${init[@]}"
       for protocol in paper steps; do

@@ -59,7 +59,7 @@ impl PipelineConfig {
     /// Object slots of the policy's scene attention, its positions anchored on them.
     pub const SCENE_SLOTS: i64 = 4;
     /// The Gaussian offset added to the tool positions the policy trains on, metres.
-    pub const PROPRIO_NOISE_M: f64 = 0.02;
+    pub const PROPRIO_NOISE_M: f64 = 0.1;
     /// Validation rollouts per suite task that choose the checkpoint.
     pub const SELECT_EPISODES: usize = 5;
 

@@ -561,9 +561,9 @@ mod tests {
                 assert_eq!(&row[..2], &d, "row {r} moves with the tool");
                 assert!(row[2..].iter().all(|v| *v == 0.0));
             }
-            for j in 0..2 {
-                assert!((b.scene.geometry[i * 6 + j] - before.geometry[i * 6 + j] - d[j]).abs() < 1e-6);
-                assert!((b.scene.anchor[i * 3 + j] - before.anchor[i * 3 + j] - d[j]).abs() < 1e-6);
+            for (j, dj) in d.iter().enumerate() {
+                assert!((b.scene.geometry[i * 6 + j] - before.geometry[i * 6 + j] - dj).abs() < 1e-6);
+                assert!((b.scene.anchor[i * 3 + j] - before.anchor[i * 3 + j] - dj).abs() < 1e-6);
             }
             assert_eq!(b.scene.geometry[i * 6 + 2..i * 6 + 6], before.geometry[i * 6 + 2..i * 6 + 6]);
         }
