@@ -64,8 +64,9 @@ impl PipelineConfig {
     pub const SELECT_EPISODES: usize = 5;
 
     /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
-    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, FiLM and the
-    /// ordered word encoder, 20 × 200 gradient steps with the last 5 epochs scored by
+    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, FiLM, the ordered
+    /// word encoder and the sensed scene (4 anchored attention slots, the tool positions
+    /// trained on offset by 10 cm), 20 × 200 gradient steps with the last 5 epochs scored by
     /// validation rollouts, 5 evaluation episodes per task from seed 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
         // Many tasks over the same objects: the task must pick the object (FiLM) and the words'
