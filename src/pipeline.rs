@@ -58,16 +58,20 @@ impl PipelineConfig {
     pub const EPISODES: usize = 5;
     /// Object slots of the policy's scene attention, its positions anchored on them.
     pub const SCENE_SLOTS: i64 = 4;
+    /// Weight of the grounding loss that teaches the scene slots the grasped and the released-over
+    /// object: with three blocks of one shape the attention must tell them apart by name.
+    pub const SCENE_GROUND_WEIGHT: f64 = 1.0;
     /// The Gaussian offset added to the tool positions the policy trains on, metres.
-    pub const PROPRIO_NOISE_M: f64 = 0.1;
+    pub const PROPRIO_NOISE_M: f64 = 0.05;
     /// Validation rollouts per suite task that choose the checkpoint.
     pub const SELECT_EPISODES: usize = 5;
 
     /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
     /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, FiLM, the ordered
-    /// word encoder and the sensed scene (4 anchored attention slots, the tool positions
-    /// trained on offset by 10 cm), 20 × 200 gradient steps with the last 5 epochs scored by
-    /// validation rollouts, 5 evaluation episodes per task from seed 1,000,000.
+    /// word encoder and the sensed scene (4 anchored attention slots grounded on the handled
+    /// objects, the tool positions trained on offset by 5 cm), 20 × 200 gradient steps with the
+    /// last 5 epochs scored by validation rollouts, 5 evaluation episodes per task from seed
+    /// 1,000,000.
     pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
         // Many tasks over the same objects: the task must pick the object (FiLM) and the words'
         // order matters ("the red block onto the blue block" and its swap are both proposed).
@@ -98,6 +102,7 @@ impl PipelineConfig {
                 epochs: Self::EPOCHS,
                 steps_per_epoch: Some(Self::STEPS_PER_EPOCH),
                 proprio_noise_m: Self::PROPRIO_NOISE_M,
+                scene_ground_weight: Self::SCENE_GROUND_WEIGHT,
                 ..TrainConfig::default()
             },
             eval: EvalConfig { episodes: Self::EPISODES, ..EvalConfig::default() },
