@@ -1,6 +1,7 @@
 //! Policy benchmarks: training throughput (samples/s: sampling with augmentation, forward,
 //! backward, AdamW step) with two and with three (wrist) 64×64 RGB-D views at batch 64 on
-//! synthetic episodes (and, with three views, with the full-frame crop and with FiLM), and the
+//! synthetic episodes (and, with three views, with the full-frame crop, with FiLM, and the chosen
+//! networks with the sensed scene's attention over eight synthetic objects), and the
 //! wall time of one closed-loop episode (100 control steps, the cameras rendered each time the
 //! policy looks) on the Table 3 scene. `cargo bench --bench train` (release;
 //! OMP_WAIT_POLICY=PASSIVE).
@@ -13,7 +14,7 @@ use tch::nn::OptimizerConfig;
 
 use bbsea::act::ArmModel;
 use bbsea::policy::text::WordOrder;
-use bbsea::policy::{Dataset, Demo, Instruction, Norm, Policy, PolicyConfig, loss, rollout, sample_batch};
+use bbsea::policy::{Dataset, Demo, Instruction, Norm, Policy, PolicyConfig, SceneObject, loss, rollout, sample_batch};
 use bbsea::sim::{SceneSpec, World};
 
 fn main() {
@@ -26,9 +27,27 @@ fn main() {
     bench(&["front", "top", "wrist"], PolicyConfig::default());
     bench(&["front", "top", "wrist"], PolicyConfig { crop: 64, ..PolicyConfig::default() });
     bench(&["front", "top", "wrist"], PolicyConfig { film: true, ..PolicyConfig::default() });
-    // The main job's network: FiLM and the ordered word encoder.
+    // The main job's network before the scene: FiLM and the ordered word encoder.
     let main_job = PolicyConfig { film: true, word_order: WordOrder::Gru, ..PolicyConfig::default() };
-    bench(&["front", "top", "wrist"], main_job);
+    bench(&["front", "top", "wrist"], main_job.clone());
+    // The chosen networks: Table 3's (the sensed scene, 4 anchored slots) and the main job's.
+    let scene = PolicyConfig { scene_slots: 4, scene_anchor: true, ..PolicyConfig::default() };
+    bench(&["front", "top", "wrist"], scene);
+    bench(&["front", "top", "wrist"], PolicyConfig { scene_slots: 4, scene_anchor: true, ..main_job });
+}
+
+/// Eight synthetic sensed objects, the size of Table 3's scene graph.
+fn synthetic_scene(rng: &mut impl Rng) -> Vec<SceneObject> {
+    let names =
+        ["red block", "green block", "bowl", "stick", "drawer (open)", "drawer handle", "catapult", "catapult button"];
+    names
+        .iter()
+        .map(|n| SceneObject {
+            name: n.to_string(),
+            centre: [rng.random_range(0.3..0.7), rng.random_range(-0.4..0.4), 0.03],
+            size: [0.05, 0.05, 0.04],
+        })
+        .collect()
 }
 
 /// Training throughput and closed-loop episodes with these cameras and this network.
@@ -42,20 +61,25 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
             let t = 80;
             let bytes: Vec<u8> = (0..t * channels * 64 * 64).map(|_| rng.random()).collect();
             let row = |k: usize| -> [f32; 10] { std::array::from_fn(|j| ((k + j) as f32 * 0.01).sin()) };
-            Demo::new(
+            let mut demo = Demo::new(
                 i % 8,
                 i as u64,
                 &Tensor::from_slice(&bytes).view([t as i64, channels as i64, 64, 64]),
                 (0..t).map(row).collect(),
                 (0..t).map(row).collect(),
             )
-            .expect("demo")
+            .expect("demo");
+            if cfg.scene_slots > 0 {
+                demo.scene = synthetic_scene(&mut rng);
+            }
+            demo
         })
         .collect();
     let train = (0..8).map(|t| (0..40).filter(|i| i % 8 == t).collect()).collect();
     let norm = Norm::identity();
     let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
-    let mut policy = Policy::fresh(cfg.clone(), bbsea::policy::text::vocabulary(&tasks), norm, tasks);
+    let vocab = bbsea::policy::text::vocabulary(&[tasks.clone(), data.scene_names()].concat());
+    let mut policy = Policy::fresh(cfg.clone(), vocab, norm, tasks);
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");
     let batch = 64;
     let mut step = |policy: &mut Policy| {
@@ -75,11 +99,13 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     }
     let s = t.elapsed().as_secs_f64();
     println!(
-        "training, batch {batch}, chunk {}, crop {}, film {}, words {:?}, 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
+        "training, batch {batch}, chunk {}, crop {}, film {}, words {:?}, scene slots {} (anchored {}), 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
         cfg.chunk,
         cfg.crop,
         cfg.film,
         cfg.word_order,
+        cfg.scene_slots,
+        cfg.scene_anchor,
         (n * batch) as f64 / s,
         1e3 * s / n as f64
     );
