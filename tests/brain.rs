@@ -421,7 +421,12 @@ async fn the_papers_table_3_and_4_tasks_decompose_with_the_scripted_brain() {
     }
     let lines = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/airplane.json")).unwrap(), 0);
     let d = b.decompose("move the turbo airplane toy towards the line", &lines).await.unwrap();
-    assert!(d.plan.is_ok(), "{:?}", d.plan);
+    let calls: Vec<PrimitiveCall> = d.plan.expect("the toy towards the line is planned").calls().cloned().collect();
+    let Some(PrimitiveCall::PlaceAt(to)) = calls.last() else { panic!("a pick and place: {calls:?}") };
+    let at = |name: &str| lines.nodes.iter().find(|n| n.name == name).map(|n| n.position).unwrap();
+    let (toy, line) = (at("turbo airplane toy"), at("blue line"));
+    let gap = |p: [f64; 3]| (p[0] - line[0]).hypot(p[1] - line[1]);
+    assert!(gap(toy) - gap(*to) >= 0.06, "a flat line is no obstacle: the toy comes well closer ({toy:?} → {to:?})");
 }
 
 /// Real answers of Qwen2.5-Coder-1.5B-Instruct (recorded by scripts/record-real-answers.sh)

@@ -852,14 +852,22 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
 /// brain planned from, kept in the episode file) as objects; the network's slots attend over
 /// them and its positions are anchored on them, so moving the task's block moves the predicted
 /// chunk; the weights of each slot sum to one over "nothing" and the objects; save → load gives
-/// identical actions; a policy without slots ignores the scene.
+/// identical actions; a policy without slots ignores the scene. The slots also read how the
+/// task names the objects, the task vector is made without those names, and the push's
+/// grounding target is the block it moved.
 #[test]
 fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
     let suite = one_task_suite(tmp.path());
     let demos = tmp.path().join("demos");
     collect_demos(&suite, &demos, 1);
-    let pc = PolicyConfig { scene_slots: 2, scene_anchor: true, ..PolicyConfig::default() };
+    let pc = PolicyConfig {
+        scene_slots: 2,
+        scene_anchor: true,
+        scene_mentions: true,
+        task_without_names: true,
+        ..PolicyConfig::default()
+    };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
     let d = &data.demos[0];
     let file = walk_mcap(&demos).remove(0);
@@ -868,6 +876,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let block = d.scene.iter().position(|o| o.name == "red block").expect("the red block was sensed");
     assert!(d.scene[block].size.iter().all(|s| *s > 0.01 && *s < 0.1), "{:?}", d.scene[block]);
     assert!(data.scene_names().contains(&"red block".to_string()));
+    assert_eq!(d.handled, [Some(block), None], "the push handles the object it moved most");
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
@@ -885,6 +894,9 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     }
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
+    assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
+    let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
+    assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
     assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene), here);
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], data.norm.clone(), vec![]);
     assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene), plain.act(&d.frame(4), &hist, task, &[]));

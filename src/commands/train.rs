@@ -95,6 +95,15 @@ pub struct TrainArgs {
     /// mixture of the attended centres (or none) plus an offset (needs --scene-slots).
     #[arg(long)]
     pub scene_anchor: bool,
+    /// The scene slots also read how the task's words name each object (the share of its name,
+    /// the mention's order), so they can pick the objects of task wordings never trained on
+    /// (needs --scene-slots).
+    #[arg(long)]
+    pub scene_mentions: bool,
+    /// Make the task vector from the task without the words naming the sensed objects, so
+    /// which objects comes only through the scene slots (needs --scene-slots).
+    #[arg(long)]
+    pub task_without_names: bool,
     /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
@@ -232,6 +241,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!((0..=1024).contains(&a.flat_readout), "--flat-readout must be in 0..=1024");
     anyhow::ensure!((0..=16).contains(&a.scene_slots), "--scene-slots must be in 0..=16");
     anyhow::ensure!(!a.scene_anchor || a.scene_slots > 0, "--scene-anchor needs --scene-slots above 0");
+    anyhow::ensure!(!a.scene_mentions || a.scene_slots > 0, "--scene-mentions needs --scene-slots above 0");
+    anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     anyhow::ensure!(
         !a.scene_anchor || a.action_frame == ActionFrame::Absolute,
         "--scene-anchor needs --action-frame absolute (an anchor is a position on the table)"
@@ -275,6 +286,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         flat_readout: a.flat_readout,
         scene_slots: a.scene_slots,
         scene_anchor: a.scene_anchor,
+        scene_mentions: a.scene_mentions,
+        task_without_names: a.task_without_names,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         keypoints: a.keypoints,

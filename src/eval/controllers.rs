@@ -32,10 +32,32 @@ pub fn policy_scene(graph: &SceneGraph) -> Result<Vec<SceneObject>, EpisodeError
     })
 }
 
+/// The policy's scene slots for a task and its sensed scene, one line per slot naming its most
+/// attended object and the weight ("nothing" when it attends to none), kept as the episode's
+/// plan so a rollout says which objects the policy chose; none without a scene attention.
+pub fn attended_objects(policy: &Policy, task: &str, scene: &[SceneObject]) -> Vec<String> {
+    let Some(slots) = policy.scene_attention(task, scene) else { return Vec::new() };
+    slots
+        .iter()
+        .enumerate()
+        .map(|(k, w)| {
+            let (best, weight) =
+                w.iter().enumerate().fold((0, f64::MIN), |(bi, bw), (i, &v)| if v > bw { (i, v) } else { (bi, bw) });
+            let name = if best == 0 { "nothing" } else { scene.get(best - 1).map_or("?", |o| o.name.as_str()) };
+            let line = format!("scene slot {}: {name} {weight:.2}", k + 1);
+            tracing::debug!(task, "{line}");
+            line
+        })
+        .collect()
+}
+
 impl Controller for PolicyController<'_> {
-    fn plan(&mut self, _task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
+    fn plan(&mut self, task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
         self.scene = policy_scene(first)?;
-        Ok(Ok(Vec::new()))
+        self.policy
+            .prepare_instruction(task, &self.scene)
+            .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        Ok(Ok(attended_objects(self.policy, task, &self.scene)))
     }
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {

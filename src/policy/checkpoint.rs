@@ -16,7 +16,7 @@ use tch::{Device, Tensor};
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
 use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
-use super::scene::{SceneBatch, SceneObject};
+use super::scene::{SceneBatch, SceneObject, without_names};
 use super::text::TaskText;
 
 /// `sentences.json`: where the sentence encoder was and the vectors it gave.
@@ -178,6 +178,21 @@ impl Policy {
     /// recorded (an error naming the task when neither can be loaded). A no-op for words.
     pub fn prepare_tasks(&self, tasks: &[&str], model: Option<&Path>) -> Result<(), PolicyError> {
         self.net.text.prepare(tasks, model.or(self.text_model.as_deref()))
+    }
+
+    /// [`Policy::prepare_tasks`] for everything an episode encodes: the task, and with a scene
+    /// attention the sensed objects' names and (with [`PolicyConfig::task_without_names`]) the
+    /// task without them.
+    pub fn prepare_instruction(&self, task: &str, scene: &[SceneObject]) -> Result<(), PolicyError> {
+        let mut texts = vec![task.to_string()];
+        if self.net.config.scene_slots > 0 {
+            let names: Vec<&str> = scene.iter().map(|o| o.name.as_str()).collect();
+            if self.net.config.task_without_names {
+                texts.push(without_names(task, &names));
+            }
+            texts.extend(names.iter().map(|n| n.to_string()));
+        }
+        self.prepare_tasks(&texts.iter().map(String::as_str).collect::<Vec<_>>(), None)
     }
 
     /// The closed-loop horizon of an episode: 1.5× the longest training episode, control steps.

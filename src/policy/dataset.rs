@@ -12,7 +12,7 @@ use tch::{Kind, Tensor};
 
 use super::PolicyError;
 use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
-use super::scene::{SceneBatch, SceneObject, handled_objects, scene_objects};
+use super::scene::{SceneBatch, SceneObject, handled_objects, scene_objects, without_names};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -35,7 +35,7 @@ pub struct Demo {
     pub actions: Vec<[f32; 10]>,
     /// The objects of the scene graph sensed before the task (empty when not read).
     pub scene: Vec<SceneObject>,
-    /// Which of them it grasps and lets go over ([`handled_objects`]).
+    /// Which of them it grasps (or pushes) and lets go over ([`handled_objects`]).
     pub handled: [Option<usize>; 2],
 }
 
@@ -367,7 +367,9 @@ impl Dataset {
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
         // (task, seed, spans, tcp, actions, scene) per episode, their frames in `store`.
-        type Pending = (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>, Vec<SceneObject>);
+        /// Task, seed, frames, tool poses, actions, and the scene sensed before and after.
+        type Pending =
+            (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>, (Vec<SceneObject>, Vec<SceneObject>));
         let mut pending: Vec<Pending> = Vec::new();
         let mut store = Vec::new();
         let mut per_task = vec![0usize; tasks.len()];
@@ -418,9 +420,16 @@ impl Dataset {
                         path.display()
                     ))
                 })?;
-                scene_objects(first).map_err(|err| PolicyError::Data(format!("{}: {err}", path.display())))?
+                let read = |text: &str| {
+                    scene_objects(text).map_err(|err| PolicyError::Data(format!("{}: {err}", path.display())))
+                };
+                let after = match &e.meta.graphs[1..] {
+                    [.., last] => read(last)?,
+                    [] => Vec::new(),
+                };
+                (read(first)?, after)
             } else {
-                Vec::new()
+                (Vec::new(), Vec::new())
             };
             pending.push((ti, seed, spans, tcp, actions, scene));
             per_task[ti] += 1;
@@ -430,8 +439,8 @@ impl Dataset {
         let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
         let demos: Vec<Demo> = pending
             .into_iter()
-            .map(|(task, seed, spans, tcp, actions, scene)| Demo {
-                handled: handled_objects(&actions, &scene),
+            .map(|(task, seed, spans, tcp, actions, (scene, after))| Demo {
+                handled: handled_objects(&actions, &scene, &after),
                 task,
                 seed,
                 store: Arc::clone(&store),
@@ -504,6 +513,22 @@ impl Dataset {
         names.sort();
         names.dedup();
         names
+    }
+
+    /// Every demonstration's task without its sensed objects' names ([`without_names`]), once
+    /// each: what a policy with [`PolicyConfig::task_without_names`] encodes.
+    pub fn tasks_without_names(&self) -> Vec<String> {
+        let mut bare: Vec<String> = self
+            .demos
+            .iter()
+            .map(|d| {
+                let names: Vec<&str> = d.scene.iter().map(|o| o.name.as_str()).collect();
+                without_names(&self.tasks[d.task], &names)
+            })
+            .collect();
+        bare.sort();
+        bare.dedup();
+        bare
     }
 
     /// Training samples (steps of training episodes).

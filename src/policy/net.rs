@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::scene::{OBJECT_GEOMETRY, SceneBatch};
+use super::scene::{MENTION_FEATURES, OBJECT_GEOMETRY, SceneBatch, mentions, without_names};
 use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag, WordOrder};
 
 /// The architecture and the data layout it expects; saved with every checkpoint.
@@ -121,6 +121,20 @@ pub struct PolicyConfig {
     /// checkpoints).
     #[serde(default)]
     pub scene_anchor: bool,
+    /// The scene slots also read how the task's words name each object ([`mentions`]: the
+    /// share of its name in the task, whether that mention is its own, the mention's order):
+    /// a task-made weight per slot and feature adds to each object's attention, so "the object
+    /// named first" or "the one named last" can be a slot's choice for any names, including
+    /// combinations never trained on (needs `scene_slots`; `false` in older checkpoints).
+    #[serde(default)]
+    pub scene_mentions: bool,
+    /// The task vector is made from the task without the words that name the sensed objects
+    /// ([`without_names`]): `move the green block into the green bin` reads as the skill `move
+    /// the into the`, whichever objects it names, and which objects comes only through the
+    /// scene slots, so a new combination of trained skills and objects looks to the head like
+    /// its training (needs `scene_slots`; `false` in older checkpoints).
+    #[serde(default)]
+    pub task_without_names: bool,
 }
 
 impl PolicyConfig {
@@ -236,6 +250,8 @@ impl Default for PolicyConfig {
             flat_readout: 0,
             scene_slots: 0,
             scene_anchor: false,
+            scene_mentions: false,
+            task_without_names: false,
         }
     }
 }
@@ -402,11 +418,15 @@ struct SceneAttention {
     key: nn::Linear,
     nothing: Tensor,
     slots: i64,
+    /// Per slot, the task-made weights of the mention features ([`PolicyConfig::scene_mentions`]).
+    mention: Option<nn::Linear>,
 }
 
 impl SceneAttention {
-    fn new(p: nn::Path, text_dim: i64, slots: i64) -> SceneAttention {
+    fn new(p: nn::Path, text_dim: i64, slots: i64, mentioned: bool) -> SceneAttention {
+        let features = MENTION_FEATURES as i64;
         SceneAttention {
+            mention: mentioned.then(|| nn::linear(&p / "mention", text_dim, slots * features, Default::default())),
             query: nn::linear(&p / "query", text_dim, slots * SCENE_KEY, Default::default()),
             key: nn::linear(&p / "key", text_dim, SCENE_KEY, Default::default()),
             nothing: p.var("nothing", &[1, 1, SCENE_KEY], nn::Init::Randn { mean: 0.0, stdev: 0.1 }),
@@ -414,10 +434,10 @@ impl SceneAttention {
         }
     }
 
-    /// For task vectors `task` [B, text_dim], the encoded names [U, text_dim] of `scene` and
-    /// its slots: the attended geometry [B, slots·6], the weights [B, slots, 1 + objects] and
-    /// the attended anchors [B, slots, 3].
-    fn forward(&self, task: &Tensor, names: Option<&Tensor>, scene: &SceneBatch) -> Attended {
+    /// For the tasks `tasks` and their vectors `task` [B, text_dim], the encoded names
+    /// [U, text_dim] of `scene` and its slots: the attended geometry [B, slots·6], the weights
+    /// [B, slots, 1 + objects] and the attended anchors [B, slots, 3].
+    fn forward(&self, tasks: &[&str], task: &Tensor, names: Option<&Tensor>, scene: &SceneBatch) -> Attended {
         let b = task.size()[0];
         let dev = task.device();
         let q = task.apply(&self.query).view([b, self.slots, SCENE_KEY]);
@@ -425,8 +445,16 @@ impl SceneAttention {
         let mut geometry = vec![Tensor::zeros([b, 1, OBJECT_GEOMETRY as i64], (Kind::Float, dev))];
         let mut present = vec![Tensor::ones([b, 1], (Kind::Float, dev))];
         let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
+        let mut named = vec![Tensor::zeros([b, self.slots, 1], (Kind::Float, dev))];
         let n = scene.objects as i64;
-        if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
+        if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b && tasks.len() as i64 == b) {
+            if let Some(mention) = &self.mention {
+                let features = MENTION_FEATURES as i64;
+                let weights = task.apply(mention).view([b, self.slots, features]);
+                let of_objects =
+                    Tensor::from_slice(&mention_features(tasks, scene)).to_device(dev).view([b, n, features]);
+                named.push(weights.matmul(&of_objects.transpose(1, 2)));
+            }
             let index = Tensor::from_slice(&scene.index).to_device(dev);
             keys.push(names.apply(&self.key).index_select(0, &index).view([b, n, SCENE_KEY]));
             geometry.push(Tensor::from_slice(&scene.geometry).to_device(dev).view([b, n, OBJECT_GEOMETRY as i64]));
@@ -436,6 +464,7 @@ impl SceneAttention {
         let keys = Tensor::cat(&keys, 1);
         let present = Tensor::cat(&present, 1).unsqueeze(1);
         let logits = q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt();
+        let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
         let logits = logits.masked_fill(&present.eq(0.0), -1e9);
         let weights = logits.softmax(-1, Kind::Float);
         Attended {
@@ -444,6 +473,28 @@ impl SceneAttention {
             weights,
         }
     }
+}
+
+/// The mention features ([`mentions`]) of every sample's objects for its task, [B·objects·F]
+/// (padding zeros).
+fn mention_features(tasks: &[&str], scene: &SceneBatch) -> Vec<f32> {
+    let n = scene.objects;
+    let mut out = Vec::with_capacity(tasks.len() * n * MENTION_FEATURES);
+    for (b, task) in tasks.iter().enumerate() {
+        let slots = b * n..(b + 1) * n;
+        let names: Vec<&str> = slots
+            .clone()
+            .filter(|&k| scene.present[k] > 0.0)
+            .map(|k| scene.names.get(scene.index[k] as usize).map_or("", String::as_str))
+            .collect();
+        let found = mentions(task, &names);
+        let mut present = found.into_iter();
+        for k in slots {
+            let f = if scene.present[k] > 0.0 { present.next().unwrap_or_default() } else { Default::default() };
+            out.extend(f);
+        }
+    }
+    out
 }
 
 /// What the scene attention gives for a batch.
@@ -489,8 +540,8 @@ impl PolicyNet {
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
         let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
-        let scene =
-            (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots));
+        let scene = (config.scene_slots > 0)
+            .then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots, config.scene_mentions));
         let locator = (config.locate_weight > 0.0).then(|| {
             (
                 nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
@@ -522,9 +573,9 @@ impl PolicyNet {
         shifts: Option<&Tensor>,
         scene: Option<&SceneBatch>,
     ) -> Tensor {
-        let task = self.text.encode(tasks);
+        let task = self.task_vectors(tasks, scene);
         let keypoints = self.keypoints_for(images, &task, shifts);
-        let attended = self.scene_geometry(&task, scene);
+        let attended = self.scene_geometry(tasks, &task, scene);
         let keypoints = match &attended {
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
             None => keypoints,
@@ -554,14 +605,35 @@ impl PolicyNet {
         }
     }
 
+    /// The task vectors of a batch [B, text_dim]: of the tasks as written, or, with
+    /// [`PolicyConfig::task_without_names`], of each without its sensed objects' names.
+    fn task_vectors(&self, tasks: &[&str], scene: Option<&SceneBatch>) -> Tensor {
+        let Some(scene) = scene.filter(|s| self.config.task_without_names && s.len() == tasks.len()) else {
+            return self.text.encode(tasks);
+        };
+        let n = scene.objects;
+        let bare: Vec<String> = tasks
+            .iter()
+            .enumerate()
+            .map(|(b, task)| {
+                let names: Vec<&str> = (b * n..(b + 1) * n)
+                    .filter(|&k| scene.present[k] > 0.0)
+                    .map(|k| scene.names.get(scene.index[k] as usize).map_or("", String::as_str))
+                    .collect();
+                without_names(task, &names)
+            })
+            .collect();
+        self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>())
+    }
+
     /// The scene attention's output for a batch, when the configuration has one.
-    fn scene_geometry(&self, task: &Tensor, scene: Option<&SceneBatch>) -> Option<Attended> {
+    fn scene_geometry(&self, tasks: &[&str], task: &Tensor, scene: Option<&SceneBatch>) -> Option<Attended> {
         let attention = self.scene.as_ref()?;
         let empty = SceneBatch::default();
         let scene = scene.unwrap_or(&empty);
         let names: Vec<&str> = scene.names.iter().map(String::as_str).collect();
         let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
-        Some(attention.forward(task, encoded.as_ref(), scene))
+        Some(attention.forward(tasks, task, encoded.as_ref(), scene))
     }
 
     /// The grounding loss of a batch: the mean negative log attention of slot 0 on the object
@@ -569,8 +641,8 @@ impl PolicyNet {
     /// ([`SceneBatch::handled`]), over the samples that have them; `None` without a scene
     /// attention or without any such sample.
     pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch) -> Option<Tensor> {
-        let task = self.text.encode(tasks);
-        let w = self.scene_geometry(&task, Some(scene))?.weights;
+        let task = self.task_vectors(tasks, Some(scene));
+        let w = self.scene_geometry(tasks, &task, Some(scene))?.weights;
         let (b, slots, columns) = w.size3().ok()?;
         let pairs = slots.min(2);
         if scene.handled.len() as i64 != 2 * b || scene.objects == 0 {
@@ -591,8 +663,8 @@ impl PolicyNet {
     /// Each scene slot's attention weights for one task and scene: [slots][1 + objects], the
     /// first the "nothing" key's (`None` without a scene attention).
     pub fn scene_attention(&self, task: &str, scene: &SceneBatch) -> Option<Vec<Vec<f64>>> {
-        let t = self.text.encode(&[task]);
-        let w = self.scene_geometry(&t, Some(scene))?.weights.squeeze_dim(0).to_kind(Kind::Double);
+        let t = self.task_vectors(&[task], Some(scene));
+        let w = self.scene_geometry(&[task], &t, Some(scene))?.weights.squeeze_dim(0).to_kind(Kind::Double);
         Some((0..w.size()[0]).map(|k| Vec::<f64>::try_from(w.get(k)).unwrap_or_default()).collect())
     }
 

@@ -83,11 +83,7 @@ pub fn rollout(
     options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
     let Instruction { task, scene } = instruction;
-    let mut texts = vec![task];
-    if policy.net.config.scene_slots > 0 {
-        texts.extend(scene.iter().map(|o| o.name.as_str()));
-    }
-    policy.prepare_tasks(&texts, None)?;
+    policy.prepare_instruction(task, scene)?;
     let cfg = &policy.net.config;
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;

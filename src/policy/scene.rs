@@ -70,12 +70,119 @@ fn node_line(node: &str) -> Result<SceneObject, String> {
     Ok(SceneObject { name: name.trim().to_string(), centre: [x, y, z], size })
 }
 
+/// Numbers per object saying how the task's words name it ([`mentions`]).
+pub const MENTION_FEATURES: usize = 7;
+
+/// A word as mentions compare it: lower case, a plural's final "s" dropped.
+fn stem(word: &str) -> String {
+    let w = word.to_lowercase();
+    match w.strip_suffix('s') {
+        Some(base) if base.len() >= 3 && !base.ends_with('s') => base.to_string(),
+        _ => w,
+    }
+}
+
+/// The words that name an object: its name without the state in parentheses and without
+/// numbers (`red block 2` and `drawer (open)` are named by `red block` and `drawer`).
+fn name_words(name: &str) -> Vec<String> {
+    let bare = name.split('(').next().unwrap_or(name);
+    let mut w: Vec<String> =
+        super::text::words(bare).iter().filter(|w| !w.chars().all(|c| c.is_ascii_digit())).map(|w| stem(w)).collect();
+    w.sort();
+    w.dedup();
+    w
+}
+
+/// How a task's words name each object of a scene, by the objects' names: per object, the
+/// share of its name's words in its best run of consecutive task words that all belong to the
+/// name (`move the green block into the green bin`: `green block` 1 at words 2–3, `green bin` 1
+/// at words 6–7, `red block` ½ at word 3); whether that run is the object's own (no object whose
+/// run overlaps it names more of itself, or as much with more words: `the red block` is the red
+/// block's, not the green block's); for those, the mention's order among them (first, second,
+/// third, later: several objects of one run share it) and whether it is the last. A word never
+/// seen in training still points at the object it names, so the scene slots can pick the
+/// objects of a task in words they were never trained on.
+pub fn mentions(task: &str, names: &[&str]) -> Vec<[f32; MENTION_FEATURES]> {
+    let (runs, own) = mention_runs(task, names);
+    let mut starts: Vec<usize> = (0..names.len()).filter(|&k| own[k]).filter_map(|k| runs[k].map(|r| r.0)).collect();
+    starts.sort_unstable();
+    starts.dedup();
+    (0..names.len())
+        .map(|k| {
+            let mut f = [0.0f32; MENTION_FEATURES];
+            let Some((start, _, share)) = runs[k] else { return f };
+            f[0] = share;
+            if own[k] {
+                f[1] = 1.0;
+                let order = starts.iter().position(|&s| s == start).unwrap_or(0);
+                f[2 + order.min(3)] = 1.0;
+                f[6] = f32::from(starts.last() == Some(&start));
+            }
+            f
+        })
+        .collect()
+}
+
+/// The task with the words that name its objects left out ([`mentions`]: each object's own
+/// run): `move the green block into the green bin` becomes `move the into the`, the words of
+/// what to do without the objects to do it with, which the scene slots carry
+/// ([`PolicyConfig::task_without_names`]).
+///
+/// [`PolicyConfig::task_without_names`]: super::PolicyConfig::task_without_names
+pub fn without_names(task: &str, names: &[&str]) -> String {
+    let tokens = super::text::words(task);
+    let (runs, own) = mention_runs(task, names);
+    let mut named = vec![false; tokens.len()];
+    for (run, own) in runs.iter().zip(&own) {
+        if let (Some((start, end, _)), true) = (run, own) {
+            named[*start..*end].iter_mut().for_each(|n| *n = true);
+        }
+    }
+    tokens.iter().zip(&named).filter(|(_, n)| !**n).map(|(w, _)| w.as_str()).collect::<Vec<_>>().join(" ")
+}
+
+/// Per object, its best run of task words (start, end, share of its name) and whether the run
+/// is its own (see [`mentions`]).
+#[allow(clippy::type_complexity)]
+fn mention_runs(task: &str, names: &[&str]) -> (Vec<Option<(usize, usize, f32)>>, Vec<bool>) {
+    let tokens: Vec<String> = super::text::words(task).iter().map(|w| stem(w)).collect();
+    let runs: Vec<Option<(usize, usize, f32)>> = names
+        .iter()
+        .map(|name| {
+            let own = name_words(name);
+            let mut best: Option<(usize, usize, f32)> = None;
+            for start in 0..tokens.len() {
+                let end = (start..tokens.len()).find(|&j| !own.contains(&tokens[j])).unwrap_or(tokens.len());
+                if end == start {
+                    continue;
+                }
+                let mut covered: Vec<&String> = tokens[start..end].iter().collect();
+                covered.sort();
+                covered.dedup();
+                let share = covered.len() as f32 / own.len() as f32;
+                if best.is_none_or(|(s, e, b)| (share, end - start) > (b, e - s)) {
+                    best = Some((start, end, share));
+                }
+            }
+            best
+        })
+        .collect();
+    let owns = |k: usize| -> bool {
+        let Some((s, e, share)) = runs[k] else { return false };
+        !runs.iter().flatten().any(|&(s2, e2, share2)| s2 < e && s < e2 && (share2, e2 - s2) > (share, e - s))
+    };
+    let own = (0..names.len()).map(owns).collect();
+    (runs, own)
+}
+
 /// The objects a demonstration handles, from its recorded actions and its sensed objects: the
 /// one under its first gripper close (what it grasps) and the one under the first open after
 /// that (where it lets go), each the object whose box, in the table plane, is nearest the
-/// tool's target there (inside several: the smallest). `None` where the demonstration has no
-/// such change (a push that starts with the gripper closed).
-pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject]) -> [Option<usize>; 2] {
+/// tool's target there (inside several: the smallest). A demonstration that never closes the
+/// gripper (a push) handles the object that moved most in the table plane between `scene` and
+/// `after` (the graph sensed at its end; objects matched by their order, at least
+/// [`MOVED_M`]). `None` where there is no such object.
+pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject], after: &[SceneObject]) -> [Option<usize>; 2] {
     let closed = |i: usize| actions[i][9] > 0.5;
     let close = (1..actions.len()).find(|&i| closed(i) && !closed(i - 1));
     let open = close.and_then(|c| (c + 1..actions.len()).find(|&i| !closed(i)));
@@ -89,8 +196,17 @@ pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject]) -> [Option<
         (0..scene.len())
             .min_by(|&a, &b| gap(&scene[a]).partial_cmp(&gap(&scene[b])).unwrap_or(std::cmp::Ordering::Equal))
     };
+    if close.is_none() && after.len() == scene.len() {
+        let moved = |k: usize| (scene[k].centre[0] - after[k].centre[0]).hypot(scene[k].centre[1] - after[k].centre[1]);
+        let most =
+            (0..scene.len()).max_by(|&a, &b| moved(a).partial_cmp(&moved(b)).unwrap_or(std::cmp::Ordering::Equal));
+        return [most.filter(|&k| moved(k) >= MOVED_M), None];
+    }
     [close.and_then(under), open.and_then(under)]
 }
+
+/// How far an object must move in the table plane to be what a push handled, metres.
+pub const MOVED_M: f32 = 0.03;
 
 /// The scenes of a batch as the network takes them: every distinct object name once (its text
 /// is encoded once), and per sample and object slot the name's index, the normalised geometry
@@ -202,10 +318,36 @@ mod tests {
         let at = |x: f32, y: f32, g: f32| [x, y, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, g];
         let actions =
             [at(0.3, 0.0, 0.0), at(0.6, 0.03, 0.0), at(0.6, 0.03, 1.0), at(0.62, 0.29, 1.0), at(0.62, 0.29, 0.0)];
-        assert_eq!(handled_objects(&actions, &scene), [Some(2), Some(0)]);
+        assert_eq!(handled_objects(&actions, &scene, &scene), [Some(2), Some(0)]);
         let inside_both = [at(0.3, 0.0, 0.0), at(0.46, 0.30, 1.0)];
-        assert_eq!(handled_objects(&inside_both, &scene), [Some(1), None], "the handle, smaller than the drawer");
+        assert_eq!(handled_objects(&inside_both, &scene, &[]), [Some(1), None], "the handle, smaller than the drawer");
         let pushing = [at(0.3, 0.0, 1.0), at(0.5, 0.0, 1.0)];
-        assert_eq!(handled_objects(&pushing, &scene), [None, None]);
+        assert_eq!(handled_objects(&pushing, &scene, &scene), [None, None], "nothing moved");
+        let mut pushed = scene.clone();
+        pushed[2].centre[0] -= 0.1;
+        pushed[0].centre[1] += 0.01;
+        assert_eq!(handled_objects(&pushing, &scene, &pushed), [Some(2), None], "the block moved 10 cm");
+    }
+    #[test]
+    fn mentions_point_at_the_objects_a_task_names_in_order() {
+        let names = ["green block", "red block", "bowl", "stick", "green bin"];
+        let m = mentions("Move the green block into the green bin", &names);
+        assert_eq!(m[0], [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0], "the green block, named first");
+        assert_eq!(m[4], [1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0], "the green bin, named second and last");
+        assert_eq!(m[1], [0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "'block' belongs to the green block's run");
+        assert_eq!(m[2], [0.0; MENTION_FEATURES]);
+        let g = mentions("gather the red block and the green block into the green bin", &names);
+        assert_eq!((g[1][2], g[0][3], g[4][4], g[4][6]), (1.0, 1.0, 1.0, 1.0), "red, green, then the bin");
+        let airplane = ["drawer (closed)", "drawer handle", "turbo airplane toy", "red block", "blue line"];
+        let a = mentions("move the turbo airplane toy towards the line", &airplane);
+        assert_eq!((a[2][0], a[2][2], a[4][0], a[4][3]), (1.0, 1.0, 0.5, 1.0), "the airplane, then the line");
+        let d = mentions("open the drawer", &airplane);
+        assert_eq!((d[0][1], d[1][0], d[1][1]), (1.0, 0.5, 0.0), "the drawer, not its handle");
+        let blocks = mentions("stack all the red blocks", &["red block 1", "red block 2", "green block 1"]);
+        assert_eq!((blocks[0][2], blocks[1][2], blocks[2][1]), (1.0, 1.0, 0.0), "both red blocks, first");
+        assert_eq!(without_names("Move the green block into the green bin", &names), "move the into the");
+        assert_eq!(without_names("push the block towards rear", &airplane), "push the towards rear");
+        assert_eq!(without_names("open the drawer", &airplane), "open the");
+        assert_eq!(without_names("press the button", &airplane), "press the button");
     }
 }

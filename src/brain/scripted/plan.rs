@@ -13,6 +13,9 @@ const BESIDE_M: f64 = 0.04;
 /// with the distance from its centre, metres.
 const ALIGN_GAP_M: f64 = 0.008;
 
+/// Sensed height under which a target is a flat marking on the table, metres.
+const FLAT_MARKING_M: f64 = 0.01;
+
 fn half_extent(n: &TextNode) -> [f64; 3] {
     n.range.map(|r| [0, 1, 2].map(|k| 0.5 * (r[k][1] - r[k][0]))).unwrap_or([0.02, 0.02, 0.02])
 }
@@ -181,7 +184,9 @@ fn basic_plan(intent: &Intent, g: &TextGraph) -> Option<(String, Vec<PlanStep>)>
             let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
             let dist = dx.hypot(dy).max(1e-6);
             let (ha, hb) = (half_extent(a), half_extent(b));
-            let room = dist - ha[0].max(ha[1]) - hb[0].max(hb[1]) - 0.03;
+            // A flat marking (a line, a sticker) is no obstacle: the object may end over it.
+            let target_reach = if 2.0 * hb[2] < FLAT_MARKING_M { 0.0 } else { hb[0].max(hb[1]) };
+            let room = dist - ha[0].max(ha[1]) - target_reach - 0.03;
             let step = room.clamp(0.03, 0.12);
             let dir = [dx / dist, dy / dist];
             if matches!(intent, Intent::PushToward(..)) {
