@@ -35,10 +35,15 @@ export OMP_WAIT_POLICY=PASSIVE
 cargo build --release --locked --bin bbsea
 b=./target/release/bbsea
 
-# The policy's recipe: the wrist camera, and the sensed scene read by 4 attention slots with the
+# Table 3's recipe: the wrist camera, and the sensed scene read by 4 attention slots with the
 # positions anchored on them, the tool positions trained on offset by 10 cm (README, *The
 # policy reads the sensed scene*).
-recipe=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
+recipe3=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
+# Tables 4 and 5 (many tasks, fewer demonstrations each): the slots taught the handled objects,
+# reading how the task names them, and the task vector without the names (README, *Zero-shot*).
+recipe45=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1 --scene-mentions
+  --task-without-names)
+recipe=("${recipe3[@]}")
 
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
 # any further flags.
@@ -73,6 +78,7 @@ if [[ $which == 4 || $which == all ]]; then
   # Table 4: policies trained on appendix D's first 10, 30 and 60 tasks, zero-shot on the four
   # unseen tasks; the data-collection policy on the same seeds is its last column.
   collect suites/train60.json "$out/table4/demos60" "$demos"
+  recipe=("${recipe45[@]}")
   for enc in "${encoders[@]}"; do
     # The word-bag policies keep their old directory names; the sentence encoder's get a suffix.
     suffix=$([[ $enc == words ]] || echo "-$enc")
@@ -91,6 +97,7 @@ if [[ $which == 5 || $which == all ]]; then
   # two protocols: the paper's (one pass over the demonstrations at batch 256: `paper-…`) and
   # STEPS5 gradient steps at batch 64 (`steps-…`).
   collect suites/table5.json "$out/table5/demos" 100
+  recipe=("${recipe45[@]}")
   for pre in 0 10 30 60; do
     init=()
     if [[ $pre != 0 ]]; then

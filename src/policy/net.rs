@@ -481,15 +481,8 @@ fn mention_features(tasks: &[&str], scene: &SceneBatch) -> Vec<f32> {
     let n = scene.objects;
     let mut out = Vec::with_capacity(tasks.len() * n * MENTION_FEATURES);
     for (b, task) in tasks.iter().enumerate() {
-        let slots = b * n..(b + 1) * n;
-        let names: Vec<&str> = slots
-            .clone()
-            .filter(|&k| scene.present[k] > 0.0)
-            .map(|k| scene.names.get(scene.index[k] as usize).map_or("", String::as_str))
-            .collect();
-        let found = mentions(task, &names);
-        let mut present = found.into_iter();
-        for k in slots {
+        let mut present = mentions(task, &scene.sample_names(b)).into_iter();
+        for k in b * n..(b + 1) * n {
             let f = if scene.present[k] > 0.0 { present.next().unwrap_or_default() } else { Default::default() };
             out.extend(f);
         }
@@ -611,18 +604,8 @@ impl PolicyNet {
         let Some(scene) = scene.filter(|s| self.config.task_without_names && s.len() == tasks.len()) else {
             return self.text.encode(tasks);
         };
-        let n = scene.objects;
-        let bare: Vec<String> = tasks
-            .iter()
-            .enumerate()
-            .map(|(b, task)| {
-                let names: Vec<&str> = (b * n..(b + 1) * n)
-                    .filter(|&k| scene.present[k] > 0.0)
-                    .map(|k| scene.names.get(scene.index[k] as usize).map_or("", String::as_str))
-                    .collect();
-                without_names(task, &names)
-            })
-            .collect();
+        let bare: Vec<String> =
+            tasks.iter().enumerate().map(|(b, task)| without_names(task, &scene.sample_names(b))).collect();
         self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>())
     }
 

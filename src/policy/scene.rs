@@ -277,6 +277,14 @@ impl SceneBatch {
         self
     }
 
+    /// The names of sample `b`'s objects, in order (padding left out).
+    pub fn sample_names(&self, b: usize) -> Vec<&str> {
+        (b * self.objects..(b + 1) * self.objects)
+            .filter(|&k| self.present.get(k).is_some_and(|p| *p > 0.0))
+            .map(|k| self.names.get(self.index[k] as usize).map_or("", String::as_str))
+            .collect()
+    }
+
     /// Samples in the batch.
     pub fn len(&self) -> usize {
         self.present.len().checked_div(self.objects).unwrap_or(0)
