@@ -50,6 +50,16 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     collect_demos(&suite, &demos, 4);
     let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
     assert_eq!((data.tasks.len(), data.demos.len()), (1, 4));
+    // The same frames when they lie in a file rather than in memory; the file is unlinked.
+    let frames_dir = tmp.path().join("frames");
+    let sel = DataSelection { frames_dir: Some(frames_dir.clone()), ..DataSelection::default() };
+    let filed = Dataset::load(&demos, &PolicyConfig::default(), &sel, 0.0).unwrap();
+    assert_eq!(filed.frame_bytes(), data.frame_bytes());
+    for (a, b) in data.demos.iter().zip(&filed.demos) {
+        assert!((0..a.len()).all(|t| a.frame(t).equal(&b.frame(t))), "episode seed {}: frames differ", a.seed);
+    }
+    assert_eq!(std::fs::read_dir(&frames_dir).unwrap().count(), 0, "the frames' file has no name");
+    drop(filed);
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 25, steps_per_epoch: Some(8), ..TrainConfig::default() };
     let policy = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| {}, None).unwrap();
@@ -499,6 +509,7 @@ fn training_settings_out_of_range_are_refused_by_name() {
         (TrainConfig { grasp_focus: 1.5, ..TrainConfig::default() }, "--grasp-focus"),
         (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "--ema"),
         (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "--proprio-noise"),
+        (TrainConfig { scene_ground_slots: 5, ..TrainConfig::default() }, "--scene-ground-slots"),
     ] {
         let e = cfg.validate().expect_err(flag).to_string();
         assert!(e.contains(flag), "{e}");
@@ -716,8 +727,15 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let l_with = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
     assert!(l_with > l_without, "{l_with} vs {l_without}");
     let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let cfg = TrainConfig {
+        epochs: 1,
+        steps_per_epoch: Some(3),
+        scene_ground_weight: 1.0,
+        scene_ground_slots: 4,
+        ..TrainConfig::default()
+    };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    assert!(trained.state.train_loss.iter().all(|l| l.is_finite()), "{:?}", trained.state.train_loss);
     let task = &data.tasks[0];
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
@@ -876,7 +894,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let block = d.scene.iter().position(|o| o.name == "red block").expect("the red block was sensed");
     assert!(d.scene[block].size.iter().all(|s| *s > 0.01 && *s < 0.1), "{:?}", d.scene[block]);
     assert!(data.scene_names().contains(&"red block".to_string()));
-    assert_eq!(d.handled, [Some(block), None], "the push handles the object it moved most");
+    assert_eq!(d.handled, [Some(block), None, None, None], "the push handles the object it moved most");
     let ckpt = tmp.path().join("ckpt");
     let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();

@@ -44,6 +44,11 @@ pub struct TrainArgs {
     /// Use at most N episodes per task.
     #[arg(long)]
     pub demos_per_task: Option<usize>,
+    /// Keep the compressed frames on the heap instead of in an unlinked temporary file in
+    /// `--out` (read through the page cache, which the kernel can take back: the file is what
+    /// keeps a large collection's training memory flat).
+    #[arg(long)]
+    pub frames_in_memory: bool,
     /// Fraction of each task's episodes held out for the validation loss.
     #[arg(long, default_value_t = TrainConfig::default().val_fraction)]
     pub val_fraction: f64,
@@ -154,6 +159,10 @@ pub struct TrainArgs {
     /// --scene-slots).
     #[arg(long = "scene-ground", default_value_t = TrainConfig::default().scene_ground_weight)]
     pub scene_ground_weight: f64,
+    /// Slots the grounding loss teaches: 2 (the first grasp and where it lets go) up to 4
+    /// (also the second grasp and its release, for tasks that move two objects).
+    #[arg(long, default_value_t = TrainConfig::default().scene_ground_slots)]
+    pub scene_ground_slots: usize,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -224,6 +233,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         proprio_noise_m: a.proprio_noise_m,
         scene_shift_m: a.scene_shift_m,
         scene_ground_weight: a.scene_ground_weight,
+        scene_ground_slots: a.scene_ground_slots,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };
@@ -298,16 +308,22 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         cameras: base.cameras.iter().cloned().chain(a.wrist.then(|| "wrist".to_string())).collect(),
         ..base
     };
-    let sel = DataSelection { tasks_limit: a.tasks_limit, demos_per_task: a.demos_per_task, only_tasks: None };
+    let sel = DataSelection {
+        tasks_limit: a.tasks_limit,
+        demos_per_task: a.demos_per_task,
+        only_tasks: None,
+        frames_dir: (!a.frames_in_memory).then(|| a.out.clone()),
+    };
     let t0 = std::time::Instant::now();
     let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;
     outln!(
-        "{} episodes of {} tasks ({} training samples, {} validation episodes; frames {:.0} MB compressed) read in {:.1} s",
+        "{} episodes of {} tasks ({} training samples, {} validation episodes; frames {:.0} MB compressed, {}) read in {:.1} s",
         data.demos.len(),
         data.tasks.len(),
         data.train_samples(),
         data.val.len(),
         data.frame_bytes() as f64 / 1e6,
+        if a.frames_in_memory { "in memory" } else { "in a temporary file in --out" },
         t0.elapsed().as_secs_f64()
     );
     let suite = a.select.as_ref().map(|p| Suite::from_file(p)).transpose()?;

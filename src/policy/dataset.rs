@@ -12,7 +12,7 @@ use tch::{Kind, Tensor};
 
 use super::PolicyError;
 use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
-use super::scene::{SceneBatch, SceneObject, handled_objects, scene_objects, without_names};
+use super::scene::{HANDLED, SceneBatch, SceneObject, handled_objects, scene_objects, without_names};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -20,10 +20,10 @@ pub struct Demo {
     pub task: usize,
     /// The seed it was recorded at.
     pub seed: u64,
-    /// The compressed frames of every episode of a dataset, end to end: one large block, so the
-    /// frames that stay do not interleave on the heap with the transient buffers of decoding
-    /// thousands of episodes (which kept glibc from ever reusing or returning them).
-    store: Arc<Vec<u8>>,
+    /// The compressed frames of every episode of a dataset, end to end: one large block (in
+    /// memory, so the frames that stay do not interleave on the heap with the transient buffers
+    /// of decoding thousands of episodes, or in a file).
+    store: Arc<FrameStore>,
     /// Per step, where its frame [4·cameras, S, S] u8 (RGB and depth scaled to 0–255 per
     /// camera) lies in `store`, zstd-compressed: rendered tabletops compress about 9×.
     spans: Vec<Range<usize>>,
@@ -36,7 +36,7 @@ pub struct Demo {
     /// The objects of the scene graph sensed before the task (empty when not read).
     pub scene: Vec<SceneObject>,
     /// Which of them it grasps (or pushes) and lets go over ([`handled_objects`]).
-    pub handled: [Option<usize>; 2],
+    pub handled: [Option<usize>; HANDLED],
 }
 
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
@@ -65,13 +65,90 @@ fn with_codec<T>(
     })
 }
 
-/// Compresses a frame onto the end of `store`; returns where it lies.
-fn compress_frame(bytes: &[u8], store: &mut Vec<u8>) -> Result<Range<usize>, PolicyError> {
-    let packed =
-        with_codec(|c, _| c.compress(bytes)).map_err(|e| PolicyError::Data(format!("compressing a frame: {e}")))?;
-    let start = store.len();
-    store.extend_from_slice(&packed);
-    Ok(start..store.len())
+/// Where the compressed frames of a dataset lie once read.
+pub enum FrameStore {
+    /// One block on the heap.
+    Memory(Vec<u8>),
+    /// An unlinked temporary file read with positioned reads: the frames then stay in the
+    /// kernel's page cache, which gives them back under memory pressure, instead of in the
+    /// process's memory — what lets a collection larger than the RAM one wants to spend train.
+    File(std::fs::File),
+}
+
+thread_local! {
+    /// One read buffer per thread for frames that lie in a file.
+    static FRAME_READ: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl FrameStore {
+    /// Runs `f` on the bytes at `span`.
+    fn with_span<T>(&self, span: Range<usize>, f: impl FnOnce(&[u8]) -> T) -> std::io::Result<T> {
+        match self {
+            FrameStore::Memory(block) => block
+                .get(span.clone())
+                .map(f)
+                .ok_or_else(|| std::io::Error::other(format!("bytes {span:?} outside a {}-byte block", block.len()))),
+            FrameStore::File(file) => FRAME_READ.with(|cell| {
+                use std::os::unix::fs::FileExt;
+                let mut buf = cell.borrow_mut();
+                buf.resize(span.len(), 0);
+                file.read_exact_at(&mut buf, span.start as u64)?;
+                Ok(f(&buf))
+            }),
+        }
+    }
+}
+
+/// Where frames go while a dataset is read: appended to a block in memory or to a file.
+enum FrameSink {
+    Memory(Vec<u8>),
+    File { out: std::io::BufWriter<std::fs::File>, len: usize, dir: PathBuf },
+}
+
+impl FrameSink {
+    /// A sink on the heap, or in an unlinked temporary file in `dir` (created if missing).
+    fn new(dir: Option<&Path>) -> Result<FrameSink, PolicyError> {
+        let Some(dir) = dir else { return Ok(FrameSink::Memory(Vec::new())) };
+        let io = |e: std::io::Error| PolicyError::Data(format!("{}: a file for the frames: {e}", dir.display()));
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let file = tempfile::tempfile_in(dir).map_err(io)?;
+        Ok(FrameSink::File { out: std::io::BufWriter::with_capacity(1 << 20, file), len: 0, dir: dir.to_path_buf() })
+    }
+
+    /// Compresses a frame onto the end; returns where it lies.
+    fn push(&mut self, bytes: &[u8]) -> Result<Range<usize>, PolicyError> {
+        let packed =
+            with_codec(|c, _| c.compress(bytes)).map_err(|e| PolicyError::Data(format!("compressing a frame: {e}")))?;
+        match self {
+            FrameSink::Memory(block) => {
+                let start = block.len();
+                block.extend_from_slice(&packed);
+                Ok(start..block.len())
+            }
+            FrameSink::File { out, len, dir } => {
+                use std::io::Write;
+                out.write_all(&packed)
+                    .map_err(|e| PolicyError::Data(format!("{}: writing the frames' file: {e}", dir.display())))?;
+                let start = *len;
+                *len += packed.len();
+                Ok(start..*len)
+            }
+        }
+    }
+
+    /// The store of what was pushed.
+    fn finish(self) -> Result<FrameStore, PolicyError> {
+        match self {
+            FrameSink::Memory(mut block) => {
+                block.shrink_to_fit();
+                Ok(FrameStore::Memory(block))
+            }
+            FrameSink::File { out, dir, .. } => out
+                .into_inner()
+                .map(FrameStore::File)
+                .map_err(|e| PolicyError::Data(format!("{}: writing the frames' file: {}", dir.display(), e.error()))),
+        }
+    }
 }
 
 impl Demo {
@@ -90,22 +167,22 @@ impl Demo {
         if t as usize != tcp.len() || t as usize != actions.len() {
             return Err(PolicyError::Data(format!("{t} frames for {} poses and {} actions", tcp.len(), actions.len())));
         }
-        let mut store = Vec::new();
+        let mut store = FrameSink::new(None)?;
         let mut spans = Vec::with_capacity(t as usize);
         for k in 0..t {
             let bytes: Vec<u8> = frames.get(k).contiguous().view([-1]).try_into()?;
-            spans.push(compress_frame(&bytes, &mut store)?);
+            spans.push(store.push(&bytes)?);
         }
         Ok(Demo {
             task,
             seed,
-            store: Arc::new(store),
+            store: Arc::new(store.finish()?),
             spans,
             frame_shape: [c, h, w],
             tcp,
             actions,
             scene: Vec::new(),
-            handled: [None; 2],
+            handled: [None; HANDLED],
         })
     }
 
@@ -125,9 +202,12 @@ impl Demo {
     pub fn frame(&self, t: usize) -> Tensor {
         let [c, h, w] = self.frame_shape;
         let n = (c * h * w) as usize;
-        let span = self.spans.get(t).and_then(|r| self.store.get(r.clone()));
+        let span = self.spans.get(t).cloned();
         let span = span.unwrap_or_else(|| panic!("step {t} of a {}-step episode has no frame", self.spans.len()));
-        let bytes = with_codec(|_, d| d.decompress(span, n))
+        let bytes = self
+            .store
+            .with_span(span, |packed| with_codec(|_, d| d.decompress(packed, n)))
+            .and_then(|r| r)
             .unwrap_or_else(|e| panic!("frame {t} of episode seed {} does not decompress: {e}", self.seed));
         Tensor::from_slice(&bytes).view([c, h, w])
     }
@@ -278,6 +358,9 @@ pub struct DataSelection {
     pub demos_per_task: Option<usize>,
     /// Keep only these tasks.
     pub only_tasks: Option<Vec<String>>,
+    /// Keep the compressed frames in an unlinked temporary file in this directory rather than
+    /// in memory ([`FrameStore::File`]; `None`: in memory).
+    pub frames_dir: Option<PathBuf>,
 }
 
 /// The demonstrations of a directory.
@@ -366,12 +449,11 @@ impl Dataset {
             return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
-        // (task, seed, spans, tcp, actions, scene) per episode, their frames in `store`.
         /// Task, seed, frames, tool poses, actions, and the scene sensed before and after.
         type Pending =
             (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>, (Vec<SceneObject>, Vec<SceneObject>));
         let mut pending: Vec<Pending> = Vec::new();
-        let mut store = Vec::new();
+        let mut store = FrameSink::new(sel.frames_dir.as_deref())?;
         let mut per_task = vec![0usize; tasks.len()];
         let s = cfg.image_size;
         for (path, task, seed) in metas {
@@ -409,7 +491,7 @@ impl Dataset {
                         img.depth.iter().map(|d| ((*d as f64 / cfg.depth_max_m).clamp(0.0, 1.0) * 255.0).round() as u8),
                     );
                 }
-                spans.push(compress_frame(&bytes, &mut store)?);
+                spans.push(store.push(&bytes)?);
             }
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
@@ -434,8 +516,7 @@ impl Dataset {
             pending.push((ti, seed, spans, tcp, actions, scene));
             per_task[ti] += 1;
         }
-        store.shrink_to_fit();
-        let store = Arc::new(store);
+        let store = Arc::new(store.finish()?);
         let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
         let demos: Vec<Demo> = pending
             .into_iter()

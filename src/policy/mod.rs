@@ -19,8 +19,8 @@ pub use net::{ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RegressionLos
 pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{Instruction, RolloutOptions, RolloutResult, observe_u8, rollout};
 pub use scene::{
-    MENTION_FEATURES, MOVED_M, OBJECT_GEOMETRY, SceneBatch, SceneObject, handled_objects, mentions, scene_objects,
-    without_names,
+    HANDLED, MENTION_FEATURES, MOVED_M, OBJECT_GEOMETRY, SceneBatch, SceneObject, handled_objects, mentions,
+    scene_objects, without_names,
 };
 pub use sentence::SentenceEncoder;
 pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};

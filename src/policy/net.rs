@@ -7,7 +7,9 @@ use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::scene::{MENTION_FEATURES, OBJECT_GEOMETRY, SceneBatch, mentions, without_names};
+use super::scene::{HANDLED, MENTION_FEATURES, OBJECT_GEOMETRY, SceneBatch, TaskMentions};
+#[cfg(doc)]
+use super::scene::{mentions, without_names};
 use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag, WordOrder};
 
 /// The architecture and the data layout it expects; saved with every checkpoint.
@@ -437,7 +439,13 @@ impl SceneAttention {
     /// For the tasks `tasks` and their vectors `task` [B, text_dim], the encoded names
     /// [U, text_dim] of `scene` and its slots: the attended geometry [B, slots·6], the weights
     /// [B, slots, 1 + objects] and the attended anchors [B, slots, 3].
-    fn forward(&self, tasks: &[&str], task: &Tensor, names: Option<&Tensor>, scene: &SceneBatch) -> Attended {
+    fn forward(
+        &self,
+        read: Option<&[TaskMentions]>,
+        task: &Tensor,
+        names: Option<&Tensor>,
+        scene: &SceneBatch,
+    ) -> Attended {
         let b = task.size()[0];
         let dev = task.device();
         let q = task.apply(&self.query).view([b, self.slots, SCENE_KEY]);
@@ -447,12 +455,12 @@ impl SceneAttention {
         let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
         let mut named = vec![Tensor::zeros([b, self.slots, 1], (Kind::Float, dev))];
         let n = scene.objects as i64;
-        if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b && tasks.len() as i64 == b) {
-            if let Some(mention) = &self.mention {
+        if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
+            if let (Some(mention), Some(read)) = (&self.mention, read.filter(|r| r.len() as i64 == b)) {
                 let features = MENTION_FEATURES as i64;
                 let weights = task.apply(mention).view([b, self.slots, features]);
                 let of_objects =
-                    Tensor::from_slice(&mention_features(tasks, scene)).to_device(dev).view([b, n, features]);
+                    Tensor::from_slice(&mention_features(read, scene)).to_device(dev).view([b, n, features]);
                 named.push(weights.matmul(&of_objects.transpose(1, 2)));
             }
             let index = Tensor::from_slice(&scene.index).to_device(dev);
@@ -477,11 +485,11 @@ impl SceneAttention {
 
 /// The mention features ([`mentions`]) of every sample's objects for its task, [B·objects·F]
 /// (padding zeros).
-fn mention_features(tasks: &[&str], scene: &SceneBatch) -> Vec<f32> {
+fn mention_features(read: &[TaskMentions], scene: &SceneBatch) -> Vec<f32> {
     let n = scene.objects;
-    let mut out = Vec::with_capacity(tasks.len() * n * MENTION_FEATURES);
-    for (b, task) in tasks.iter().enumerate() {
-        let mut present = mentions(task, &scene.sample_names(b)).into_iter();
+    let mut out = Vec::with_capacity(read.len() * n * MENTION_FEATURES);
+    for (b, task) in read.iter().enumerate() {
+        let mut present = task.features().into_iter();
         for k in b * n..(b + 1) * n {
             let f = if scene.present[k] > 0.0 { present.next().unwrap_or_default() } else { Default::default() };
             out.extend(f);
@@ -566,9 +574,8 @@ impl PolicyNet {
         shifts: Option<&Tensor>,
         scene: Option<&SceneBatch>,
     ) -> Tensor {
-        let task = self.task_vectors(tasks, scene);
+        let (task, attended) = self.read_tasks(tasks, scene);
         let keypoints = self.keypoints_for(images, &task, shifts);
-        let attended = self.scene_geometry(tasks, &task, scene);
         let keypoints = match &attended {
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
             None => keypoints,
@@ -598,41 +605,46 @@ impl PolicyNet {
         }
     }
 
-    /// The task vectors of a batch [B, text_dim]: of the tasks as written, or, with
-    /// [`PolicyConfig::task_without_names`], of each without its sensed objects' names.
-    fn task_vectors(&self, tasks: &[&str], scene: Option<&SceneBatch>) -> Tensor {
-        let Some(scene) = scene.filter(|s| self.config.task_without_names && s.len() == tasks.len()) else {
-            return self.text.encode(tasks);
+    /// The task vectors of a batch [B, text_dim] — of the tasks as written, or, with
+    /// [`PolicyConfig::task_without_names`], of each without its sensed objects' names — and
+    /// the scene attention's output when the configuration has one. Each task is read against
+    /// its scene's names once ([`TaskMentions`]) for both.
+    fn read_tasks(&self, tasks: &[&str], scene: Option<&SceneBatch>) -> (Tensor, Option<Attended>) {
+        let wanted = self.config.task_without_names || (self.config.scene_mentions && self.scene.is_some());
+        let read: Option<Vec<TaskMentions>> = scene
+            .filter(|s| wanted && s.len() == tasks.len())
+            .map(|s| tasks.iter().enumerate().map(|(b, task)| TaskMentions::new(task, &s.sample_names(b))).collect());
+        let task = match read.as_ref().filter(|_| self.config.task_without_names) {
+            Some(read) => {
+                let bare: Vec<String> = read.iter().map(TaskMentions::without_names).collect();
+                self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>())
+            }
+            None => self.text.encode(tasks),
         };
-        let bare: Vec<String> =
-            tasks.iter().enumerate().map(|(b, task)| without_names(task, &scene.sample_names(b))).collect();
-        self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>())
-    }
-
-    /// The scene attention's output for a batch, when the configuration has one.
-    fn scene_geometry(&self, tasks: &[&str], task: &Tensor, scene: Option<&SceneBatch>) -> Option<Attended> {
-        let attention = self.scene.as_ref()?;
-        let empty = SceneBatch::default();
-        let scene = scene.unwrap_or(&empty);
-        let names: Vec<&str> = scene.names.iter().map(String::as_str).collect();
-        let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
-        Some(attention.forward(tasks, task, encoded.as_ref(), scene))
+        let attended = self.scene.as_ref().map(|attention| {
+            let empty = SceneBatch::default();
+            let scene = scene.unwrap_or(&empty);
+            let names: Vec<&str> = scene.names.iter().map(String::as_str).collect();
+            let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
+            attention.forward(read.as_deref(), &task, encoded.as_ref(), scene)
+        });
+        (task, attended)
     }
 
     /// The grounding loss of a batch: the mean negative log attention of slot 0 on the object
-    /// each sample's demonstration grasps and of slot 1 on the one it lets go over
+    /// each sample's demonstration grasps and of slot 1 on the one it lets go over, and, with
+    /// `grounded` above 2, of slots 2 and 3 on its second grasp and release
     /// ([`SceneBatch::handled`]), over the samples that have them; `None` without a scene
     /// attention or without any such sample.
-    pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch) -> Option<Tensor> {
-        let task = self.task_vectors(tasks, Some(scene));
-        let w = self.scene_geometry(tasks, &task, Some(scene))?.weights;
+    pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch, grounded: usize) -> Option<Tensor> {
+        let w = self.read_tasks(tasks, Some(scene)).1?.weights;
         let (b, slots, columns) = w.size3().ok()?;
-        let pairs = slots.min(2);
-        if scene.handled.len() as i64 != 2 * b || scene.objects == 0 {
+        let pairs = slots.min(grounded.min(HANDLED) as i64);
+        if scene.handled.len() as i64 != HANDLED as i64 * b || scene.objects == 0 || pairs == 0 {
             return None;
         }
         let dev = w.device();
-        let handled = Tensor::from_slice(&scene.handled).to_device(dev).view([b, 2]).narrow(1, 0, pairs);
+        let handled = Tensor::from_slice(&scene.handled).to_device(dev).view([b, HANDLED as i64]).narrow(1, 0, pairs);
         let valid = handled.ge(0).logical_and(&handled.lt(columns)).to_kind(Kind::Float);
         let count = valid.sum(Kind::Float).double_value(&[]);
         if count == 0.0 {
@@ -646,8 +658,7 @@ impl PolicyNet {
     /// Each scene slot's attention weights for one task and scene: [slots][1 + objects], the
     /// first the "nothing" key's (`None` without a scene attention).
     pub fn scene_attention(&self, task: &str, scene: &SceneBatch) -> Option<Vec<Vec<f64>>> {
-        let t = self.task_vectors(&[task], Some(scene));
-        let w = self.scene_geometry(&[task], &t, Some(scene))?.weights.squeeze_dim(0).to_kind(Kind::Double);
+        let w = self.read_tasks(&[task], Some(scene)).1?.weights.squeeze_dim(0).to_kind(Kind::Double);
         Some((0..w.size()[0]).map(|k| Vec::<f64>::try_from(w.get(k)).unwrap_or_default()).collect())
     }
 

@@ -103,24 +103,7 @@ fn name_words(name: &str) -> Vec<String> {
 /// seen in training still points at the object it names, so the scene slots can pick the
 /// objects of a task in words they were never trained on.
 pub fn mentions(task: &str, names: &[&str]) -> Vec<[f32; MENTION_FEATURES]> {
-    let (runs, own) = mention_runs(task, names);
-    let mut starts: Vec<usize> = (0..names.len()).filter(|&k| own[k]).filter_map(|k| runs[k].map(|r| r.0)).collect();
-    starts.sort_unstable();
-    starts.dedup();
-    (0..names.len())
-        .map(|k| {
-            let mut f = [0.0f32; MENTION_FEATURES];
-            let Some((start, _, share)) = runs[k] else { return f };
-            f[0] = share;
-            if own[k] {
-                f[1] = 1.0;
-                let order = starts.iter().position(|&s| s == start).unwrap_or(0);
-                f[2 + order.min(3)] = 1.0;
-                f[6] = f32::from(starts.last() == Some(&start));
-            }
-            f
-        })
-        .collect()
+    TaskMentions::new(task, names).features()
 }
 
 /// The task with the words that name its objects left out ([`mentions`]: each object's own
@@ -130,22 +113,65 @@ pub fn mentions(task: &str, names: &[&str]) -> Vec<[f32; MENTION_FEATURES]> {
 ///
 /// [`PolicyConfig::task_without_names`]: super::PolicyConfig::task_without_names
 pub fn without_names(task: &str, names: &[&str]) -> String {
-    let tokens = super::text::words(task);
-    let (runs, own) = mention_runs(task, names);
-    let mut named = vec![false; tokens.len()];
-    for (run, own) in runs.iter().zip(&own) {
-        if let (Some((start, end, _)), true) = (run, own) {
-            named[*start..*end].iter_mut().for_each(|n| *n = true);
-        }
+    TaskMentions::new(task, names).without_names()
+}
+
+/// A task read against a scene's object names once, for both [`mentions`] and
+/// [`without_names`]: its words and, per object, its best run of them and whether the run is
+/// its own.
+pub struct TaskMentions {
+    words: Vec<String>,
+    runs: Vec<Option<(usize, usize, f32)>>,
+    own: Vec<bool>,
+}
+
+impl TaskMentions {
+    /// Reads `task` against `names`.
+    pub fn new(task: &str, names: &[&str]) -> TaskMentions {
+        let words = super::text::words(task);
+        let (runs, own) = mention_runs(&words, names);
+        TaskMentions { words, runs, own }
     }
-    tokens.iter().zip(&named).filter(|(_, n)| !**n).map(|(w, _)| w.as_str()).collect::<Vec<_>>().join(" ")
+
+    /// The mention features of every object ([`mentions`]).
+    pub fn features(&self) -> Vec<[f32; MENTION_FEATURES]> {
+        let (runs, own) = (&self.runs, &self.own);
+        let mut starts: Vec<usize> = (0..runs.len()).filter(|&k| own[k]).filter_map(|k| runs[k].map(|r| r.0)).collect();
+        starts.sort_unstable();
+        starts.dedup();
+        (0..runs.len())
+            .map(|k| {
+                let mut f = [0.0f32; MENTION_FEATURES];
+                let Some((start, _, share)) = runs[k] else { return f };
+                f[0] = share;
+                if own[k] {
+                    f[1] = 1.0;
+                    let order = starts.iter().position(|&s| s == start).unwrap_or(0);
+                    f[2 + order.min(3)] = 1.0;
+                    f[6] = f32::from(starts.last() == Some(&start));
+                }
+                f
+            })
+            .collect()
+    }
+
+    /// The task without the words of each object's own run ([`without_names`]).
+    pub fn without_names(&self) -> String {
+        let mut named = vec![false; self.words.len()];
+        for (run, own) in self.runs.iter().zip(&self.own) {
+            if let (Some((start, end, _)), true) = (run, own) {
+                named[*start..*end].iter_mut().for_each(|n| *n = true);
+            }
+        }
+        self.words.iter().zip(&named).filter(|(_, n)| !**n).map(|(w, _)| w.as_str()).collect::<Vec<_>>().join(" ")
+    }
 }
 
 /// Per object, its best run of task words (start, end, share of its name) and whether the run
 /// is its own (see [`mentions`]).
 #[allow(clippy::type_complexity)]
-fn mention_runs(task: &str, names: &[&str]) -> (Vec<Option<(usize, usize, f32)>>, Vec<bool>) {
-    let tokens: Vec<String> = super::text::words(task).iter().map(|w| stem(w)).collect();
+fn mention_runs(words: &[String], names: &[&str]) -> (Vec<Option<(usize, usize, f32)>>, Vec<bool>) {
+    let tokens: Vec<String> = words.iter().map(|w| stem(w)).collect();
     let runs: Vec<Option<(usize, usize, f32)>> = names
         .iter()
         .map(|name| {
@@ -176,16 +202,25 @@ fn mention_runs(task: &str, names: &[&str]) -> (Vec<Option<(usize, usize, f32)>>
 }
 
 /// The objects a demonstration handles, from its recorded actions and its sensed objects: the
-/// one under its first gripper close (what it grasps) and the one under the first open after
-/// that (where it lets go), each the object whose box, in the table plane, is nearest the
-/// tool's target there (inside several: the smallest). A demonstration that never closes the
-/// gripper (a push) handles the object that moved most in the table plane between `scene` and
-/// `after` (the graph sensed at its end; objects matched by their order, at least
-/// [`MOVED_M`]). `None` where there is no such object.
-pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject], after: &[SceneObject]) -> [Option<usize>; 2] {
+/// one under its first gripper close (what it grasps), the one under the first open after
+/// that (where it lets go), then the same for its second close and the open after it (a
+/// gather's second object and where it goes), each the object whose box, in the table plane,
+/// is nearest the tool's target there (inside several: the smallest). A demonstration that
+/// never closes the gripper (a push) handles the object that moved most in the table plane
+/// between `scene` and `after` (the graph sensed at its end; objects matched by their order,
+/// at least [`MOVED_M`]). `None` where there is no such object.
+pub fn handled_objects(
+    actions: &[[f32; 10]],
+    scene: &[SceneObject],
+    after: &[SceneObject],
+) -> [Option<usize>; HANDLED] {
     let closed = |i: usize| actions[i][9] > 0.5;
-    let close = (1..actions.len()).find(|&i| closed(i) && !closed(i - 1));
-    let open = close.and_then(|c| (c + 1..actions.len()).find(|&i| !closed(i)));
+    let close_after = |from: usize| (from.max(1)..actions.len()).find(|&i| closed(i) && !closed(i - 1));
+    let open_after = |from: usize| (from..actions.len()).find(|&i| !closed(i));
+    let close = close_after(1);
+    let open = close.and_then(|c| open_after(c + 1));
+    let second_close = open.and_then(|o| close_after(o + 1));
+    let second_open = second_close.and_then(|c| open_after(c + 1));
     let under = |i: usize| -> Option<usize> {
         let [x, y] = [actions[i][0], actions[i][1]];
         let gap = |o: &SceneObject| {
@@ -200,10 +235,13 @@ pub fn handled_objects(actions: &[[f32; 10]], scene: &[SceneObject], after: &[Sc
         let moved = |k: usize| (scene[k].centre[0] - after[k].centre[0]).hypot(scene[k].centre[1] - after[k].centre[1]);
         let most =
             (0..scene.len()).max_by(|&a, &b| moved(a).partial_cmp(&moved(b)).unwrap_or(std::cmp::Ordering::Equal));
-        return [most.filter(|&k| moved(k) >= MOVED_M), None];
+        return [most.filter(|&k| moved(k) >= MOVED_M), None, None, None];
     }
-    [close.and_then(under), open.and_then(under)]
+    [close, open, second_close, second_open].map(|i| i.and_then(under))
 }
+
+/// How many handled objects [`handled_objects`] finds: two grasps, each with where it lets go.
+pub const HANDLED: usize = 4;
 
 /// How far an object must move in the table plane to be what a push handled, metres.
 pub const MOVED_M: f32 = 0.03;
@@ -224,9 +262,10 @@ pub struct SceneBatch {
     pub geometry: Vec<f32>,
     /// [B·objects]: 1 for an object, 0 for padding.
     pub present: Vec<f32>,
-    /// [B·2]: per sample, the attention column (1 + object index; column 0 is "nothing") of the
-    /// object its demonstration grasps and of the one it lets go over (see
-    /// [`handled_objects`]), −1 where there is none: the grounding targets of slots 0 and 1.
+    /// [B·HANDLED]: per sample, the attention column (1 + object index; column 0 is "nothing")
+    /// of the object its demonstration grasps first, of the one it lets go over, then of its
+    /// second grasp and release (see [`handled_objects`]), −1 where there is none: the
+    /// grounding targets of slots 0, 1, 2 and 3.
     pub handled: Vec<i64>,
     /// [B·objects·3]: the centre scaled as the (absolute) action positions are, for the anchored
     /// outputs ([`PolicyConfig::scene_anchor`]).
@@ -267,12 +306,12 @@ impl SceneBatch {
             }
         }
         b.names = names;
-        b.handled = vec![-1; 2 * scenes.len()];
+        b.handled = vec![-1; HANDLED * scenes.len()];
         b
     }
 
-    /// Sets the grounding targets: one pair per sample, in batch order.
-    pub fn with_handled(mut self, handled: &[[Option<usize>; 2]]) -> SceneBatch {
+    /// Sets the grounding targets: [`HANDLED`] per sample, in batch order.
+    pub fn with_handled(mut self, handled: &[[Option<usize>; HANDLED]]) -> SceneBatch {
         self.handled = handled.iter().flat_map(|h| h.map(|o| o.map_or(-1, |k| k as i64 + 1))).collect();
         self
     }
@@ -326,15 +365,22 @@ mod tests {
         let at = |x: f32, y: f32, g: f32| [x, y, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, g];
         let actions =
             [at(0.3, 0.0, 0.0), at(0.6, 0.03, 0.0), at(0.6, 0.03, 1.0), at(0.62, 0.29, 1.0), at(0.62, 0.29, 0.0)];
-        assert_eq!(handled_objects(&actions, &scene, &scene), [Some(2), Some(0)]);
+        assert_eq!(handled_objects(&actions, &scene, &scene), [Some(2), Some(0), None, None]);
         let inside_both = [at(0.3, 0.0, 0.0), at(0.46, 0.30, 1.0)];
-        assert_eq!(handled_objects(&inside_both, &scene, &[]), [Some(1), None], "the handle, smaller than the drawer");
+        assert_eq!(
+            handled_objects(&inside_both, &scene, &[]),
+            [Some(1), None, None, None],
+            "the handle, smaller than the drawer"
+        );
+        let mut twice = actions.to_vec();
+        twice.extend([at(0.45, 0.3, 0.0), at(0.45, 0.3, 1.0), at(0.6, 0.0, 1.0), at(0.6, 0.0, 0.0)]);
+        assert_eq!(handled_objects(&twice, &scene, &scene), [Some(2), Some(0), Some(1), Some(2)], "a second grasp");
         let pushing = [at(0.3, 0.0, 1.0), at(0.5, 0.0, 1.0)];
-        assert_eq!(handled_objects(&pushing, &scene, &scene), [None, None], "nothing moved");
+        assert_eq!(handled_objects(&pushing, &scene, &scene), [None; 4], "nothing moved");
         let mut pushed = scene.clone();
         pushed[2].centre[0] -= 0.1;
         pushed[0].centre[1] += 0.01;
-        assert_eq!(handled_objects(&pushing, &scene, &pushed), [Some(2), None], "the block moved 10 cm");
+        assert_eq!(handled_objects(&pushing, &scene, &pushed), [Some(2), None, None, None], "the block moved 10 cm");
     }
     #[test]
     fn mentions_point_at_the_objects_a_task_names_in_order() {

@@ -64,6 +64,9 @@ pub struct TrainConfig {
     /// from the recorded gripper changes and the sensed boxes), so each slot means the same in
     /// every task (0: none; needs a scene attention with slots).
     pub scene_ground_weight: f64,
+    /// How many slots the grounding loss teaches: 2 (the first grasp and where it lets go) or
+    /// up to 4 (also the second grasp and its release, for tasks that move two objects).
+    pub scene_ground_slots: usize,
     /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
     pub text_model: Option<PathBuf>,
 }
@@ -139,6 +142,7 @@ impl Default for TrainConfig {
             proprio_noise_m: 0.0,
             scene_shift_m: 0.0,
             scene_ground_weight: 0.0,
+            scene_ground_slots: 2,
             text_model: None,
         }
     }
@@ -159,6 +163,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--proprio-noise must be in [0, 0.5] metres".into()))
         } else if !(self.scene_ground_weight.is_finite() && self.scene_ground_weight >= 0.0) {
             Err(PolicyError::Config("--scene-ground must be 0 or more".into()))
+        } else if !(1..=super::HANDLED).contains(&self.scene_ground_slots) {
+            Err(PolicyError::Config(format!("--scene-ground-slots must be in [1, {}]", super::HANDLED)))
         } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
             Err(PolicyError::Config("--scene-shift must be in [0, 0.5] metres".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
@@ -367,7 +373,9 @@ pub fn train(
                 &b.target.to_device(dev),
                 &config,
             );
-            let l = match (cfg.scene_ground_weight > 0.0).then(|| policy.net.grounding_loss(&tasks, &b.scene)).flatten()
+            let l = match (cfg.scene_ground_weight > 0.0)
+                .then(|| policy.net.grounding_loss(&tasks, &b.scene, cfg.scene_ground_slots))
+                .flatten()
             {
                 Some(g) => l + g * cfg.scene_ground_weight,
                 None => l,
