@@ -884,6 +884,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         scene_anchor: true,
         scene_mentions: true,
         task_without_names: true,
+        task_without_articles: true,
         ..PolicyConfig::default()
     };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
@@ -913,6 +914,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
     assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
+    assert!(loaded.net.config.task_without_articles);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
     assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene), here);

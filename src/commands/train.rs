@@ -109,6 +109,10 @@ pub struct TrainArgs {
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
     pub task_without_names: bool,
+    /// Make the task vector without the articles (the, a, an): a mean of word embeddings
+    /// otherwise weighs a wording's words by how many articles it has.
+    #[arg(long)]
+    pub task_without_articles: bool,
     /// Keypoints in the whole frame's coordinates: the random crop's offset is added back, so
     /// the shift augmentation does not move where a fixed camera sees an object.
     #[arg(long)]
@@ -298,6 +302,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_anchor: a.scene_anchor,
         scene_mentions: a.scene_mentions,
         task_without_names: a.task_without_names,
+        task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],
         keypoints: a.keypoints,

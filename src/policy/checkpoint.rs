@@ -16,7 +16,7 @@ use tch::{Device, Tensor};
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
 use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
-use super::scene::{SceneBatch, SceneObject, without_names};
+use super::scene::{SceneBatch, SceneObject};
 use super::text::TaskText;
 
 /// `sentences.json`: where the sentence encoder was and the vectors it gave.
@@ -180,16 +180,16 @@ impl Policy {
         self.net.text.prepare(tasks, model.or(self.text_model.as_deref()))
     }
 
-    /// [`Policy::prepare_tasks`] for everything an episode encodes: the task, and with a scene
-    /// attention the sensed objects' names and (with [`PolicyConfig::task_without_names`]) the
-    /// task without them.
+    /// [`Policy::prepare_tasks`] for everything an episode encodes: the task, as the
+    /// configuration rewrites it ([`PolicyConfig::task_text`]), and with a scene attention the
+    /// sensed objects' names.
     pub fn prepare_instruction(&self, task: &str, scene: &[SceneObject]) -> Result<(), PolicyError> {
         let mut texts = vec![task.to_string()];
+        let names: Vec<&str> = scene.iter().map(|o| o.name.as_str()).collect();
+        if self.net.config.rewrites_tasks() {
+            texts.push(self.net.config.task_text(task, &names));
+        }
         if self.net.config.scene_slots > 0 {
-            let names: Vec<&str> = scene.iter().map(|o| o.name.as_str()).collect();
-            if self.net.config.task_without_names {
-                texts.push(without_names(task, &names));
-            }
             texts.extend(names.iter().map(|n| n.to_string()));
         }
         self.prepare_tasks(&texts.iter().map(String::as_str).collect::<Vec<_>>(), None)

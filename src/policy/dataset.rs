@@ -12,7 +12,7 @@ use tch::{Kind, Tensor};
 
 use super::PolicyError;
 use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
-use super::scene::{HANDLED, SceneBatch, SceneObject, handled_objects, scene_objects, without_names};
+use super::scene::{HANDLED, SceneBatch, SceneObject, handled_objects, scene_objects};
 
 /// One episode, ready to sample from.
 pub struct Demo {
@@ -596,15 +596,19 @@ impl Dataset {
         names
     }
 
-    /// Every demonstration's task without its sensed objects' names ([`without_names`]), once
-    /// each: what a policy with [`PolicyConfig::task_without_names`] encodes.
-    pub fn tasks_without_names(&self) -> Vec<String> {
+    /// Every demonstration's task as a policy with `cfg` encodes it in its scene
+    /// ([`PolicyConfig::task_text`]: without its sensed objects' names and/or articles), once
+    /// each (empty when `cfg` encodes tasks as written).
+    pub fn task_texts(&self, cfg: &PolicyConfig) -> Vec<String> {
+        if !cfg.rewrites_tasks() {
+            return Vec::new();
+        }
         let mut bare: Vec<String> = self
             .demos
             .iter()
             .map(|d| {
                 let names: Vec<&str> = d.scene.iter().map(|o| o.name.as_str()).collect();
-                without_names(&self.tasks[d.task], &names)
+                cfg.task_text(&self.tasks[d.task], &names)
             })
             .collect();
         bare.sort();

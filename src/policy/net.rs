@@ -137,9 +137,40 @@ pub struct PolicyConfig {
     /// its training (needs `scene_slots`; `false` in older checkpoints).
     #[serde(default)]
     pub task_without_names: bool,
+    /// The task vector is made without the articles (`the`, `a`, `an`): a mean of word
+    /// embeddings otherwise weighs the skill's words by how many articles a wording has, so
+    /// `push the towards rear` and the trained `push the towards the rear` differ (`false` in
+    /// older checkpoints).
+    #[serde(default)]
+    pub task_without_articles: bool,
+}
+
+/// The words [`PolicyConfig::task_without_articles`] leaves out.
+pub const ARTICLES: [&str; 3] = ["the", "a", "an"];
+
+/// `text`'s words without the articles ([`ARTICLES`]), lower case, joined by spaces.
+pub fn without_articles(text: &str) -> String {
+    super::text::words(text).into_iter().filter(|w| !ARTICLES.contains(&w.as_str())).collect::<Vec<_>>().join(" ")
 }
 
 impl PolicyConfig {
+    /// What a task's vector is made from in a scene whose objects have these names: the task
+    /// as written, or without the names ([`PolicyConfig::task_without_names`], with a scene
+    /// attention) and/or without the articles ([`PolicyConfig::task_without_articles`]).
+    pub fn task_text(&self, task: &str, names: &[&str]) -> String {
+        let bare = if self.task_without_names && self.scene_slots > 0 {
+            TaskMentions::new(task, names).without_names()
+        } else {
+            task.to_string()
+        };
+        if self.task_without_articles { without_articles(&bare) } else { bare }
+    }
+
+    /// Whether [`PolicyConfig::task_text`] can differ from the task as written.
+    pub fn rewrites_tasks(&self) -> bool {
+        (self.task_without_names && self.scene_slots > 0) || self.task_without_articles
+    }
+
     /// The side of each camera's last map (valid convolutions 5/2, 3/`conv2_stride`, 3/1 on
     /// the crop).
     pub fn map_side(&self) -> i64 {
@@ -254,6 +285,7 @@ impl Default for PolicyConfig {
             scene_anchor: false,
             scene_mentions: false,
             task_without_names: false,
+            task_without_articles: false,
         }
     }
 }
@@ -614,12 +646,21 @@ impl PolicyNet {
         let read: Option<Vec<TaskMentions>> = scene
             .filter(|s| wanted && s.len() == tasks.len())
             .map(|s| tasks.iter().enumerate().map(|(b, task)| TaskMentions::new(task, &s.sample_names(b))).collect());
-        let task = match read.as_ref().filter(|_| self.config.task_without_names) {
-            Some(read) => {
-                let bare: Vec<String> = read.iter().map(TaskMentions::without_names).collect();
-                self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>())
+        let bare: Option<Vec<String>> = read
+            .as_ref()
+            .filter(|_| self.config.task_without_names)
+            .map(|read| read.iter().map(TaskMentions::without_names).collect());
+        let task = match (bare, self.config.task_without_articles) {
+            (Some(bare), false) => self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>()),
+            (Some(bare), true) => {
+                let texts: Vec<String> = bare.iter().map(|t| without_articles(t)).collect();
+                self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>())
             }
-            None => self.text.encode(tasks),
+            (None, true) => {
+                let texts: Vec<String> = tasks.iter().map(|t| without_articles(t)).collect();
+                self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>())
+            }
+            (None, false) => self.text.encode(tasks),
         };
         let attended = self.scene.as_ref().map(|attention| {
             let empty = SceneBatch::default();

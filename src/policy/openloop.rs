@@ -250,7 +250,7 @@ impl Acc {
 /// cannot encode one of their tasks).
 pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, super::PolicyError> {
     let names = if policy.net.config.scene_slots > 0 { data.scene_names() } else { Vec::new() };
-    let bare = if policy.net.config.task_without_names { data.tasks_without_names() } else { Vec::new() };
+    let bare = data.task_texts(&policy.net.config);
     let tasks: Vec<&str> = data.tasks.iter().chain(&names).chain(&bare).map(String::as_str).collect();
     policy.prepare_tasks(&tasks, None)?;
     let mut per: Vec<Acc> = Segment::ALL.iter().map(|_| Acc::default()).collect();

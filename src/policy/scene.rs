@@ -404,4 +404,24 @@ mod tests {
         assert_eq!(without_names("open the drawer", &airplane), "open the");
         assert_eq!(without_names("press the button", &airplane), "press the button");
     }
+
+    #[test]
+    fn the_task_text_leaves_out_names_and_articles_as_configured() {
+        use super::super::PolicyConfig;
+        let airplane = ["turbo airplane toy", "red block", "blue line"];
+        let task = "push the block towards rear";
+        let words = PolicyConfig { scene_slots: 4, task_without_names: true, ..PolicyConfig::default() };
+        let both = PolicyConfig { task_without_articles: true, ..words.clone() };
+        assert_eq!(words.task_text(task, &airplane), "push the towards rear");
+        assert_eq!(both.task_text(task, &airplane), "push towards rear");
+        assert_eq!(
+            both.task_text("push the bowl towards the rear", &["bowl"]),
+            "push towards rear",
+            "the trained task"
+        );
+        let articles = PolicyConfig { task_without_articles: true, ..PolicyConfig::default() };
+        assert_eq!(articles.task_text("Move a red block to the rear", &airplane), "move red block to rear");
+        assert!(!PolicyConfig::default().rewrites_tasks() && both.rewrites_tasks() && articles.rewrites_tasks());
+        assert_eq!(PolicyConfig::default().task_text(task, &airplane), task, "as written");
+    }
 }

@@ -307,7 +307,7 @@ pub fn train(
         tracing::info!("initialised {n} tensors from {}", init.display());
     }
     let names = data.scene_names();
-    let bare = if policy.net.config.task_without_names { data.tasks_without_names() } else { Vec::new() };
+    let bare = data.task_texts(&policy.net.config);
     let tasks: Vec<&str> = data.tasks.iter().chain(&names).chain(&bare).map(String::as_str).collect();
     policy.prepare_tasks(&tasks, cfg.text_model.as_deref())?;
     policy.state.epochs = cfg.epochs;
