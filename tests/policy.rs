@@ -727,15 +727,8 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let l_with = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
     assert!(l_with > l_without, "{l_with} vs {l_without}");
     let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig {
-        epochs: 1,
-        steps_per_epoch: Some(3),
-        scene_ground_weight: 1.0,
-        scene_ground_slots: 4,
-        ..TrainConfig::default()
-    };
+    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
-    assert!(trained.state.train_loss.iter().all(|l| l.is_finite()), "{:?}", trained.state.train_loss);
     let task = &data.tasks[0];
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
@@ -897,8 +890,15 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert!(data.scene_names().contains(&"red block".to_string()));
     assert_eq!(d.handled, [Some(block), None, None, None], "the push handles the object it moved most");
     let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
+    let cfg = TrainConfig {
+        epochs: 1,
+        steps_per_epoch: Some(3),
+        scene_ground_weight: 1.0,
+        scene_ground_slots: 4,
+        ..TrainConfig::default()
+    };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
+    assert!(trained.state.train_loss.iter().all(|l| l.is_finite()), "{:?}", trained.state.train_loss);
     let task = &data.tasks[0];
     let hist = [d.tcp[3], d.tcp[4]];
     let here = trained.act(&d.frame(4), &hist, task, &d.scene);
