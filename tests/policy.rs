@@ -170,6 +170,12 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let d = &data.demos[0];
     let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[]);
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
+    let only = PolicyConfig { cameras: vec!["wrist".into()], ..PolicyConfig::default() };
+    let alone = Dataset::load(&demos, &only, &DataSelection::default(), 0.0).unwrap();
+    assert_eq!(alone.demos[0].frame(n), d.frame(n).narrow(0, 8, 4), "the wrist's channels, alone");
+    let policy = train(&alone, only, &tcfg, &tmp.path().join("wrist-only"), &|_| {}, None).unwrap();
+    let a = policy.act(&alone.demos[0].frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[]);
+    assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())), "a wrist-only policy acts");
 }
 
 /// One demonstration of the one-task suite, loaded with the default configuration, in a

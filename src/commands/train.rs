@@ -134,6 +134,11 @@ pub struct TrainArgs {
     /// `--wrist`).
     #[arg(long)]
     pub wrist: bool,
+    /// The cameras the policy sees instead of the default front and top (and `--wrist`), e.g.
+    /// `--cameras wrist`: only the wrist's view, which moves with the tool, so where the task's
+    /// objects are comes from the scene slots and how the tool meets them from the wrist.
+    #[arg(long, value_enum, value_delimiter = ',', conflicts_with = "wrist")]
+    pub cameras: Option<Vec<PolicyCamera>>,
     /// Future actions predicted per step (the chunk).
     #[arg(long, default_value_t = PolicyConfig::default().chunk)]
     pub chunk: i64,
@@ -310,7 +315,15 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         regression_loss: a.regression_loss,
         chunk: a.chunk,
         execute: a.execute,
-        cameras: base.cameras.iter().cloned().chain(a.wrist.then(|| "wrist".to_string())).collect(),
+        cameras: match &a.cameras {
+            Some(only) => only.iter().map(|c| c.name().to_string()).fold(Vec::new(), |mut v, c| {
+                if !v.contains(&c) {
+                    v.push(c);
+                }
+                v
+            }),
+            None => base.cameras.iter().cloned().chain(a.wrist.then(|| "wrist".to_string())).collect(),
+        },
         ..base
     };
     let sel = DataSelection {
@@ -379,4 +392,26 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         out!("\n{md}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A camera the policy can see.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PolicyCamera {
+    /// The fixed front camera.
+    Front,
+    /// The fixed top camera.
+    Top,
+    /// The camera on the gripper (the demonstrations must have been collected with `--wrist`).
+    Wrist,
+}
+
+impl PolicyCamera {
+    /// Its name in the recordings and the policy's configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyCamera::Front => "front",
+            PolicyCamera::Top => "top",
+            PolicyCamera::Wrist => "wrist",
+        }
+    }
 }

@@ -650,17 +650,16 @@ impl PolicyNet {
             .as_ref()
             .filter(|_| self.config.task_without_names)
             .map(|read| read.iter().map(TaskMentions::without_names).collect());
-        let task = match (bare, self.config.task_without_articles) {
-            (Some(bare), false) => self.text.encode(&bare.iter().map(String::as_str).collect::<Vec<_>>()),
-            (Some(bare), true) => {
-                let texts: Vec<String> = bare.iter().map(|t| without_articles(t)).collect();
-                self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>())
-            }
-            (None, true) => {
-                let texts: Vec<String> = tasks.iter().map(|t| without_articles(t)).collect();
-                self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>())
-            }
-            (None, false) => self.text.encode(tasks),
+        let texts = match (bare, self.config.task_without_articles) {
+            (bare, true) => Some(match bare {
+                Some(bare) => bare.iter().map(|t| without_articles(t)).collect(),
+                None => tasks.iter().map(|t| without_articles(t)).collect(),
+            }),
+            (bare, false) => bare,
+        };
+        let task = match &texts {
+            Some(texts) => self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>()),
+            None => self.text.encode(tasks),
         };
         let attended = self.scene.as_ref().map(|attention| {
             let empty = SceneBatch::default();
