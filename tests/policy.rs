@@ -168,13 +168,13 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let tcfg = TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() };
     let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}, None).unwrap();
     let d = &data.demos[0];
-    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[]);
+    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[], 0);
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
     let only = PolicyConfig { cameras: vec!["wrist".into()], ..PolicyConfig::default() };
     let alone = Dataset::load(&demos, &only, &DataSelection::default(), 0.0).unwrap();
     assert_eq!(alone.demos[0].frame(n), d.frame(n).narrow(0, 8, 4), "the wrist's channels, alone");
     let policy = train(&alone, only, &tcfg, &tmp.path().join("wrist-only"), &|_| {}, None).unwrap();
-    let a = policy.act(&alone.demos[0].frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[]);
+    let a = policy.act(&alone.demos[0].frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[], 0);
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())), "a wrist-only policy acts");
 }
 
@@ -208,8 +208,8 @@ fn ema_weights_are_saved_returned_and_resumed() {
     let d = &data.demos[0];
     let task = "push the red block towards the right";
     assert_eq!(
-        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[]),
-        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[])
+        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[], 0),
+        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[], 0)
     );
     let raw = std::fs::read(ckpt.join("train_weights.safetensors")).unwrap();
     let avg = std::fs::read(ckpt.join("model.safetensors")).unwrap();
@@ -234,7 +234,7 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     let mut after_epoch = Vec::new();
     let d = &data.demos[0];
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]));
+        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0));
         k += 1;
         Ok(scores[k - 1])
     };
@@ -243,15 +243,15 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     assert_eq!(last.state.best_epoch, Some(4));
     let best = Policy::load(&ckpt.join(BEST_DIR)).unwrap();
     assert_eq!(best.net.config, pc);
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), after_epoch[2]);
-    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), after_epoch[2]);
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), after_epoch[2]);
+    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), after_epoch[2]);
     // An earlier best stays in best/ while later epochs score lower.
     let ckpt2 = tmp.path().join("ckpt2");
     let scores = [0.5, 0.25];
     let mut k = 0;
     let mut firsts = Vec::new();
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]));
+        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0));
         k += 1;
         Ok(scores[k - 1])
     };
@@ -259,7 +259,7 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     train(&data, pc.clone(), &cfg2, &ckpt2, &|_| {}, Some(&mut scorer)).unwrap();
     let best = Policy::load(&ckpt2.join(BEST_DIR)).unwrap();
     assert_eq!((best.state.best_epoch, best.state.epoch), (Some(1), 1));
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[]), firsts[0]);
+    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), firsts[0]);
     assert_ne!(firsts[0], firsts[1]);
     // The real score: rollouts of the one task on validation seeds, by ground truth.
     let suite = Suite::from_file(&one_task_suite(tmp.path())).unwrap();
@@ -293,8 +293,8 @@ fn save_then_load_gives_identical_actions() {
         for task in
             ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
         {
-            let a = trained.act(&d.frame(4), &hist, task, &[]);
-            let b = loaded.act(&d.frame(4), &hist, task, &[]);
+            let a = trained.act(&d.frame(4), &hist, task, &[], 0);
+            let b = loaded.act(&d.frame(4), &hist, task, &[], 0);
             assert_eq!(a, b, "{name}: {task}");
             assert_eq!(a.len(), 16);
             assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
@@ -516,6 +516,7 @@ fn training_settings_out_of_range_are_refused_by_name() {
         (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "--ema"),
         (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "--proprio-noise"),
         (TrainConfig { scene_ground_slots: 5, ..TrainConfig::default() }, "--scene-ground-slots"),
+        (TrainConfig { scene_key_dropout: 1.0, ..TrainConfig::default() }, "--scene-key-dropout"),
     ] {
         let e = cfg.validate().expect_err(flag).to_string();
         assert!(e.contains(flag), "{e}");
@@ -547,7 +548,7 @@ fn a_sentence_encoder_policy_round_trips_and_encodes_new_wordings() {
     assert_eq!(saved["vectors"][task].as_array().map(Vec::len), Some(384));
     assert_eq!(saved["model"].as_str().map(std::path::PathBuf::from), Some(model.clone()));
     let d = &data.demos[0];
-    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t, &[]);
+    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t, &[], 0);
     // Loaded with the model's directory gone from the record: its own task still runs.
     let mut loaded = Policy::load(&ckpt).unwrap();
     loaded.text_model = None;
@@ -707,8 +708,8 @@ fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.keyframe_weight, 1.0);
     let hist = [d.tcp[3], d.tcp[4]];
-    let a = trained.act(&d.frame(4), &hist, &data.tasks[0], &[]);
-    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0], &[]));
+    let a = trained.act(&d.frame(4), &hist, &data.tasks[0], &[], 0);
+    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0], &[], 0));
     assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
 }
 
@@ -738,19 +739,23 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let task = &data.tasks[0];
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
-    let located = trained.located(&d.frame(4), &here, task, &[]).unwrap();
+    let located = trained.located(&d.frame(4), &here, task, &[], 0).unwrap();
     assert_eq!(
         Some(located),
-        trained.located(&d.frame(4), &elsewhere, task, &[]),
+        trained.located(&d.frame(4), &elsewhere, task, &[], 0),
         "the locator ignores the tool's pose"
     );
-    assert_ne!(trained.act(&d.frame(4), &here, task, &[]), trained.act(&d.frame(4), &elsewhere, task, &[]));
+    assert_ne!(trained.act(&d.frame(4), &here, task, &[], 0), trained.act(&d.frame(4), &elsewhere, task, &[], 0));
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.locate_weight, 1.0);
-    assert_eq!(loaded.located(&d.frame(4), &here, task, &[]), Some(located));
-    assert_eq!(trained.act(&d.frame(4), &here, task, &[]).len(), 16, "the locator's row is not an action to execute");
+    assert_eq!(loaded.located(&d.frame(4), &here, task, &[], 0), Some(located));
+    assert_eq!(
+        trained.act(&d.frame(4), &here, task, &[], 0).len(),
+        16,
+        "the locator's row is not an action to execute"
+    );
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
-    assert_eq!(plain.located(&d.frame(4), &here, "push", &[]), None);
+    assert_eq!(plain.located(&d.frame(4), &here, "push", &[], 0), None);
 }
 
 /// The keypoint gain: a fresh network's spatial softmaxes spread over nearly the whole map
@@ -884,6 +889,8 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         scene_mentions: true,
         task_without_names: true,
         task_without_articles: true,
+        partial_names: true,
+        release_count: true,
         ..PolicyConfig::default()
     };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
@@ -901,16 +908,28 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         steps_per_epoch: Some(3),
         scene_ground_weight: 1.0,
         scene_ground_slots: 4,
+        scene_key_dropout: 0.5,
         ..TrainConfig::default()
     };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
     assert!(trained.state.train_loss.iter().all(|l| l.is_finite()), "{:?}", trained.state.train_loss);
     let task = &data.tasks[0];
     let hist = [d.tcp[3], d.tcp[4]];
-    let here = trained.act(&d.frame(4), &hist, task, &d.scene);
+    let here = trained.act(&d.frame(4), &hist, task, &d.scene, 0);
     let mut moved = d.scene.clone();
     moved[block].centre[1] += 0.1;
-    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &moved), "the chunk follows the sensed block");
+    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &moved, 0), "the chunk follows the sensed block");
+    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &d.scene, 1), "the head reads the releases so far");
+    let mut keyless = bbsea::policy::SceneBatch::new(&[&d.scene], &trained.norm, trained.net.config.action_scaling);
+    keyless.keys_off = vec![1.0];
+    let names: Vec<&str> = d.scene.iter().map(|o| o.name.as_str()).collect();
+    let unnamed: Vec<usize> =
+        (0..d.scene.len()).filter(|&k| bbsea::policy::mentions(task, &names)[k][0] == 0.0).collect();
+    assert!(unnamed.len() >= 2, "{names:?}");
+    for w in trained.net.scene_attention(task, &keyless).unwrap() {
+        let first = w[1 + unnamed[0]];
+        assert!(unnamed.iter().all(|&k| (w[1 + k] - first).abs() < 1e-9), "without keys, mentions alone: {w:?}");
+    }
     let weights = trained.scene_attention(task, &d.scene).unwrap();
     assert_eq!(weights.len(), 2);
     for w in &weights {
@@ -920,12 +939,13 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
     assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
-    assert!(loaded.net.config.task_without_articles);
+    assert!(loaded.net.config.task_without_articles && loaded.net.config.partial_names);
+    assert!(loaded.net.config.release_count);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
-    assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene), here);
+    assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene, 0), here);
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], data.norm.clone(), vec![]);
-    assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene), plain.act(&d.frame(4), &hist, task, &[]));
+    assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene, 0), plain.act(&d.frame(4), &hist, task, &[], 0));
     assert_eq!(plain.scene_attention(task, &d.scene), None);
     let mut held = data;
     held.val = vec![0];

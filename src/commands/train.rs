@@ -105,6 +105,14 @@ pub struct TrainArgs {
     /// (needs --scene-slots).
     #[arg(long)]
     pub scene_mentions: bool,
+    /// With --scene-mentions, a partial name that is an object's own mention counts as its
+    /// whole name: `the block` for a scene's one block reads as `the red block` would.
+    #[arg(long)]
+    pub partial_names: bool,
+    /// The head also reads how many times the gripper has let go so far in the episode (0, 1,
+    /// 2, 3 or more), so a gather knows whether its second object is still to fetch.
+    #[arg(long)]
+    pub release_count: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -136,7 +144,8 @@ pub struct TrainArgs {
     pub wrist: bool,
     /// The cameras the policy sees instead of the default front and top (and `--wrist`), e.g.
     /// `--cameras wrist`: only the wrist's view, which moves with the tool, so where the task's
-    /// objects are comes from the scene slots and how the tool meets them from the wrist.
+    /// objects are comes from the scene slots and how the tool meets them from the wrist;
+    /// `--cameras none`: no image at all (needs `--scene-slots`).
     #[arg(long, value_enum, value_delimiter = ',', conflicts_with = "wrist")]
     pub cameras: Option<Vec<PolicyCamera>>,
     /// Future actions predicted per step (the chunk).
@@ -172,6 +181,11 @@ pub struct TrainArgs {
     /// (also the second grasp and its release, for tasks that move two objects).
     #[arg(long, default_value_t = TrainConfig::default().scene_ground_slots)]
     pub scene_ground_slots: usize,
+    /// Probability that a training sample's scene slots read only how the task's words name
+    /// each object (the mentions), not the objects' names, so a skill cannot ground on the
+    /// names it was trained with (needs --scene-mentions).
+    #[arg(long, default_value_t = TrainConfig::default().scene_key_dropout)]
+    pub scene_key_dropout: f64,
     /// Side of the recorded frames, pixels (`collect --image-size`).
     #[arg(long, default_value_t = PolicyConfig::default().image_size)]
     pub image_size: i64,
@@ -243,6 +257,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_shift_m: a.scene_shift_m,
         scene_ground_weight: a.scene_ground_weight,
         scene_ground_slots: a.scene_ground_slots,
+        scene_key_dropout: a.scene_key_dropout,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()
     };
@@ -261,7 +276,13 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!((0..=16).contains(&a.scene_slots), "--scene-slots must be in 0..=16");
     anyhow::ensure!(!a.scene_anchor || a.scene_slots > 0, "--scene-anchor needs --scene-slots above 0");
     anyhow::ensure!(!a.scene_mentions || a.scene_slots > 0, "--scene-mentions needs --scene-slots above 0");
+    anyhow::ensure!(!a.partial_names || a.scene_mentions, "--partial-names needs --scene-mentions");
+    anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
+    if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
+        anyhow::ensure!(cams.len() == 1, "--cameras none takes no other camera");
+        anyhow::ensure!(a.scene_slots > 0, "--cameras none needs --scene-slots above 0 (the policy would be blind)");
+    }
     anyhow::ensure!(
         !a.scene_anchor || a.action_frame == ActionFrame::Absolute,
         "--scene-anchor needs --action-frame absolute (an anchor is a position on the table)"
@@ -306,6 +327,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_slots: a.scene_slots,
         scene_anchor: a.scene_anchor,
         scene_mentions: a.scene_mentions,
+        partial_names: a.partial_names,
+        release_count: a.release_count,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,
@@ -316,7 +339,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         chunk: a.chunk,
         execute: a.execute,
         cameras: match &a.cameras {
-            Some(only) => only.iter().map(|c| c.name().to_string()).fold(Vec::new(), |mut v, c| {
+            Some(only) => only.iter().filter_map(|c| c.name()).map(str::to_string).fold(Vec::new(), |mut v, c| {
                 if !v.contains(&c) {
                     v.push(c);
                 }
@@ -403,15 +426,18 @@ pub enum PolicyCamera {
     Top,
     /// The camera on the gripper (the demonstrations must have been collected with `--wrist`).
     Wrist,
+    /// No camera: the policy sees the scene slots' sensed objects and its own pose only.
+    None,
 }
 
 impl PolicyCamera {
-    /// Its name in the recordings and the policy's configuration.
-    pub fn name(self) -> &'static str {
+    /// Its name in the recordings and the policy's configuration (`None` for no camera).
+    pub fn name(self) -> Option<&'static str> {
         match self {
-            PolicyCamera::Front => "front",
-            PolicyCamera::Top => "top",
-            PolicyCamera::Wrist => "wrist",
+            PolicyCamera::Front => Some("front"),
+            PolicyCamera::Top => Some("top"),
+            PolicyCamera::Wrist => Some("wrist"),
+            PolicyCamera::None => None,
         }
     }
 }

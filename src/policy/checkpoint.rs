@@ -15,6 +15,7 @@ use tch::{Device, Tensor};
 
 use super::PolicyError;
 use super::dataset::{Norm, proprio_row};
+use super::net::release_features;
 use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
 use super::scene::{SceneBatch, SceneObject};
 use super::text::TaskText;
@@ -205,10 +206,22 @@ impl Policy {
     /// [`ActionFrame`] (relative ones are added to the last pose of `history`); rotation rows as
     /// predicted (orthonormalised at use), the gripper as a probability. `scene`: the objects
     /// sensed at the episode's start, read by a policy with a scene attention (ignored by one
-    /// without; their names prepared like the task).
-    pub fn act(&self, images: &Tensor, history: &[[f32; 10]], task: &str, scene: &[SceneObject]) -> Vec<[f64; 10]> {
+    /// without; their names prepared like the task). `releases`: how many times the gripper
+    /// has let go so far in the episode ([`releases_before`]; read with
+    /// [`PolicyConfig::release_count`]).
+    ///
+    /// [`releases_before`]: super::releases_before
+    /// [`PolicyConfig::release_count`]: super::PolicyConfig::release_count
+    pub fn act(
+        &self,
+        images: &Tensor,
+        history: &[[f32; 10]],
+        task: &str,
+        scene: &[SceneObject],
+        releases: usize,
+    ) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
-        let v = self.output_rows(images, history, task, scene);
+        let v = self.output_rows(images, history, task, scene, releases);
         let now = history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
             .take(cfg.chunk as usize)
@@ -239,12 +252,13 @@ impl Policy {
         history: &[[f32; 10]],
         task: &str,
         scene: &[SceneObject],
+        releases: usize,
     ) -> Option<[f64; 10]> {
         let cfg = &self.net.config;
         if cfg.locate_weight <= 0.0 {
             return None;
         }
-        let v = self.output_rows(images, history, task, scene);
+        let v = self.output_rows(images, history, task, scene, releases);
         let row = v.chunks(ACTION as usize).nth(cfg.head_rows() as usize)?;
         let mut out = [0.0; 10];
         for j in 0..9 {
@@ -277,15 +291,29 @@ impl Policy {
         let cfg = &self.net.config;
         let (s, c) = (cfg.image_size, cfg.crop);
         let off = (s - c) / 2;
+        if cfg.cameras.is_empty() {
+            return Tensor::zeros([1, 0, c, c], (tch::Kind::Float, self.device()));
+        }
         images.narrow(1, off, c).narrow(2, off, c).to_device(self.device()).to_kind(tch::Kind::Float).unsqueeze(0)
             / 255.0
     }
 
     /// Every output row of the network for one observation, flattened (normalised values).
-    fn output_rows(&self, images: &Tensor, history: &[[f32; 10]], task: &str, scene: &[SceneObject]) -> Vec<f32> {
+    fn output_rows(
+        &self,
+        images: &Tensor,
+        history: &[[f32; 10]],
+        task: &str,
+        scene: &[SceneObject],
+        releases: usize,
+    ) -> Vec<f32> {
         let dev = self.device();
         let x = self.network_input(images);
-        let p = Tensor::from_slice(&proprio_row(&self.norm, history)).view([1, -1]).to_device(dev);
+        let mut p = proprio_row(&self.norm, history);
+        if self.net.config.release_count {
+            p.extend(release_features(releases));
+        }
+        let p = Tensor::from_slice(&p).view([1, -1]).to_device(dev);
         let scene = SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling);
         let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None, Some(&scene))).to_device(Device::Cpu);
         y.view([-1]).try_into().unwrap_or_default()

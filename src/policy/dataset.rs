@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
 use super::PolicyError;
-use super::net::{ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig};
+use super::net::{
+    ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig, RELEASE_CLASSES, release_features, releases_before,
+};
 use super::scene::{HANDLED, SceneBatch, SceneObject, handled_objects, scene_objects};
 
 /// One episode, ready to sample from.
@@ -622,7 +624,8 @@ impl Dataset {
     }
 }
 
-/// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10] and
+/// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10], the
+/// release classes [B, 4 or 0] and
 /// targets [B, rows, 10] (9 normalised values, gripper 0/1; the chunk, then the keyframe for
 /// each auxiliary row the configuration has), and the tasks.
 pub struct Batch {
@@ -630,6 +633,9 @@ pub struct Batch {
     pub images: Tensor,
     /// Proprioception.
     pub proprio: Tensor,
+    /// The release classes of each sample's step ([`PolicyConfig::release_count`]; [B, 0]
+    /// without).
+    pub releases: Tensor,
     /// Targets.
     pub target: Tensor,
     /// Task per row.
@@ -680,6 +686,7 @@ pub fn sample_batch(
         .collect();
     let mut imgs = Vec::with_capacity(batch);
     let mut proprio = Vec::with_capacity(batch * (cfg.history * PROPRIO) as usize);
+    let mut releases = Vec::new();
     let mut target = Vec::with_capacity(batch * (cfg.output_rows() * ACTION) as usize);
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
@@ -712,6 +719,9 @@ pub fn sample_batch(
         shifts.extend([(ox - (s - c) / 2) as f32, (oy - (s - c) / 2) as f32]);
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
+        if cfg.release_count {
+            releases.extend(release_features(releases_before(&demo.actions, t)));
+        }
         for (k, row) in affine.iter().enumerate() {
             let a = demo.target(t, k, cfg.action_frame);
             for (v, (offset, scale)) in a.iter().zip(row) {
@@ -751,6 +761,7 @@ pub fn sample_batch(
     Some(Batch {
         images,
         proprio: Tensor::from_slice(&proprio).view([b, cfg.history * PROPRIO]),
+        releases: Tensor::from_slice(&releases).view([b, if cfg.release_count { RELEASE_CLASSES } else { 0 }]),
         target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
         tasks,
         shifts: Tensor::from_slice(&shifts).view([b, 2]),

@@ -15,7 +15,10 @@ mod train;
 
 pub use checkpoint::{Policy, TrainState};
 pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
-pub use net::{ARTICLES, ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RegressionLoss, without_articles};
+pub use net::{
+    ARTICLES, ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RELEASE_CLASSES, RegressionLoss, release_features,
+    releases_before, without_articles,
+};
 pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{Instruction, RolloutOptions, RolloutResult, observe_u8, rollout};
 pub use scene::{

@@ -130,6 +130,12 @@ pub struct PolicyConfig {
     /// combinations never trained on (needs `scene_slots`; `false` in older checkpoints).
     #[serde(default)]
     pub scene_mentions: bool,
+    /// With [`PolicyConfig::scene_mentions`], an object's own mention counts as its whole
+    /// name: `the block` for a scene's one block and `the line` for its one line read as `the
+    /// red block` and `the blue line` would, instead of as half a name, which no training task
+    /// may have shown (`false` in older checkpoints).
+    #[serde(default)]
+    pub partial_names: bool,
     /// The task vector is made from the task without the words that name the sensed objects
     /// ([`without_names`]): `move the green block into the green bin` reads as the skill `move
     /// the into the`, whichever objects it names, and which objects comes only through the
@@ -143,6 +149,29 @@ pub struct PolicyConfig {
     /// older checkpoints).
     #[serde(default)]
     pub task_without_articles: bool,
+    /// The head also reads how many times the gripper has let go so far in the episode (one
+    /// of 0, 1, 2, 3 or more, [`RELEASE_CLASSES`]): above a container with the gripper open,
+    /// a gather that has placed one object and one that has placed both look alike to the
+    /// senses, and only the count says whether the second object is still to fetch (`false`
+    /// in older checkpoints).
+    #[serde(default)]
+    pub release_count: bool,
+}
+
+/// The classes of [`PolicyConfig::release_count`]: none, one, two, three or more releases.
+pub const RELEASE_CLASSES: i64 = 4;
+
+/// The one-hot [`RELEASE_CLASSES`] features of `releases` gripper releases so far.
+pub fn release_features(releases: usize) -> [f32; RELEASE_CLASSES as usize] {
+    let mut f = [0.0; RELEASE_CLASSES as usize];
+    f[releases.min(RELEASE_CLASSES as usize - 1)] = 1.0;
+    f
+}
+
+/// How many times the gripper commands `actions` go from closed to open before step `t` (the
+/// releases executed before the observation of step `t`).
+pub fn releases_before(actions: &[[f32; 10]], t: usize) -> usize {
+    actions[..t.min(actions.len())].windows(2).filter(|w| w[0][9] > 0.5 && w[1][9] <= 0.5).count()
 }
 
 /// The words [`PolicyConfig::task_without_articles`] leaves out.
@@ -186,6 +215,12 @@ impl PolicyConfig {
     /// Features of the scene attention: the geometry of each slot's attended object.
     pub fn scene_features(&self) -> i64 {
         self.scene_slots * OBJECT_GEOMETRY as i64
+    }
+
+    /// The head's own-state inputs per sample: the proprioception history, then the release
+    /// classes with [`PolicyConfig::release_count`].
+    pub fn proprio_features(&self) -> i64 {
+        self.history * PROPRIO + if self.release_count { RELEASE_CLASSES } else { 0 }
     }
 
     /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
@@ -284,8 +319,10 @@ impl Default for PolicyConfig {
             scene_slots: 0,
             scene_anchor: false,
             scene_mentions: false,
+            partial_names: false,
             task_without_names: false,
             task_without_articles: false,
+            release_count: false,
         }
     }
 }
@@ -454,13 +491,19 @@ struct SceneAttention {
     slots: i64,
     /// Per slot, the task-made weights of the mention features ([`PolicyConfig::scene_mentions`]).
     mention: Option<nn::Linear>,
+    /// [`PolicyConfig::partial_names`].
+    whole_own: bool,
 }
 
 impl SceneAttention {
-    fn new(p: nn::Path, text_dim: i64, slots: i64, mentioned: bool) -> SceneAttention {
+    fn new(p: nn::Path, config: &PolicyConfig) -> SceneAttention {
+        let (text_dim, slots) = (config.text_dim, config.scene_slots);
         let features = MENTION_FEATURES as i64;
         SceneAttention {
-            mention: mentioned.then(|| nn::linear(&p / "mention", text_dim, slots * features, Default::default())),
+            mention: config
+                .scene_mentions
+                .then(|| nn::linear(&p / "mention", text_dim, slots * features, Default::default())),
+            whole_own: config.partial_names,
             query: nn::linear(&p / "query", text_dim, slots * SCENE_KEY, Default::default()),
             key: nn::linear(&p / "key", text_dim, SCENE_KEY, Default::default()),
             nothing: p.var("nothing", &[1, 1, SCENE_KEY], nn::Init::Randn { mean: 0.0, stdev: 0.1 }),
@@ -491,8 +534,9 @@ impl SceneAttention {
             if let (Some(mention), Some(read)) = (&self.mention, read.filter(|r| r.len() as i64 == b)) {
                 let features = MENTION_FEATURES as i64;
                 let weights = task.apply(mention).view([b, self.slots, features]);
-                let of_objects =
-                    Tensor::from_slice(&mention_features(read, scene)).to_device(dev).view([b, n, features]);
+                let of_objects = Tensor::from_slice(&mention_features(read, scene, self.whole_own))
+                    .to_device(dev)
+                    .view([b, n, features]);
                 named.push(weights.matmul(&of_objects.transpose(1, 2)));
             }
             let index = Tensor::from_slice(&scene.index).to_device(dev);
@@ -504,6 +548,12 @@ impl SceneAttention {
         let keys = Tensor::cat(&keys, 1);
         let present = Tensor::cat(&present, 1).unsqueeze(1);
         let logits = q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt();
+        let logits = if scene.keys_off.len() as i64 == b && named.len() > 1 {
+            let keep = Tensor::from_slice(&scene.keys_off).to_device(dev).view([b, 1, 1]).neg() + 1.0;
+            logits * keep
+        } else {
+            logits
+        };
         let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
         let logits = logits.masked_fill(&present.eq(0.0), -1e9);
         let weights = logits.softmax(-1, Kind::Float);
@@ -515,13 +565,13 @@ impl SceneAttention {
     }
 }
 
-/// The mention features ([`mentions`]) of every sample's objects for its task, [B·objects·F]
-/// (padding zeros).
-fn mention_features(read: &[TaskMentions], scene: &SceneBatch) -> Vec<f32> {
+/// The mention features ([`mentions`], own runs whole with `whole_own`) of every sample's
+/// objects for its task, [B·objects·F] (padding zeros).
+fn mention_features(read: &[TaskMentions], scene: &SceneBatch, whole_own: bool) -> Vec<f32> {
     let n = scene.objects;
     let mut out = Vec::with_capacity(read.len() * n * MENTION_FEATURES);
     for (b, task) in read.iter().enumerate() {
-        let mut present = task.features().into_iter();
+        let mut present = task.features(whole_own).into_iter();
         for k in b * n..(b + 1) * n {
             let f = if scene.present[k] > 0.0 { present.next().unwrap_or_default() } else { Default::default() };
             out.extend(f);
@@ -573,8 +623,7 @@ impl PolicyNet {
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
         };
         let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
-        let scene = (config.scene_slots > 0)
-            .then(|| SceneAttention::new(root / "scene", config.text_dim, config.scene_slots, config.scene_mentions));
+        let scene = (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", &config));
         let locator = (config.locate_weight > 0.0).then(|| {
             (
                 nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
@@ -582,7 +631,7 @@ impl PolicyNet {
             )
         });
         let fed = if config.locate_feed && locator.is_some() { ACTION } else { 0 };
-        let input = seen + config.history * PROPRIO + fed;
+        let input = seen + config.proprio_features() + fed;
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
@@ -592,7 +641,8 @@ impl PolicyNet {
         PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
     }
 
-    /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, history·10] normalised:
+    /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, [`PolicyConfig::proprio_features`]]
+    /// (the history normalised, then the release classes when configured):
     /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
     /// keyframe's and the locator's if [`PolicyConfig::output_rows`] has them). `shifts` [B, 2]:
     /// each sample's crop offset from the centre in pixels (x, y), used with
@@ -728,6 +778,9 @@ impl PolicyNet {
     }
 
     fn keypoints_for(&self, images: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+        if self.encoders.is_empty() {
+            return Tensor::zeros([task.size()[0], 0], (Kind::Float, task.device()));
+        }
         let shifts = shifts.filter(|_| self.config.frame_keypoints);
         let per_camera: Vec<Tensor> = self
             .encoders

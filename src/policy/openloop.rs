@@ -11,6 +11,7 @@ use serde::Serialize;
 
 use super::checkpoint::Policy;
 use super::dataset::Dataset;
+use super::net::releases_before;
 use crate::data::pose_from_action;
 
 /// Steps either side of a gripper command change that count as its grasp or release segment.
@@ -287,7 +288,11 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         let preds: Vec<[f64; 10]> = (0..demo.tcp.len())
             .map(|t| {
                 let history: Vec<[f32; 10]> = (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect();
-                policy.act(&demo.frame(t), &history, task, &demo.scene).first().copied().unwrap_or([f64::NAN; 10])
+                policy
+                    .act(&demo.frame(t), &history, task, &demo.scene, releases_before(&demo.actions, t))
+                    .first()
+                    .copied()
+                    .unwrap_or([f64::NAN; 10])
             })
             .collect();
         let rec_grip: Vec<bool> = demo.actions.iter().map(|a| a[9] > 0.5).collect();
@@ -304,12 +309,27 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
                 .into_iter()
                 .map(|(by, lead)| match by {
                     Foreseer::Chunk => lead.filter(|&l| l <= c && l < chunk).map(|lead| {
-                        let at = policy.act(&demo.frame(c - lead), &history_at(c - lead), task, &demo.scene);
+                        let t = c - lead;
+                        let at = policy.act(
+                            &demo.frame(t),
+                            &history_at(t),
+                            task,
+                            &demo.scene,
+                            releases_before(&demo.actions, t),
+                        );
                         at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
                     }),
                     Foreseer::Locator => {
                         let t = lead.map_or(Some(0), |l| c.checked_sub(l))?;
-                        policy.located(&demo.frame(t), &history_at(t), task, &demo.scene).map(|a| [a[0], a[1]])
+                        policy
+                            .located(
+                                &demo.frame(t),
+                                &history_at(t),
+                                task,
+                                &demo.scene,
+                                releases_before(&demo.actions, t),
+                            )
+                            .map(|a| [a[0], a[1]])
                     }
                 })
                 .collect();

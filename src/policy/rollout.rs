@@ -107,9 +107,11 @@ pub fn rollout(
     });
     // Every chunk predicted so far that still covers a future step, with the step it began at.
     let mut chunks: Vec<(usize, Vec<[f64; 10]>)> = Vec::new();
+    // The releases executed so far, and whether the last executed command closed the gripper.
+    let (mut releases, mut closed) = (0usize, false);
     while out.steps < max_steps {
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        chunks.push((out.steps, policy.act(&obs, &history, task, scene)));
+        chunks.push((out.steps, policy.act(&obs, &history, task, scene, releases)));
         for _ in 0..execute {
             if out.steps >= max_steps {
                 break;
@@ -159,6 +161,10 @@ pub fn rollout(
                 to
             };
             world.set_gripper(if grip > 0.5 { GripperCommand::Close } else { GripperCommand::Open });
+            if closed && grip <= 0.5 {
+                releases += 1;
+            }
+            closed = grip > 0.5;
             let qd: [f64; 6] = std::array::from_fn(|i| (to[i] - from[i]) * cfg.control_hz);
             for j in 1..=per_step {
                 let f = j as f64 / per_step as f64;

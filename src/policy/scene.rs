@@ -103,7 +103,7 @@ fn name_words(name: &str) -> Vec<String> {
 /// seen in training still points at the object it names, so the scene slots can pick the
 /// objects of a task in words they were never trained on.
 pub fn mentions(task: &str, names: &[&str]) -> Vec<[f32; MENTION_FEATURES]> {
-    TaskMentions::new(task, names).features()
+    TaskMentions::new(task, names).features(false)
 }
 
 /// The task with the words that name its objects left out ([`mentions`]: each object's own
@@ -133,8 +133,12 @@ impl TaskMentions {
         TaskMentions { words, runs, own }
     }
 
-    /// The mention features of every object ([`mentions`]).
-    pub fn features(&self) -> Vec<[f32; MENTION_FEATURES]> {
+    /// The mention features of every object ([`mentions`]); with `whole_own` an object's own
+    /// run counts as its whole name (share 1: `the line` for a scene's one line), see
+    /// [`PolicyConfig::partial_names`].
+    ///
+    /// [`PolicyConfig::partial_names`]: super::PolicyConfig::partial_names
+    pub fn features(&self, whole_own: bool) -> Vec<[f32; MENTION_FEATURES]> {
         let (runs, own) = (&self.runs, &self.own);
         let mut starts: Vec<usize> = (0..runs.len()).filter(|&k| own[k]).filter_map(|k| runs[k].map(|r| r.0)).collect();
         starts.sort_unstable();
@@ -145,6 +149,9 @@ impl TaskMentions {
                 let Some((start, _, share)) = runs[k] else { return f };
                 f[0] = share;
                 if own[k] {
+                    if whole_own {
+                        f[0] = 1.0;
+                    }
                     f[1] = 1.0;
                     let order = starts.iter().position(|&s| s == start).unwrap_or(0);
                     f[2 + order.min(3)] = 1.0;
@@ -272,6 +279,11 @@ pub struct SceneBatch {
     ///
     /// [`PolicyConfig::scene_anchor`]: super::PolicyConfig::scene_anchor
     pub anchor: Vec<f32>,
+    /// [B] or empty: 1 where a sample's attention reads the mention features alone (a training
+    /// augmentation, [`TrainConfig::scene_key_dropout`]); empty: none does.
+    ///
+    /// [`TrainConfig::scene_key_dropout`]: super::TrainConfig::scene_key_dropout
+    pub keys_off: Vec<f32>,
 }
 
 impl SceneBatch {
@@ -399,10 +411,25 @@ mod tests {
         assert_eq!((d[0][1], d[1][0], d[1][1]), (1.0, 0.5, 0.0), "the drawer, not its handle");
         let blocks = mentions("stack all the red blocks", &["red block 1", "red block 2", "green block 1"]);
         assert_eq!((blocks[0][2], blocks[1][2], blocks[2][1]), (1.0, 1.0, 0.0), "both red blocks, first");
+        let whole = TaskMentions::new("move the turbo airplane toy towards the line", &airplane).features(true);
+        assert_eq!((whole[2][0], whole[4][0]), (1.0, 1.0), "the line is the scene's one line");
+        let whole = TaskMentions::new("Move the green block into the green bin", &names).features(true);
+        assert_eq!((whole[0], whole[1][0]), (m[0], 0.5), "a whole name is unchanged, a part of another's too");
         assert_eq!(without_names("Move the green block into the green bin", &names), "move the into the");
         assert_eq!(without_names("push the block towards rear", &airplane), "push the towards rear");
         assert_eq!(without_names("open the drawer", &airplane), "open the");
         assert_eq!(without_names("press the button", &airplane), "press the button");
+    }
+
+    #[test]
+    fn releases_count_the_gripper_opening_after_a_close() {
+        use super::super::{release_features, releases_before};
+        let g = |v: f32| [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, v];
+        let gather = [g(0.0), g(1.0), g(1.0), g(0.0), g(0.0), g(1.0), g(0.0), g(0.0)];
+        let counts: Vec<usize> = (0..=gather.len()).map(|t| releases_before(&gather, t)).collect();
+        assert_eq!(counts, [0, 0, 0, 0, 1, 1, 1, 2, 2], "before step t: the opens among steps 0..t");
+        assert_eq!(releases_before(&[g(1.0), g(1.0)], 2), 0, "a push holds the gripper closed");
+        assert_eq!((release_features(0), release_features(7)), ([1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]));
     }
 
     #[test]

@@ -67,6 +67,11 @@ pub struct TrainConfig {
     /// How many slots the grounding loss teaches: 2 (the first grasp and where it lets go) or
     /// up to 4 (also the second grasp and its release, for tasks that move two objects).
     pub scene_ground_slots: usize,
+    /// Probability that a training sample's scene attention reads the mention features alone
+    /// (its query·key term, learned from the objects' names, left out): the names a skill
+    /// was trained with then cannot stand in for the words that name the task's objects, so
+    /// the mentions must ground every slot they can (0: never; needs the mentions).
+    pub scene_key_dropout: f64,
     /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
     pub text_model: Option<PathBuf>,
 }
@@ -143,6 +148,7 @@ impl Default for TrainConfig {
             scene_shift_m: 0.0,
             scene_ground_weight: 0.0,
             scene_ground_slots: 2,
+            scene_key_dropout: 0.0,
             text_model: None,
         }
     }
@@ -165,6 +171,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--scene-ground must be 0 or more".into()))
         } else if !(1..=super::HANDLED).contains(&self.scene_ground_slots) {
             Err(PolicyError::Config(format!("--scene-ground-slots must be in [1, {}]", super::HANDLED)))
+        } else if !(0.0..1.0).contains(&self.scene_key_dropout) {
+            Err(PolicyError::Config("--scene-key-dropout must be in [0, 1)".into()))
         } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
             Err(PolicyError::Config("--scene-shift must be in [0, 0.5] metres".into()))
         } else if !(0.0..=1.0).contains(&self.grasp_focus) {
@@ -349,6 +357,10 @@ pub fn train(
             if cfg.scene_shift_m > 0.0 {
                 shift_scene(&mut rng, &mut b, &config, &data.norm, cfg.scene_shift_m);
             }
+            if cfg.scene_key_dropout > 0.0 {
+                b.scene.keys_off =
+                    (0..b.scene.len()).map(|_| f32::from(rng.random::<f64>() < cfg.scene_key_dropout)).collect();
+            }
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
             let proprio = if cfg.proprio_dropout > 0.0 {
                 let keep: Vec<f32> =
@@ -365,7 +377,7 @@ pub fn train(
             let l = loss(
                 &policy.net.forward(
                     &b.images.to_device(dev),
-                    &proprio.to_device(dev),
+                    &Tensor::cat(&[proprio, b.releases.shallow_clone()], 1).to_device(dev),
                     &tasks,
                     Some(&b.shifts.to_device(dev)),
                     Some(&b.scene),
@@ -417,7 +429,7 @@ pub fn train(
                     loss(
                         &policy.net.forward(
                             &b.images.to_device(dev),
-                            &b.proprio.to_device(dev),
+                            &Tensor::cat(&[&b.proprio, &b.releases], 1).to_device(dev),
                             &tasks,
                             None,
                             Some(&b.scene),
@@ -548,6 +560,7 @@ mod tests {
         let mut b = Batch {
             images: Tensor::zeros([n as i64, 8, 4, 4], (tch::Kind::Float, tch::Device::Cpu)),
             proprio: Tensor::zeros([n as i64, 20], (tch::Kind::Float, tch::Device::Cpu)),
+            releases: Tensor::zeros([n as i64, 0], (tch::Kind::Float, tch::Device::Cpu)),
             target: Tensor::zeros([n as i64, rows, ACTION], (tch::Kind::Float, tch::Device::Cpu)),
             tasks: vec!["push".into(); n],
             shifts: Tensor::zeros([n as i64, 2], (tch::Kind::Float, tch::Device::Cpu)),
