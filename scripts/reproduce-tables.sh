@@ -10,7 +10,9 @@
 #   paper's, one pass over the demonstrations at batch 256);
 #   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's task encoders:
 #   `words`, `minilm` — the pretrained sentence encoder, scripts/text-model.sh — or `both`, the
-#   default: their policies side by side on the same collection and seeds).
+#   default: their policies side by side on the same collection and seeds); SEEDS4 (the training
+#   seeds of Table 4's 60-task word-bag policy, `0 1 2`: one run to the next differs by more
+#   than most recipe changes, so the cell is their mean).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -26,6 +28,7 @@ steps=${STEPS:-8000}
 steps5=${STEPS5:-1000}
 noise=${NOISE:-0.01}
 text=${TEXT:-both}
+seeds4=${SEEDS4:-0 1 2}
 case "$text" in words) encoders=(words) ;; minilm) encoders=(minilm) ;; both) encoders=(words minilm) ;;
   *) echo "TEXT must be words, minilm or both" >&2; exit 2 ;; esac
 bash scripts/libtorch.sh >/dev/null
@@ -39,10 +42,11 @@ b=./target/release/bbsea
 # positions anchored on them, the tool positions trained on offset by 10 cm (README, *The
 # policy reads the sensed scene*).
 recipe3=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
-# Tables 4 and 5 (many tasks, fewer demonstrations each): the slots taught the handled objects,
-# reading how the task names them, and the task vector without the names (README, *Zero-shot*).
-recipe45=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1 --scene-mentions
-  --task-without-names)
+# Tables 4 and 5 (many tasks, fewer demonstrations each): the wrist camera alone, the slots
+# taught the handled objects of both grasps, reading how the task names them, the task vector
+# without the names, and the releases so far (README, *Zero-shot*).
+recipe45=(--cameras wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
+  --scene-ground-slots 4 --scene-mentions --task-without-names --release-count)
 recipe=("${recipe3[@]}")
 
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
@@ -88,6 +92,26 @@ if [[ $which == 4 || $which == all ]]; then
         --out "$out/table4/eval$n$suffix"
     done
   done
+  if [[ $text != minilm ]]; then
+    # The 60-task word-bag policy again with each further training seed (seed 0 is policy60).
+    for seed in $seeds4; do
+      [[ $seed == 0 ]] && continue
+      train "$out/table4/demos60" "$out/table4/policy60-seed$seed" "$steps" --text-encoder words --seed "$seed"
+      $b eval --policy "$out/table4/policy60-seed$seed" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+        --out "$out/table4/eval60-seed$seed"
+    done
+    seeds_md=$out/table4/seeds60.md
+    {
+      echo "| 60-task word-bag policy, training seed | zero-shot |"
+      echo "|---|---:|"
+      for seed in $seeds4; do
+        f=$out/table4/eval60$([[ $seed == 0 ]] || echo "-seed$seed")/eval.md
+        echo "| $seed | $(grep -m1 '^| \*\*average' "$f" | cut -d'|' -f3 | sed 's/[*% ]//g') % |"
+      done
+    } >"$seeds_md"
+    awk -F'|' 'NR > 2 { s += $3; n++ } END { if (n) printf "| mean of %d | %.1f %% |\n", n, s / n }' "$seeds_md" >>"$seeds_md"
+    cat "$seeds_md"
+  fi
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
 fi
 
@@ -132,4 +156,4 @@ if [[ $which == 5 || $which == all ]]; then
     cat "$out/table5/table5-$protocol.md"
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; seeds60.md: the 60-task policy by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
