@@ -12,7 +12,7 @@ use std::path::Path;
 use bbsea::brain::{Backend, Brain, BrainConfig};
 use bbsea::collect::{CollectConfig, run_collect};
 use bbsea::eval::{EvalConfig, EvalController, run_suite};
-use bbsea::policy::{DataSelection, Dataset, Policy, PolicyConfig, TrainConfig, train};
+use bbsea::policy::{DataSelection, Dataset, Observation, Policy, PolicyConfig, TrainConfig, train};
 use bbsea::tasks::Suite;
 
 use crate::util::{bbsea, repo};
@@ -168,13 +168,19 @@ fn the_wrist_camera_is_recorded_and_feeds_the_policy() {
     let tcfg = TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() };
     let policy = train(&data, pc, &tcfg, &tmp.path().join("ckpt"), &|_| {}, None).unwrap();
     let d = &data.demos[0];
-    let a = policy.act(&d.frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[], 0);
+    let a = policy.act(
+        &s.tasks[0].task,
+        &Observation { images: &d.frame(1), history: &[d.tcp[0], d.tcp[1]], scene: &[], releases: 0 },
+    );
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())));
     let only = PolicyConfig { cameras: vec!["wrist".into()], ..PolicyConfig::default() };
     let alone = Dataset::load(&demos, &only, &DataSelection::default(), 0.0).unwrap();
     assert_eq!(alone.demos[0].frame(n), d.frame(n).narrow(0, 8, 4), "the wrist's channels, alone");
     let policy = train(&alone, only, &tcfg, &tmp.path().join("wrist-only"), &|_| {}, None).unwrap();
-    let a = policy.act(&alone.demos[0].frame(1), &[d.tcp[0], d.tcp[1]], &s.tasks[0].task, &[], 0);
+    let a = policy.act(
+        &s.tasks[0].task,
+        &Observation { images: &alone.demos[0].frame(1), history: &[d.tcp[0], d.tcp[1]], scene: &[], releases: 0 },
+    );
     assert!(a.len() == 16 && a.iter().all(|x| x.iter().all(|v| v.is_finite())), "a wrist-only policy acts");
 }
 
@@ -208,8 +214,9 @@ fn ema_weights_are_saved_returned_and_resumed() {
     let d = &data.demos[0];
     let task = "push the red block towards the right";
     assert_eq!(
-        trained.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[], 0),
-        loaded.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], task, &[], 0)
+        trained
+            .act(task, &Observation { images: &d.frame(2), history: &[d.tcp[1], d.tcp[2]], scene: &[], releases: 0 }),
+        loaded.act(task, &Observation { images: &d.frame(2), history: &[d.tcp[1], d.tcp[2]], scene: &[], releases: 0 })
     );
     let raw = std::fs::read(ckpt.join("train_weights.safetensors")).unwrap();
     let avg = std::fs::read(ckpt.join("model.safetensors")).unwrap();
@@ -234,7 +241,9 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     let mut after_epoch = Vec::new();
     let d = &data.demos[0];
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        after_epoch.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0));
+        after_epoch.push(
+            p.act(task, &Observation { images: &d.frame(3), history: &[d.tcp[2], d.tcp[3]], scene: &[], releases: 0 }),
+        );
         k += 1;
         Ok(scores[k - 1])
     };
@@ -243,15 +252,25 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     assert_eq!(last.state.best_epoch, Some(4));
     let best = Policy::load(&ckpt.join(BEST_DIR)).unwrap();
     assert_eq!(best.net.config, pc);
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), after_epoch[2]);
-    assert_eq!(Policy::load(&ckpt).unwrap().act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), after_epoch[2]);
+    assert_eq!(
+        best.act(task, &Observation { images: &d.frame(3), history: &[d.tcp[2], d.tcp[3]], scene: &[], releases: 0 }),
+        after_epoch[2]
+    );
+    assert_eq!(
+        Policy::load(&ckpt)
+            .unwrap()
+            .act(task, &Observation { images: &d.frame(3), history: &[d.tcp[2], d.tcp[3]], scene: &[], releases: 0 }),
+        after_epoch[2]
+    );
     // An earlier best stays in best/ while later epochs score lower.
     let ckpt2 = tmp.path().join("ckpt2");
     let scores = [0.5, 0.25];
     let mut k = 0;
     let mut firsts = Vec::new();
     let mut scorer = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        firsts.push(p.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0));
+        firsts.push(
+            p.act(task, &Observation { images: &d.frame(3), history: &[d.tcp[2], d.tcp[3]], scene: &[], releases: 0 }),
+        );
         k += 1;
         Ok(scores[k - 1])
     };
@@ -259,7 +278,10 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
     train(&data, pc.clone(), &cfg2, &ckpt2, &|_| {}, Some(&mut scorer)).unwrap();
     let best = Policy::load(&ckpt2.join(BEST_DIR)).unwrap();
     assert_eq!((best.state.best_epoch, best.state.epoch), (Some(1), 1));
-    assert_eq!(best.act(&d.frame(3), &[d.tcp[2], d.tcp[3]], task, &[], 0), firsts[0]);
+    assert_eq!(
+        best.act(task, &Observation { images: &d.frame(3), history: &[d.tcp[2], d.tcp[3]], scene: &[], releases: 0 }),
+        firsts[0]
+    );
     assert_ne!(firsts[0], firsts[1]);
     // The real score: rollouts of the one task on validation seeds, by ground truth.
     let suite = Suite::from_file(&one_task_suite(tmp.path())).unwrap();
@@ -293,8 +315,8 @@ fn save_then_load_gives_identical_actions() {
         for task in
             ["push the red block towards the right", "push the bowl towards the rear", "an entirely unknown wording"]
         {
-            let a = trained.act(&d.frame(4), &hist, task, &[], 0);
-            let b = loaded.act(&d.frame(4), &hist, task, &[], 0);
+            let a = trained.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 });
+            let b = loaded.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 });
             assert_eq!(a, b, "{name}: {task}");
             assert_eq!(a.len(), 16);
             assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
@@ -548,7 +570,9 @@ fn a_sentence_encoder_policy_round_trips_and_encodes_new_wordings() {
     assert_eq!(saved["vectors"][task].as_array().map(Vec::len), Some(384));
     assert_eq!(saved["model"].as_str().map(std::path::PathBuf::from), Some(model.clone()));
     let d = &data.demos[0];
-    let act = |p: &Policy, t: &str| p.act(&d.frame(2), &[d.tcp[1], d.tcp[2]], t, &[], 0);
+    let act = |p: &Policy, t: &str| {
+        p.act(t, &Observation { images: &d.frame(2), history: &[d.tcp[1], d.tcp[2]], scene: &[], releases: 0 })
+    };
     // Loaded with the model's directory gone from the record: its own task still runs.
     let mut loaded = Policy::load(&ckpt).unwrap();
     loaded.text_model = None;
@@ -708,8 +732,11 @@ fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.keyframe_weight, 1.0);
     let hist = [d.tcp[3], d.tcp[4]];
-    let a = trained.act(&d.frame(4), &hist, &data.tasks[0], &[], 0);
-    assert_eq!(a, loaded.act(&d.frame(4), &hist, &data.tasks[0], &[], 0));
+    let a = trained.act(&data.tasks[0], &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 });
+    assert_eq!(
+        a,
+        loaded.act(&data.tasks[0], &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 })
+    );
     assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
 }
 
@@ -739,23 +766,33 @@ fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
     let task = &data.tasks[0];
     let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
     assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
-    let located = trained.located(&d.frame(4), &here, task, &[], 0).unwrap();
+    let located =
+        trained.located(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }).unwrap();
     assert_eq!(
         Some(located),
-        trained.located(&d.frame(4), &elsewhere, task, &[], 0),
+        trained.located(task, &Observation { images: &d.frame(4), history: &elsewhere, scene: &[], releases: 0 }),
         "the locator ignores the tool's pose"
     );
-    assert_ne!(trained.act(&d.frame(4), &here, task, &[], 0), trained.act(&d.frame(4), &elsewhere, task, &[], 0));
+    assert_ne!(
+        trained.act(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
+        trained.act(task, &Observation { images: &d.frame(4), history: &elsewhere, scene: &[], releases: 0 })
+    );
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!(loaded.net.config.locate_weight, 1.0);
-    assert_eq!(loaded.located(&d.frame(4), &here, task, &[], 0), Some(located));
     assert_eq!(
-        trained.act(&d.frame(4), &here, task, &[], 0).len(),
+        loaded.located(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
+        Some(located)
+    );
+    assert_eq!(
+        trained.act(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }).len(),
         16,
         "the locator's row is not an action to execute"
     );
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
-    assert_eq!(plain.located(&d.frame(4), &here, "push", &[], 0), None);
+    assert_eq!(
+        plain.located("push", &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
+        None
+    );
 }
 
 /// The keypoint gain: a fresh network's spatial softmaxes spread over nearly the whole map
@@ -915,11 +952,19 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert!(trained.state.train_loss.iter().all(|l| l.is_finite()), "{:?}", trained.state.train_loss);
     let task = &data.tasks[0];
     let hist = [d.tcp[3], d.tcp[4]];
-    let here = trained.act(&d.frame(4), &hist, task, &d.scene, 0);
+    let here = trained.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &d.scene, releases: 0 });
     let mut moved = d.scene.clone();
     moved[block].centre[1] += 0.1;
-    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &moved, 0), "the chunk follows the sensed block");
-    assert_ne!(here, trained.act(&d.frame(4), &hist, task, &d.scene, 1), "the head reads the releases so far");
+    assert_ne!(
+        here,
+        trained.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &moved, releases: 0 }),
+        "the chunk follows the sensed block"
+    );
+    assert_ne!(
+        here,
+        trained.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &d.scene, releases: 1 }),
+        "the head reads the releases so far"
+    );
     let mut keyless = bbsea::policy::SceneBatch::new(&[&d.scene], &trained.norm, trained.net.config.action_scaling);
     keyless.keys_off = vec![1.0];
     let names: Vec<&str> = d.scene.iter().map(|o| o.name.as_str()).collect();
@@ -943,9 +988,15 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert!(loaded.net.config.release_count);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
-    assert_eq!(loaded.act(&d.frame(4), &hist, task, &d.scene, 0), here);
+    assert_eq!(
+        loaded.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &d.scene, releases: 0 }),
+        here
+    );
     let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], data.norm.clone(), vec![]);
-    assert_eq!(plain.act(&d.frame(4), &hist, task, &d.scene, 0), plain.act(&d.frame(4), &hist, task, &[], 0));
+    assert_eq!(
+        plain.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &d.scene, releases: 0 }),
+        plain.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 })
+    );
     assert_eq!(plain.scene_attention(task, &d.scene), None);
     let mut held = data;
     held.val = vec![0];

@@ -100,6 +100,22 @@ pub struct Policy {
     pub text_model: Option<PathBuf>,
 }
 
+/// What the policy sees at one control step.
+#[derive(Clone, Copy, Debug)]
+pub struct Observation<'a> {
+    /// The cameras' frame [4·cameras, S, S] u8, as recorded.
+    pub images: &'a Tensor,
+    /// The tool pose history, oldest first.
+    pub history: &'a [[f32; 10]],
+    /// The objects sensed at the episode's start, read by a policy with a scene attention
+    /// (ignored by one without; their names prepared like the task).
+    pub scene: &'a [SceneObject],
+    /// How many times the gripper has let go so far in the episode
+    /// ([`releases_before`](super::releases_before); read with
+    /// [`PolicyConfig::release_count`](super::PolicyConfig::release_count)).
+    pub releases: usize,
+}
+
 impl Policy {
     /// A fresh, untrained policy on the CPU.
     pub fn fresh(config: PolicyConfig, vocab: Vec<String>, norm: Norm, tasks: Vec<String>) -> Policy {
@@ -201,28 +217,14 @@ impl Policy {
         (self.state.max_steps as f64 * 1.5).ceil() as usize
     }
 
-    /// The action chunk for one observation (its task prepared, see [`Policy::prepare_tasks`]): `images` [4·cameras, S, S] u8 as recorded, the
-    /// tool pose history (oldest first). Positions in the world frame whatever the policy's
-    /// [`ActionFrame`] (relative ones are added to the last pose of `history`); rotation rows as
-    /// predicted (orthonormalised at use), the gripper as a probability. `scene`: the objects
-    /// sensed at the episode's start, read by a policy with a scene attention (ignored by one
-    /// without; their names prepared like the task). `releases`: how many times the gripper
-    /// has let go so far in the episode ([`releases_before`]; read with
-    /// [`PolicyConfig::release_count`]).
-    ///
-    /// [`releases_before`]: super::releases_before
-    /// [`PolicyConfig::release_count`]: super::PolicyConfig::release_count
-    pub fn act(
-        &self,
-        images: &Tensor,
-        history: &[[f32; 10]],
-        task: &str,
-        scene: &[SceneObject],
-        releases: usize,
-    ) -> Vec<[f64; 10]> {
+    /// The action chunk for `task` (prepared, see [`Policy::prepare_tasks`]) from one
+    /// observation. Positions in the world frame whatever the policy's [`ActionFrame`]
+    /// (relative ones are added to the last pose of the history); rotation rows as predicted
+    /// (orthonormalised at use), the gripper as a probability.
+    pub fn act(&self, task: &str, obs: &Observation<'_>) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
-        let v = self.output_rows(images, history, task, scene, releases);
-        let now = history.last().copied().unwrap_or([f32::NAN; 10]);
+        let v = self.output_rows(task, obs);
+        let now = obs.history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
             .take(cfg.chunk as usize)
             .enumerate()
@@ -243,22 +245,15 @@ impl Policy {
             .collect()
     }
 
-    /// The locator's prediction for one observation (as for [`Policy::act`]): the action at the
+    /// The locator's prediction for `task` from one observation (as for [`Policy::act`]): the action at the
     /// next gripper change, seen from the images and the task alone, in the world frame with the
     /// gripper as a probability; `None` for a policy without a locator.
-    pub fn located(
-        &self,
-        images: &Tensor,
-        history: &[[f32; 10]],
-        task: &str,
-        scene: &[SceneObject],
-        releases: usize,
-    ) -> Option<[f64; 10]> {
+    pub fn located(&self, task: &str, obs: &Observation<'_>) -> Option<[f64; 10]> {
         let cfg = &self.net.config;
         if cfg.locate_weight <= 0.0 {
             return None;
         }
-        let v = self.output_rows(images, history, task, scene, releases);
+        let v = self.output_rows(task, obs);
         let row = v.chunks(ACTION as usize).nth(cfg.head_rows() as usize)?;
         let mut out = [0.0; 10];
         for j in 0..9 {
@@ -299,22 +294,15 @@ impl Policy {
     }
 
     /// Every output row of the network for one observation, flattened (normalised values).
-    fn output_rows(
-        &self,
-        images: &Tensor,
-        history: &[[f32; 10]],
-        task: &str,
-        scene: &[SceneObject],
-        releases: usize,
-    ) -> Vec<f32> {
+    fn output_rows(&self, task: &str, obs: &Observation<'_>) -> Vec<f32> {
         let dev = self.device();
-        let x = self.network_input(images);
-        let mut p = proprio_row(&self.norm, history);
+        let x = self.network_input(obs.images);
+        let mut p = proprio_row(&self.norm, obs.history);
         if self.net.config.release_count {
-            p.extend(release_features(releases));
+            p.extend(release_features(obs.releases));
         }
         let p = Tensor::from_slice(&p).view([1, -1]).to_device(dev);
-        let scene = SceneBatch::new(&[scene], &self.norm, self.net.config.action_scaling);
+        let scene = SceneBatch::new(&[obs.scene], &self.norm, self.net.config.action_scaling);
         let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None, Some(&scene))).to_device(Device::Cpu);
         y.view([-1]).try_into().unwrap_or_default()
     }

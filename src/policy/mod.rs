@@ -13,7 +13,7 @@ mod sentence;
 pub mod text;
 mod train;
 
-pub use checkpoint::{Policy, TrainState};
+pub use checkpoint::{Observation, Policy, TrainState};
 pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
 pub use net::{
     ARTICLES, ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RELEASE_CLASSES, RegressionLoss, release_features,

@@ -8,9 +8,10 @@
 use std::fmt::Write as _;
 
 use serde::Serialize;
+use tch::Tensor;
 
-use super::checkpoint::Policy;
-use super::dataset::Dataset;
+use super::checkpoint::{Observation, Policy};
+use super::dataset::{Dataset, Demo};
 use super::net::releases_before;
 use crate::data::pose_from_action;
 
@@ -247,6 +248,29 @@ impl Acc {
     }
 }
 
+/// What a policy would have seen at one step of a recorded demonstration.
+struct DemoStep {
+    images: Tensor,
+    history: Vec<[f32; 10]>,
+    releases: usize,
+}
+
+impl DemoStep {
+    /// Step `t` of `demo` with a history of `h` poses.
+    fn of(demo: &Demo, t: usize, h: usize) -> DemoStep {
+        DemoStep {
+            images: demo.frame(t),
+            history: (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect(),
+            releases: releases_before(&demo.actions, t),
+        }
+    }
+
+    /// As the policy takes it, with `demo`'s sensed scene.
+    fn observation<'a>(&'a self, demo: &'a Demo) -> Observation<'a> {
+        Observation { images: &self.images, history: &self.history, scene: &demo.scene, releases: self.releases }
+    }
+}
+
 /// Runs the policy open-loop over `data`'s validation episodes (an error when the policy
 /// cannot encode one of their tasks).
 pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, super::PolicyError> {
@@ -287,12 +311,8 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
         let h = policy.net.config.history as usize;
         let preds: Vec<[f64; 10]> = (0..demo.tcp.len())
             .map(|t| {
-                let history: Vec<[f32; 10]> = (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect();
-                policy
-                    .act(&demo.frame(t), &history, task, &demo.scene, releases_before(&demo.actions, t))
-                    .first()
-                    .copied()
-                    .unwrap_or([f64::NAN; 10])
+                let step = DemoStep::of(demo, t, h);
+                policy.act(task, &step.observation(demo)).first().copied().unwrap_or([f64::NAN; 10])
             })
             .collect();
         let rec_grip: Vec<bool> = demo.actions.iter().map(|a| a[9] > 0.5).collect();
@@ -303,33 +323,18 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
             all.push(e);
         }
         if let Some(c) = first_change(&rec_grip, 0, true) {
-            let history_at =
-                |t: usize| -> Vec<[f32; 10]> { (0..h).rev().map(|k| demo.tcp[t.saturating_sub(k)]).collect() };
             let predicted: Vec<Option<[f64; 2]>> = foreseers()
                 .into_iter()
                 .map(|(by, lead)| match by {
                     Foreseer::Chunk => lead.filter(|&l| l <= c && l < chunk).map(|lead| {
-                        let t = c - lead;
-                        let at = policy.act(
-                            &demo.frame(t),
-                            &history_at(t),
-                            task,
-                            &demo.scene,
-                            releases_before(&demo.actions, t),
-                        );
+                        let step = DemoStep::of(demo, c - lead, h);
+                        let at = policy.act(task, &step.observation(demo));
                         at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
                     }),
                     Foreseer::Locator => {
                         let t = lead.map_or(Some(0), |l| c.checked_sub(l))?;
-                        policy
-                            .located(
-                                &demo.frame(t),
-                                &history_at(t),
-                                task,
-                                &demo.scene,
-                                releases_before(&demo.actions, t),
-                            )
-                            .map(|a| [a[0], a[1]])
+                        let step = DemoStep::of(demo, t, h);
+                        policy.located(task, &step.observation(demo)).map(|a| [a[0], a[1]])
                     }
                 })
                 .collect();

@@ -5,7 +5,7 @@
 use tch::Tensor;
 
 use super::PolicyError;
-use super::checkpoint::Policy;
+use super::checkpoint::{Observation, Policy};
 use super::net::ActionFrame;
 use super::scene::SceneObject;
 use crate::act::{ArmModel, IkParams, solve_ik};
@@ -111,7 +111,7 @@ pub fn rollout(
     let (mut releases, mut closed) = (0usize, false);
     while out.steps < max_steps {
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        chunks.push((out.steps, policy.act(&obs, &history, task, scene, releases)));
+        chunks.push((out.steps, policy.act(task, &Observation { images: &obs, history: &history, scene, releases })));
         for _ in 0..execute {
             if out.steps >= max_steps {
                 break;
