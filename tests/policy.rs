@@ -928,6 +928,8 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         task_without_articles: true,
         partial_names: true,
         release_count: true,
+        scene_exclusion: true,
+        scene_faces: true,
         ..PolicyConfig::default()
     };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
@@ -985,7 +987,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
     assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
     assert!(loaded.net.config.task_without_articles && loaded.net.config.partial_names);
-    assert!(loaded.net.config.release_count);
+    assert!(loaded.net.config.release_count && loaded.net.config.scene_exclusion && loaded.net.config.scene_faces);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
     assert_eq!(

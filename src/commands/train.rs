@@ -113,6 +113,16 @@ pub struct TrainArgs {
     /// 2, 3 or more), so a gather knows whether its second object is still to fetch.
     #[arg(long)]
     pub release_count: bool,
+    /// Push each scene slot's attention away from the objects of the slots before it, by a
+    /// learned amount per pair (a gather's second grasp: the other named object; needs
+    /// --scene-slots).
+    #[arg(long)]
+    pub scene_exclusion: bool,
+    /// Positions may also anchor on the four sides of a slot's box in the table plane, not
+    /// only its centre (a push starts a fixed gap behind the side it pushes; needs
+    /// --scene-anchor).
+    #[arg(long)]
+    pub scene_faces: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -277,6 +287,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.scene_anchor || a.scene_slots > 0, "--scene-anchor needs --scene-slots above 0");
     anyhow::ensure!(!a.scene_mentions || a.scene_slots > 0, "--scene-mentions needs --scene-slots above 0");
     anyhow::ensure!(!a.partial_names || a.scene_mentions, "--partial-names needs --scene-mentions");
+    anyhow::ensure!(!a.scene_exclusion || a.scene_slots > 1, "--scene-exclusion needs --scene-slots above 1");
+    anyhow::ensure!(!a.scene_faces || a.scene_anchor, "--scene-faces needs --scene-anchor");
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -329,6 +341,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_mentions: a.scene_mentions,
         partial_names: a.partial_names,
         release_count: a.release_count,
+        scene_exclusion: a.scene_exclusion,
+        scene_faces: a.scene_faces,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,

@@ -156,7 +156,23 @@ pub struct PolicyConfig {
     /// in older checkpoints).
     #[serde(default)]
     pub release_count: bool,
+    /// The grounded slots exclude each other's objects by their roles ([`excluded_by`]): a
+    /// release slot does not attend the object its grasp slot holds, a second grasp not the
+    /// first's, so a gather's second grasp is "the other named object" for any names, which one
+    /// trained gather cannot teach by the names alone (`false` in older checkpoints).
+    #[serde(default)]
+    pub scene_exclusion: bool,
+    /// Positions may also anchor on the four sides of a slot's attended box in the table plane
+    /// (the centre plus or minus half its size along x or along y), not only on its centre: a
+    /// push starts a fixed gap behind the side it pushes, whatever the object's size, so a push
+    /// learned on a bowl carries to a block (needs `scene_anchor`; `false` in older checkpoints).
+    #[serde(default)]
+    pub scene_faces: bool,
 }
+
+/// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
+/// at +x, −x, +y and −y.
+pub const FACE_ANCHORS: i64 = 5;
 
 /// The classes of [`PolicyConfig::release_count`]: none, one, two, three or more releases.
 pub const RELEASE_CLASSES: i64 = 4;
@@ -221,6 +237,12 @@ impl PolicyConfig {
     /// classes with [`PolicyConfig::release_count`].
     pub fn proprio_features(&self) -> i64 {
         self.history * PROPRIO + if self.release_count { RELEASE_CLASSES } else { 0 }
+    }
+
+    /// Anchors each scene slot offers the anchored positions: its centre, and with
+    /// [`PolicyConfig::scene_faces`] its box's four sides too.
+    pub fn anchors_per_slot(&self) -> i64 {
+        if self.scene_faces { FACE_ANCHORS } else { 1 }
     }
 
     /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
@@ -323,6 +345,8 @@ impl Default for PolicyConfig {
             task_without_names: false,
             task_without_articles: false,
             release_count: false,
+            scene_exclusion: false,
+            scene_faces: false,
         }
     }
 }
@@ -493,6 +517,10 @@ struct SceneAttention {
     mention: Option<nn::Linear>,
     /// [`PolicyConfig::partial_names`].
     whole_own: bool,
+    /// [`PolicyConfig::scene_exclusion`].
+    exclusion: bool,
+    /// [`PolicyConfig::scene_faces`].
+    faces: bool,
 }
 
 impl SceneAttention {
@@ -508,12 +536,14 @@ impl SceneAttention {
             key: nn::linear(&p / "key", text_dim, SCENE_KEY, Default::default()),
             nothing: p.var("nothing", &[1, 1, SCENE_KEY], nn::Init::Randn { mean: 0.0, stdev: 0.1 }),
             slots,
+            exclusion: config.scene_exclusion,
+            faces: config.scene_faces,
         }
     }
 
     /// For the tasks `tasks` and their vectors `task` [B, text_dim], the encoded names
     /// [U, text_dim] of `scene` and its slots: the attended geometry [B, slots·6], the weights
-    /// [B, slots, 1 + objects] and the attended anchors [B, slots, 3].
+    /// [B, slots, 1 + objects] and the attended anchors [B, slots·anchors per slot, 3].
     fn forward(
         &self,
         read: Option<&[TaskMentions]>,
@@ -528,6 +558,7 @@ impl SceneAttention {
         let mut geometry = vec![Tensor::zeros([b, 1, OBJECT_GEOMETRY as i64], (Kind::Float, dev))];
         let mut present = vec![Tensor::ones([b, 1], (Kind::Float, dev))];
         let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
+        let mut halves = vec![Tensor::zeros([b, 1, 2], (Kind::Float, dev))];
         let mut named = vec![Tensor::zeros([b, self.slots, 1], (Kind::Float, dev))];
         let n = scene.objects as i64;
         if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
@@ -544,6 +575,9 @@ impl SceneAttention {
             geometry.push(Tensor::from_slice(&scene.geometry).to_device(dev).view([b, n, OBJECT_GEOMETRY as i64]));
             present.push(Tensor::from_slice(&scene.present).to_device(dev).view([b, n]));
             anchors.push(Tensor::from_slice(&scene.anchor).to_device(dev).view([b, n, 3]));
+            if self.faces {
+                halves.push(Tensor::from_slice(&scene.half_size).to_device(dev).view([b, n, 2]));
+            }
         }
         let keys = Tensor::cat(&keys, 1);
         let present = Tensor::cat(&present, 1).unsqueeze(1);
@@ -556,13 +590,56 @@ impl SceneAttention {
         };
         let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
         let logits = logits.masked_fill(&present.eq(0.0), -1e9);
-        let weights = logits.softmax(-1, Kind::Float);
-        Attended {
-            features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]),
-            anchors: weights.matmul(&Tensor::cat(&anchors, 1)),
-            weights,
-        }
+        let weights = if self.exclusion { excluding(&logits) } else { logits.softmax(-1, Kind::Float) };
+        let centres = weights.matmul(&Tensor::cat(&anchors, 1));
+        let anchors = if self.faces && halves.len() > 1 {
+            let half = weights.matmul(&Tensor::cat(&halves, 1));
+            let zero = Tensor::zeros([b, self.slots, 1], (Kind::Float, dev));
+            let (hx, hy) = (half.narrow(2, 0, 1), half.narrow(2, 1, 1));
+            let along_x = Tensor::cat(&[&hx, &zero, &zero], 2);
+            let along_y = Tensor::cat(&[&zero, &hy, &zero], 2);
+            let sides = [&centres + &along_x, &centres - &along_x, &centres + &along_y, &centres - &along_y];
+            let mut all = vec![centres.unsqueeze(2)];
+            all.extend(sides.iter().map(|s| s.unsqueeze(2)));
+            Tensor::cat(&all, 2).view([b, self.slots * FACE_ANCHORS, 3])
+        } else if self.faces {
+            centres.repeat([1, 1, FACE_ANCHORS]).view([b, self.slots * FACE_ANCHORS, 3])
+        } else {
+            centres
+        };
+        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights }
     }
+}
+
+/// The earlier slots whose objects slot `k` may not attend with [`PolicyConfig::scene_exclusion`],
+/// by the grounded roles of the first [`HANDLED`] slots (a grasp, where it lets go, a second
+/// grasp, where that lets go): a release is over something else than the object it holds, a
+/// second grasp takes another object than the first. Slots past those have no role.
+pub fn excluded_by(k: usize) -> Vec<usize> {
+    match k {
+        _ if k >= HANDLED => Vec::new(),
+        _ if k % 2 == 1 => vec![k - 1],
+        _ => (0..k).step_by(2).collect(),
+    }
+}
+
+/// The slots' weights [B, slots, 1 + objects] from their logits, each slot's softmax taken
+/// without the object (never the "nothing" column) that a slot it excludes ([`excluded_by`])
+/// attends with a weight of one half or more.
+fn excluding(logits: &Tensor) -> Tensor {
+    let (slots, columns) = (logits.size()[1], logits.size()[2]);
+    let objects: Vec<f32> = (0..columns).map(|c| f32::from(c > 0)).collect();
+    let objects = Tensor::from_slice(&objects).to_device(logits.device());
+    let mut weights: Vec<Tensor> = Vec::new();
+    for k in 0..slots as usize {
+        let mut l = logits.select(1, k as i64);
+        for j in excluded_by(k) {
+            let held = (weights[j].detach() * &objects).ge(0.5);
+            l = l.masked_fill(&held, -1e9);
+        }
+        weights.push(l.softmax(-1, Kind::Float));
+    }
+    Tensor::stack(&weights, 1)
 }
 
 /// The mention features ([`mentions`], own runs whole with `whole_own`) of every sample's
@@ -636,8 +713,10 @@ impl PolicyNet {
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
         let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
-        let anchor = (config.scene_anchor && config.scene_slots > 0)
-            .then(|| nn::linear(root / "anchor", h, config.head_rows() * (config.scene_slots + 1), Default::default()));
+        let anchor = (config.scene_anchor && config.scene_slots > 0).then(|| {
+            let choices = config.scene_slots * config.anchors_per_slot() + 1;
+            nn::linear(root / "anchor", h, config.head_rows() * choices, Default::default())
+        });
         PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
     }
 
@@ -671,9 +750,9 @@ impl PolicyNet {
         let rows = self.l3.forward(&y).view([-1, self.config.head_rows(), ACTION]);
         let rows = match (&self.anchor, &attended) {
             (Some(anchor), Some(a)) => {
-                let slots = self.config.scene_slots;
+                let choices = self.config.scene_slots * self.config.anchors_per_slot();
                 let b = rows.size()[0];
-                let weights = y.apply(anchor).view([b, self.config.head_rows(), slots + 1]).softmax(-1, Kind::Float);
+                let weights = y.apply(anchor).view([b, self.config.head_rows(), choices + 1]).softmax(-1, Kind::Float);
                 let none = Tensor::zeros([b, 1, 3], (Kind::Float, rows.device()));
                 let centres = weights.matmul(&Tensor::cat(&[&a.anchors, &none], 1));
                 let zeros = Tensor::zeros([b, self.config.head_rows(), ACTION - 3], (Kind::Float, rows.device()));
@@ -735,7 +814,23 @@ impl PolicyNet {
         }
         let dev = w.device();
         let handled = Tensor::from_slice(&scene.handled).to_device(dev).view([b, HANDLED as i64]).narrow(1, 0, pairs);
-        let valid = handled.ge(0).logical_and(&handled.lt(columns)).to_kind(Kind::Float);
+        let mut valid = handled.ge(0).logical_and(&handled.lt(columns)).to_kind(Kind::Float);
+        if self.config.scene_exclusion {
+            // A target the slot's roles exclude (a release labelled over the object it held,
+            // placed near where that object started) cannot be attended and teaches nothing.
+            let columns: Vec<Tensor> = (0..pairs as usize)
+                .map(|k| {
+                    let own = handled.select(1, k as i64);
+                    excluded_by(k)
+                        .into_iter()
+                        .filter(|&j| j < pairs as usize)
+                        .fold(valid.select(1, k as i64), |v, j| {
+                            v * own.ne_tensor(&handled.select(1, j as i64)).to_kind(Kind::Float)
+                        })
+                })
+                .collect();
+            valid = Tensor::stack(&columns, 1);
+        }
         let count = valid.sum(Kind::Float).double_value(&[]);
         if count == 0.0 {
             return None;
@@ -789,5 +884,64 @@ impl PolicyNet {
             .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), task, shifts))
             .collect();
         Tensor::cat(&per_camera, 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    #[test]
+    fn an_excluding_slot_turns_from_the_object_an_earlier_slot_attends() {
+        assert_eq!((excluded_by(0), excluded_by(1), excluded_by(2)), (vec![], vec![0], vec![0]));
+        assert_eq!((excluded_by(3), excluded_by(4)), (vec![2], vec![]));
+        // Three slots, "nothing" then two objects; every slot's logits prefer the first object.
+        let logits = Tensor::from_slice(&[0.0f32, 3.0, 1.0].repeat(3)).view([1, 3, 3]);
+        let plain: Vec<f32> = Vec::try_from(logits.softmax(-1, Kind::Float).view([-1])).unwrap();
+        let w: Vec<f32> = Vec::try_from(excluding(&logits).view([-1])).unwrap();
+        assert!(w[..3].iter().zip(&plain[..3]).all(|(a, b)| (a - b).abs() < 1e-6), "the first slot as it was");
+        assert!(w[4] == 0.0 && w[5] > plain[5], "the release slot turns from the held object: {w:?}");
+        assert!(w[3] > plain[3], "the 'nothing' column is not lowered: {w:?}");
+        assert!((w[6..].iter().sum::<f32>() - 1.0).abs() < 1e-6 && w[7] == 0.0, "{w:?}");
+        let spread = Tensor::from_slice(&[0.0f32, 0.5, 0.5].repeat(3)).view([1, 3, 3]);
+        let w: Vec<f32> = Vec::try_from(excluding(&spread).view([-1])).unwrap();
+        assert!(w[4] > 0.2, "an object the held slot attends less than half stays: {w:?}");
+    }
+
+    #[test]
+    fn a_slot_offers_its_box_sides_as_anchors_with_scene_faces() {
+        let config = PolicyConfig { scene_slots: 2, scene_anchor: true, scene_faces: true, ..PolicyConfig::default() };
+        let vs = nn::VarStore::new(Device::Cpu);
+        let attention = SceneAttention::new(vs.root() / "scene", &config);
+        let scene = SceneBatch {
+            names: vec!["red block".into()],
+            objects: 1,
+            index: vec![0],
+            geometry: vec![0.0; OBJECT_GEOMETRY],
+            present: vec![1.0],
+            anchor: vec![0.3, -0.2, 0.1],
+            half_size: vec![0.05, 0.08],
+            ..SceneBatch::default()
+        };
+        let task = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
+        let names = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
+        let a = attention.forward(None, &task, Some(&names), &scene);
+        assert_eq!(a.anchors.size(), [1, 2 * FACE_ANCHORS, 3]);
+        let anchors: Vec<f32> = Vec::try_from(a.anchors.view([-1])).unwrap();
+        for k in 0..2 {
+            let w = f32::try_from(a.weights.get(0).get(k as i64).get(1)).unwrap();
+            let at = |i: usize, j: usize| anchors[(k * FACE_ANCHORS as usize + i) * 3 + j];
+            let centre: Vec<f32> = (0..3).map(|j| at(0, j)).collect();
+            assert!((centre[0] - w * 0.3).abs() < 1e-6, "slot {k}: the attended centre {centre:?}, weight {w}");
+            let sides = [[0.05, 0.0], [-0.05, 0.0], [0.0, 0.08], [0.0, -0.08]];
+            for (i, [dx, dy]) in sides.iter().enumerate() {
+                let got = [at(i + 1, 0) - centre[0], at(i + 1, 1) - centre[1], at(i + 1, 2) - centre[2]];
+                assert!(
+                    (got[0] - w * dx).abs() < 1e-6 && (got[1] - w * dy).abs() < 1e-6 && got[2].abs() < 1e-6,
+                    "slot {k}, side {i}: {got:?}, weight {w}"
+                );
+            }
+        }
     }
 }

@@ -279,6 +279,11 @@ pub struct SceneBatch {
     ///
     /// [`PolicyConfig::scene_anchor`]: super::PolicyConfig::scene_anchor
     pub anchor: Vec<f32>,
+    /// [B·objects·2]: half the box's size along x and y, scaled as the action positions are,
+    /// for the side anchors ([`PolicyConfig::scene_faces`]).
+    ///
+    /// [`PolicyConfig::scene_faces`]: super::PolicyConfig::scene_faces
+    pub half_size: Vec<f32>,
     /// [B] or empty: 1 where a sample's attention reads the mention features alone (a training
     /// augmentation, [`TrainConfig::scene_key_dropout`]); empty: none does.
     ///
@@ -307,12 +312,14 @@ impl SceneBatch {
                         b.geometry.extend(o.size.iter().map(|v| v / SIZE_SCALE_M));
                         b.present.push(1.0);
                         b.anchor.extend(o.centre.iter().zip(&action).map(|(v, (offset, scale))| (v - offset) / scale));
+                        b.half_size.extend(o.size.iter().zip(&action).take(2).map(|(v, (_, scale))| 0.5 * v / scale));
                     }
                     None => {
                         b.index.push(0);
                         b.geometry.extend([0.0; OBJECT_GEOMETRY]);
                         b.present.push(0.0);
                         b.anchor.extend([0.0; 3]);
+                        b.half_size.extend([0.0; 2]);
                     }
                 }
             }
