@@ -113,9 +113,9 @@ pub struct TrainArgs {
     /// 2, 3 or more), so a gather knows whether its second object is still to fetch.
     #[arg(long)]
     pub release_count: bool,
-    /// Push each scene slot's attention away from the objects of the slots before it, by a
-    /// learned amount per pair (a gather's second grasp: the other named object; needs
-    /// --scene-slots).
+    /// The grounded scene slots exclude each other's objects by their roles: a release slot
+    /// leaves out what its grasp slot holds, the second grasp the first's (a gather's second
+    /// grasp: the other named object; needs --scene-slots above 1).
     #[arg(long)]
     pub scene_exclusion: bool,
     /// Positions may also anchor on the four sides of a slot's box in the table plane, not
