@@ -123,6 +123,11 @@ pub struct TrainArgs {
     /// --scene-anchor).
     #[arg(long)]
     pub scene_faces: bool,
+    /// The head reads the slots' objects and the tool's past positions relative to the tool's
+    /// present one in the table plane, not where on the table they are, so a motion learned in
+    /// one scene's layout is the same in another's (needs --scene-slots).
+    #[arg(long)]
+    pub scene_relative: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -289,6 +294,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.partial_names || a.scene_mentions, "--partial-names needs --scene-mentions");
     anyhow::ensure!(!a.scene_exclusion || a.scene_slots > 1, "--scene-exclusion needs --scene-slots above 1");
     anyhow::ensure!(!a.scene_faces || a.scene_anchor, "--scene-faces needs --scene-anchor");
+    anyhow::ensure!(!a.scene_relative || a.scene_slots > 0, "--scene-relative needs --scene-slots");
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -343,6 +349,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         release_count: a.release_count,
         scene_exclusion: a.scene_exclusion,
         scene_faces: a.scene_faces,
+        scene_relative: a.scene_relative,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,

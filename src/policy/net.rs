@@ -168,6 +168,14 @@ pub struct PolicyConfig {
     /// learned on a bowl carries to a block (needs `scene_anchor`; `false` in older checkpoints).
     #[serde(default)]
     pub scene_faces: bool,
+    /// The head reads where things are relative to the tool, not on the table: each slot's
+    /// attended centre and each history step's tool position enter in the table plane as
+    /// offsets from the tool's present position, so nothing the head reads tells one scene's
+    /// layout from another's and a motion learned beside a bowl at one place is the same
+    /// function beside a block at another (positions still anchor on the sensed objects;
+    /// needs `scene_slots`; `false` in older checkpoints: absolute).
+    #[serde(default)]
+    pub scene_relative: bool,
 }
 
 /// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
@@ -347,6 +355,7 @@ impl Default for PolicyConfig {
             release_count: false,
             scene_exclusion: false,
             scene_faces: false,
+            scene_relative: false,
         }
     }
 }
@@ -657,6 +666,41 @@ fn mention_features(read: &[TaskMentions], scene: &SceneBatch, whole_own: bool) 
     out
 }
 
+/// The tool's present position in the table plane, [B, 2], as the proprioception standardises
+/// it: the last history step's x and y.
+fn tool_xy(proprio: &Tensor, history: i64) -> Tensor {
+    proprio.narrow(1, (history - 1) * PROPRIO, 2)
+}
+
+/// The proprioception with every history step's x and y made offsets from the tool's present
+/// ones ([`PolicyConfig::scene_relative`]); heights, rotations, gaps and release classes as they
+/// were. Centres and the tool share one standardisation, so an offset is a scaled distance.
+fn relative_history(proprio: &Tensor, history: i64) -> Tensor {
+    let now = tool_xy(proprio, history);
+    let mut parts = Vec::new();
+    for h in 0..history {
+        let step = proprio.narrow(1, h * PROPRIO, PROPRIO);
+        parts.push(step.narrow(1, 0, 2) - &now);
+        parts.push(step.narrow(1, 2, PROPRIO - 2));
+    }
+    let rest = proprio.size()[1] - history * PROPRIO;
+    if rest > 0 {
+        parts.push(proprio.narrow(1, history * PROPRIO, rest));
+    }
+    Tensor::cat(&parts, 1)
+}
+
+/// The attended geometry [B, slots·6] with each slot's centre in the table plane measured from
+/// the tool `now` [B, 2]: the slot's weights on the objects times (centre − tool), so a slot
+/// that attends "nothing" reads zero, not the tool's place.
+fn relative_features(a: &Attended, now: &Tensor, slots: i64) -> Tensor {
+    let b = now.size()[0];
+    let f = a.features.view([b, slots, OBJECT_GEOMETRY as i64]);
+    let on_objects = a.weights.narrow(2, 0, 1).neg() + 1.0;
+    let xy = f.narrow(2, 0, 2) - on_objects * now.unsqueeze(1);
+    Tensor::cat(&[xy, f.narrow(2, 2, OBJECT_GEOMETRY as i64 - 2)], 2).view([b, -1])
+}
+
 /// What the scene attention gives for a batch.
 struct Attended {
     /// The attended geometry [B, slots·6].
@@ -736,13 +780,19 @@ impl PolicyNet {
         scene: Option<&SceneBatch>,
     ) -> Tensor {
         let (task, attended) = self.read_tasks(tasks, scene);
+        let relative = self.config.scene_relative && attended.is_some();
         let keypoints = self.keypoints_for(images, &task, shifts);
         let keypoints = match &attended {
+            Some(a) if relative => {
+                let now = tool_xy(proprio, self.config.history);
+                Tensor::cat(&[&keypoints, &relative_features(a, &now, self.config.scene_slots)], 1)
+            }
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
             None => keypoints,
         };
+        let proprio = if relative { relative_history(proprio, self.config.history) } else { proprio.shallow_clone() };
         let located = self.locator.as_ref().map(|(a, b)| Tensor::cat(&[&keypoints, &task], 1).apply(a).relu().apply(b));
-        let mut parts = vec![keypoints, proprio.shallow_clone(), task];
+        let mut parts = vec![keypoints, proprio, task];
         if let Some(l) = located.as_ref().filter(|_| self.config.locate_feed) {
             parts.push(l.shallow_clone());
         }
@@ -907,6 +957,59 @@ mod tests {
         let spread = Tensor::from_slice(&[0.0f32, 0.5, 0.5].repeat(3)).view([1, 3, 3]);
         let w: Vec<f32> = Vec::try_from(excluding(&spread).view([-1])).unwrap();
         assert!(w[4] > 0.2, "an object the held slot attends less than half stays: {w:?}");
+    }
+
+    #[test]
+    fn the_relative_head_input_is_the_same_wherever_the_scene_is_on_the_table() {
+        let history = 2;
+        // Two history steps of tool poses and one release class: x, y differ, the rest not.
+        let proprio_at = |dx: f32, dy: f32| {
+            let mut p: Vec<f32> = (0..2 * PROPRIO).map(|k| 0.1 * k as f32).collect();
+            for h in 0..2usize {
+                p[h * PROPRIO as usize] += dx;
+                p[h * PROPRIO as usize + 1] += dy;
+            }
+            p.push(1.0);
+            Tensor::from_slice(&p).view([1, -1])
+        };
+        // Two slots: one on an object at (0.3, -0.2), the other all on "nothing".
+        let attended_at = |dx: f32, dy: f32| {
+            let mut f = vec![0.3 + dx, -0.2 + dy, 0.05, 0.4, 0.4, 0.5];
+            f.extend([0.0; OBJECT_GEOMETRY]);
+            Attended {
+                features: Tensor::from_slice(&f).view([1, -1]),
+                weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
+                anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+            }
+        };
+        let read = |dx: f32, dy: f32| {
+            let proprio = proprio_at(dx, dy);
+            let now = tool_xy(&proprio, history);
+            let features = relative_features(&attended_at(dx, dy), &now, 2);
+            let all = Tensor::cat(&[features, relative_history(&proprio, history)], 1);
+            Vec::<f32>::try_from(all.view([-1])).unwrap()
+        };
+        let (here, there) = (read(0.0, 0.0), read(0.7, -1.3));
+        assert_eq!(here.len(), 2 * OBJECT_GEOMETRY + 2 * PROPRIO as usize + 1);
+        assert!(here.iter().zip(&there).all(|(a, b)| (a - b).abs() < 1e-5), "{here:?} / {there:?}");
+        assert!((here[0] - (0.3 - 1.0)).abs() < 1e-6, "the object's x less the tool's: {here:?}");
+        assert!(here[OBJECT_GEOMETRY..2 * OBJECT_GEOMETRY].iter().all(|v| *v == 0.0), "'nothing' reads zero");
+        let tool = &here[2 * OBJECT_GEOMETRY..];
+        assert!(tool[PROPRIO as usize] == 0.0 && tool[PROPRIO as usize + 1] == 0.0, "the present step at zero");
+        assert!((tool[2] - 0.2).abs() < 1e-6 && tool[2 * PROPRIO as usize] == 1.0, "heights, releases kept");
+        assert_ne!(
+            read(0.0, 0.0),
+            {
+                let proprio = proprio_at(0.1, 0.0);
+                let now = tool_xy(&proprio, history);
+                let all = Tensor::cat(
+                    &[relative_features(&attended_at(0.0, 0.0), &now, 2), relative_history(&proprio, history)],
+                    1,
+                );
+                Vec::<f32>::try_from(all.view([-1])).unwrap()
+            },
+            "the tool moved alone: the offsets change"
+        );
     }
 
     #[test]
