@@ -128,11 +128,6 @@ pub struct TrainArgs {
     /// one scene's layout is the same in another's (needs --scene-slots).
     #[arg(long)]
     pub scene_relative: bool,
-    /// Choose which slot (or none) each predicted position anchors on from the task and the
-    /// phase alone (the tool's height, rotation, finger gap and releases so far), not from where
-    /// things are (needs --scene-anchor).
-    #[arg(long)]
-    pub phase_anchors: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -300,7 +295,6 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.scene_exclusion || a.scene_slots > 1, "--scene-exclusion needs --scene-slots above 1");
     anyhow::ensure!(!a.scene_faces || a.scene_anchor, "--scene-faces needs --scene-anchor");
     anyhow::ensure!(!a.scene_relative || a.scene_slots > 0, "--scene-relative needs --scene-slots");
-    anyhow::ensure!(!a.phase_anchors || a.scene_anchor, "--phase-anchors needs --scene-anchor");
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -356,7 +350,6 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_exclusion: a.scene_exclusion,
         scene_faces: a.scene_faces,
         scene_relative: a.scene_relative,
-        phase_anchors: a.phase_anchors,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,

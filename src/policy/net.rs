@@ -176,14 +176,6 @@ pub struct PolicyConfig {
     /// needs `scene_slots`; `false` in older checkpoints: absolute).
     #[serde(default)]
     pub scene_relative: bool,
-    /// Which anchor each predicted position hangs on is chosen from the task vector and the
-    /// phase alone — the tool's height, rotation and finger gap, and the releases so far with
-    /// [`PolicyConfig::release_count`] — not from where things are: "after the first release, go
-    /// to the third slot's object" is then one decision for any layout, where the head's
-    /// features, which read the positions, meet a layout no demonstration showed (needs
-    /// `scene_anchor`; `false` in older checkpoints: from the head's features).
-    #[serde(default)]
-    pub phase_anchors: bool,
 }
 
 /// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
@@ -255,12 +247,6 @@ impl PolicyConfig {
         self.history * PROPRIO + if self.release_count { RELEASE_CLASSES } else { 0 }
     }
 
-    /// Own-state features the anchor choice reads with [`PolicyConfig::phase_anchors`]: the
-    /// present pose without x and y, and the release classes with [`PolicyConfig::release_count`].
-    pub fn phase_features(&self) -> i64 {
-        PROPRIO - 2 + if self.release_count { RELEASE_CLASSES } else { 0 }
-    }
-
     /// Anchors each scene slot offers the anchored positions: its centre, and with
     /// [`PolicyConfig::scene_faces`] its box's four sides too.
     pub fn anchors_per_slot(&self) -> i64 {
@@ -286,8 +272,6 @@ impl PolicyConfig {
 
 /// Hidden width of the locator.
 const LOCATOR_HIDDEN: i64 = 128;
-/// Hidden width of the anchor choice with [`PolicyConfig::phase_anchors`].
-const PHASE_HIDDEN: i64 = 64;
 
 fn default_conv2_stride() -> i64 {
     2
@@ -372,7 +356,6 @@ impl Default for PolicyConfig {
             scene_exclusion: false,
             scene_faces: false,
             scene_relative: false,
-            phase_anchors: false,
         }
     }
 }
@@ -746,9 +729,6 @@ pub struct PolicyNet {
     /// Per output row of the head, the logits of anchoring on each slot or on none, with
     /// [`PolicyConfig::scene_anchor`].
     anchor: Option<nn::Linear>,
-    /// The hidden layer of the anchor choice from the task and the phase, with
-    /// [`PolicyConfig::phase_anchors`].
-    phase: Option<nn::Linear>,
 }
 
 impl PolicyNet {
@@ -777,16 +757,11 @@ impl PolicyNet {
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
         let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
-        let anchored = config.scene_anchor && config.scene_slots > 0;
-        let phase = (anchored && config.phase_anchors).then(|| {
-            nn::linear(root / "phase", config.text_dim + config.phase_features(), PHASE_HIDDEN, Default::default())
-        });
-        let anchor = anchored.then(|| {
+        let anchor = (config.scene_anchor && config.scene_slots > 0).then(|| {
             let choices = config.scene_slots * config.anchors_per_slot() + 1;
-            let from = if phase.is_some() { PHASE_HIDDEN } else { h };
-            nn::linear(root / "anchor", from, config.head_rows() * choices, Default::default())
+            nn::linear(root / "anchor", h, config.head_rows() * choices, Default::default())
         });
-        PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor, phase }
+        PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
     }
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, [`PolicyConfig::proprio_features`]]
@@ -805,7 +780,6 @@ impl PolicyNet {
         scene: Option<&SceneBatch>,
     ) -> Tensor {
         let (task, attended) = self.read_tasks(tasks, scene);
-        let chooser = self.phase.as_ref().map(|l| Tensor::cat(&[&task, &self.phase_of(proprio)], 1).apply(l).relu());
         let relative = self.config.scene_relative && attended.is_some();
         let keypoints = self.keypoints_for(images, &task, shifts);
         let keypoints = match &attended {
@@ -828,12 +802,7 @@ impl PolicyNet {
             (Some(anchor), Some(a)) => {
                 let choices = self.config.scene_slots * self.config.anchors_per_slot();
                 let b = rows.size()[0];
-                let weights = chooser
-                    .as_ref()
-                    .unwrap_or(&y)
-                    .apply(anchor)
-                    .view([b, self.config.head_rows(), choices + 1])
-                    .softmax(-1, Kind::Float);
+                let weights = y.apply(anchor).view([b, self.config.head_rows(), choices + 1]).softmax(-1, Kind::Float);
                 let none = Tensor::zeros([b, 1, 3], (Kind::Float, rows.device()));
                 let centres = weights.matmul(&Tensor::cat(&[&a.anchors, &none], 1));
                 let zeros = Tensor::zeros([b, self.config.head_rows(), ACTION - 3], (Kind::Float, rows.device()));
@@ -845,15 +814,6 @@ impl PolicyNet {
             Some(l) => Tensor::cat(&[rows, l.view([-1, 1, ACTION])], 1),
             None => rows,
         }
-    }
-
-    /// What [`PolicyConfig::phase_anchors`] reads of the own state `proprio` [B, proprio
-    /// features]: the present step's pose without its x and y, then the release classes.
-    fn phase_of(&self, proprio: &Tensor) -> Tensor {
-        let history = self.config.history;
-        let now = proprio.narrow(1, (history - 1) * PROPRIO + 2, PROPRIO - 2);
-        let rest = proprio.size()[1] - history * PROPRIO;
-        if rest > 0 { Tensor::cat(&[now, proprio.narrow(1, history * PROPRIO, rest)], 1) } else { now }
     }
 
     /// The task vectors of a batch [B, text_dim] — of the tasks as written, or, with
@@ -1050,34 +1010,6 @@ mod tests {
             },
             "the tool moved alone: the offsets change"
         );
-    }
-
-    #[test]
-    fn the_phase_anchor_choice_reads_no_position_in_the_table_plane() {
-        let config = PolicyConfig {
-            cameras: vec![],
-            history: 2,
-            scene_slots: 2,
-            scene_anchor: true,
-            release_count: true,
-            phase_anchors: true,
-            ..PolicyConfig::default()
-        };
-        let vs = nn::VarStore::new(Device::Cpu);
-        let net = PolicyNet::new(&vs.root(), config.clone(), vec!["push".into()]);
-        let mut p: Vec<f32> = (0..config.proprio_features()).map(|k| 0.1 * k as f32).collect();
-        let phase =
-            |p: &[f32]| Vec::<f32>::try_from(net.phase_of(&Tensor::from_slice(p).view([1, -1])).view([-1])).unwrap();
-        let before = phase(&p);
-        assert_eq!(before.len() as i64, config.phase_features());
-        assert_eq!(before[0], p[PROPRIO as usize + 2], "the present step's height first");
-        assert_eq!(before[before.len() - RELEASE_CLASSES as usize..], p[2 * PROPRIO as usize..], "then the releases");
-        for k in [0, 1, PROPRIO as usize, PROPRIO as usize + 1] {
-            p[k] += 0.5;
-        }
-        assert_eq!(phase(&p), before, "x and y of every step left out");
-        p[PROPRIO as usize + 2] += 0.5;
-        assert_ne!(phase(&p), before, "the height is read");
     }
 
     #[test]
