@@ -46,7 +46,8 @@ fn collect(suite: &Path, cfg: &CollectConfig) -> Report {
     run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, cfg, &|_| {}).expect("collect")
 }
 
-/// Every episode file under `dir`, relative, with its bytes.
+/// Every episode file under `dir`, relative, with its bytes. A file that is gone by the time
+/// it is read (a running collect renamed its `.partial` to the episode's name) is left out.
 fn episodes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     let mut out = Vec::new();
     let root = dir.join("episodes");
@@ -54,7 +55,12 @@ fn episodes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     for t in tasks.flatten() {
         for f in std::fs::read_dir(t.path()).unwrap().flatten() {
             let p = f.path();
-            out.push((p.strip_prefix(dir).unwrap().to_path_buf(), std::fs::read(&p).unwrap()));
+            let bytes = match std::fs::read(&p) {
+                Ok(bytes) => bytes,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                Err(e) => panic!("{}: {e}", p.display()),
+            };
+            out.push((p.strip_prefix(dir).unwrap().to_path_buf(), bytes));
         }
     }
     out.sort();
