@@ -913,8 +913,8 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
 /// chunk; the weights of each slot sum to one over "nothing" and the objects; save → load gives
 /// identical actions; a policy without slots ignores the scene. The slots also read how the
 /// task names the objects, the task vector is made without those names, and the push's
-/// grounding target is the block it moved; the head reads the slots and the tool's history
-/// relative to the tool (`scene_relative`).
+/// grounding target is the block it moved; the head reads how far the slots and the tool's
+/// history are from the tool (`scene_relative`, `scene_distances`).
 #[test]
 fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
@@ -932,6 +932,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         scene_exclusion: true,
         scene_faces: true,
         scene_relative: true,
+        scene_distances: true,
         ..PolicyConfig::default()
     };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
@@ -990,7 +991,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
     assert!(loaded.net.config.task_without_articles && loaded.net.config.partial_names);
     assert!(loaded.net.config.release_count && loaded.net.config.scene_exclusion && loaded.net.config.scene_faces);
-    assert!(loaded.net.config.scene_relative);
+    assert!(loaded.net.config.scene_relative && loaded.net.config.scene_distances);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
     assert_eq!(

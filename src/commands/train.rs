@@ -128,6 +128,10 @@ pub struct TrainArgs {
     /// one scene's layout is the same in another's (needs --scene-slots).
     #[arg(long)]
     pub scene_relative: bool,
+    /// With --scene-relative, the head reads how far the slots' objects and the tool's past
+    /// positions are from the tool in the table plane, not in which direction.
+    #[arg(long)]
+    pub scene_distances: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -295,6 +299,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.scene_exclusion || a.scene_slots > 1, "--scene-exclusion needs --scene-slots above 1");
     anyhow::ensure!(!a.scene_faces || a.scene_anchor, "--scene-faces needs --scene-anchor");
     anyhow::ensure!(!a.scene_relative || a.scene_slots > 0, "--scene-relative needs --scene-slots");
+    anyhow::ensure!(!a.scene_distances || a.scene_relative, "--scene-distances needs --scene-relative");
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -350,6 +355,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_exclusion: a.scene_exclusion,
         scene_faces: a.scene_faces,
         scene_relative: a.scene_relative,
+        scene_distances: a.scene_distances,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,

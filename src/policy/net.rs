@@ -176,6 +176,12 @@ pub struct PolicyConfig {
     /// needs `scene_slots`; `false` in older checkpoints: absolute).
     #[serde(default)]
     pub scene_relative: bool,
+    /// With [`PolicyConfig::scene_relative`], the head reads how far each slot's object and
+    /// each past tool position is from the tool in the table plane, not in which direction
+    /// (the offset's length, then a zero), so a second grasp learned toward one side of a bin
+    /// is the same input toward another side (`false` in older checkpoints: offsets).
+    #[serde(default)]
+    pub scene_distances: bool,
 }
 
 /// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
@@ -356,6 +362,7 @@ impl Default for PolicyConfig {
             scene_exclusion: false,
             scene_faces: false,
             scene_relative: false,
+            scene_distances: false,
         }
     }
 }
@@ -672,15 +679,27 @@ fn tool_xy(proprio: &Tensor, history: i64) -> Tensor {
     proprio.narrow(1, (history - 1) * PROPRIO, 2)
 }
 
+/// Offsets in the table plane [B, n, 2] as they are, or with `distances` as their lengths
+/// followed by a zero ([`PolicyConfig::scene_distances`]), smoothed at zero so the gradient stays
+/// finite.
+fn planar(offsets: Tensor, distances: bool) -> Tensor {
+    if !distances {
+        return offsets;
+    }
+    let length = (offsets.square().sum_dim_intlist(-1, true, Kind::Float) + 1e-8).sqrt();
+    Tensor::cat(&[length.shallow_clone(), length.zeros_like()], -1)
+}
+
 /// The proprioception with every history step's x and y made offsets from the tool's present
-/// ones ([`PolicyConfig::scene_relative`]); heights, rotations, gaps and release classes as they
-/// were. Centres and the tool share one standardisation, so an offset is a scaled distance.
-fn relative_history(proprio: &Tensor, history: i64) -> Tensor {
+/// ones ([`PolicyConfig::scene_relative`]), or their lengths with `distances`; heights,
+/// rotations, gaps and release classes as they were. Centres and the tool share one
+/// standardisation, so an offset is a scaled distance.
+fn relative_history(proprio: &Tensor, history: i64, distances: bool) -> Tensor {
     let now = tool_xy(proprio, history);
     let mut parts = Vec::new();
     for h in 0..history {
         let step = proprio.narrow(1, h * PROPRIO, PROPRIO);
-        parts.push(step.narrow(1, 0, 2) - &now);
+        parts.push(planar(step.narrow(1, 0, 2) - &now, distances));
         parts.push(step.narrow(1, 2, PROPRIO - 2));
     }
     let rest = proprio.size()[1] - history * PROPRIO;
@@ -692,12 +711,13 @@ fn relative_history(proprio: &Tensor, history: i64) -> Tensor {
 
 /// The attended geometry [B, slots·6] with each slot's centre in the table plane measured from
 /// the tool `now` [B, 2]: the slot's weights on the objects times (centre − tool), so a slot
-/// that attends "nothing" reads zero, not the tool's place.
-fn relative_features(a: &Attended, now: &Tensor, slots: i64) -> Tensor {
+/// that attends "nothing" reads zero, not the tool's place; with `distances`, that offset's
+/// length.
+fn relative_features(a: &Attended, now: &Tensor, slots: i64, distances: bool) -> Tensor {
     let b = now.size()[0];
     let f = a.features.view([b, slots, OBJECT_GEOMETRY as i64]);
     let on_objects = a.weights.narrow(2, 0, 1).neg() + 1.0;
-    let xy = f.narrow(2, 0, 2) - on_objects * now.unsqueeze(1);
+    let xy = planar(f.narrow(2, 0, 2) - on_objects * now.unsqueeze(1), distances);
     Tensor::cat(&[xy, f.narrow(2, 2, OBJECT_GEOMETRY as i64 - 2)], 2).view([b, -1])
 }
 
@@ -785,12 +805,17 @@ impl PolicyNet {
         let keypoints = match &attended {
             Some(a) if relative => {
                 let now = tool_xy(proprio, self.config.history);
-                Tensor::cat(&[&keypoints, &relative_features(a, &now, self.config.scene_slots)], 1)
+                let features = relative_features(a, &now, self.config.scene_slots, self.config.scene_distances);
+                Tensor::cat(&[&keypoints, &features], 1)
             }
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
             None => keypoints,
         };
-        let proprio = if relative { relative_history(proprio, self.config.history) } else { proprio.shallow_clone() };
+        let proprio = if relative {
+            relative_history(proprio, self.config.history, self.config.scene_distances)
+        } else {
+            proprio.shallow_clone()
+        };
         let located = self.locator.as_ref().map(|(a, b)| Tensor::cat(&[&keypoints, &task], 1).apply(a).relu().apply(b));
         let mut parts = vec![keypoints, proprio, task];
         if let Some(l) = located.as_ref().filter(|_| self.config.locate_feed) {
@@ -959,57 +984,63 @@ mod tests {
         assert!(w[4] > 0.2, "an object the held slot attends less than half stays: {w:?}");
     }
 
+    /// The head's relative input (slot features, then history) with two history steps and one
+    /// release class, the tool at `tool` and one slot on an object at `object` (the other all on
+    /// "nothing"), both in the table plane; the tool's two steps 0.1 apart in x.
+    fn relative_input(tool: [f32; 2], object: [f32; 2], distances: bool) -> Vec<f32> {
+        let history = 2;
+        let mut p: Vec<f32> = (0..2 * PROPRIO).map(|k| 0.1 * k as f32).collect();
+        for h in 0..2usize {
+            p[h * PROPRIO as usize] = tool[0] - 0.1 * (1 - h) as f32;
+            p[h * PROPRIO as usize + 1] = tool[1];
+        }
+        p.push(1.0);
+        let proprio = Tensor::from_slice(&p).view([1, -1]);
+        let mut f = vec![object[0], object[1], 0.05, 0.4, 0.4, 0.5];
+        f.extend([0.0; OBJECT_GEOMETRY]);
+        let attended = Attended {
+            features: Tensor::from_slice(&f).view([1, -1]),
+            weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
+            anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+        };
+        let now = tool_xy(&proprio, history);
+        let features = relative_features(&attended, &now, 2, distances);
+        let all = Tensor::cat(&[features, relative_history(&proprio, history, distances)], 1);
+        Vec::<f32>::try_from(all.view([-1])).unwrap()
+    }
+
+    fn close(a: &[f32], b: &[f32]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(a, b)| (a - b).abs() < 1e-5)
+    }
+
     #[test]
     fn the_relative_head_input_is_the_same_wherever_the_scene_is_on_the_table() {
-        let history = 2;
-        // Two history steps of tool poses and one release class: x, y differ, the rest not.
-        let proprio_at = |dx: f32, dy: f32| {
-            let mut p: Vec<f32> = (0..2 * PROPRIO).map(|k| 0.1 * k as f32).collect();
-            for h in 0..2usize {
-                p[h * PROPRIO as usize] += dx;
-                p[h * PROPRIO as usize + 1] += dy;
-            }
-            p.push(1.0);
-            Tensor::from_slice(&p).view([1, -1])
-        };
-        // Two slots: one on an object at (0.3, -0.2), the other all on "nothing".
-        let attended_at = |dx: f32, dy: f32| {
-            let mut f = vec![0.3 + dx, -0.2 + dy, 0.05, 0.4, 0.4, 0.5];
-            f.extend([0.0; OBJECT_GEOMETRY]);
-            Attended {
-                features: Tensor::from_slice(&f).view([1, -1]),
-                weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
-                anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
-            }
-        };
-        let read = |dx: f32, dy: f32| {
-            let proprio = proprio_at(dx, dy);
-            let now = tool_xy(&proprio, history);
-            let features = relative_features(&attended_at(dx, dy), &now, 2);
-            let all = Tensor::cat(&[features, relative_history(&proprio, history)], 1);
-            Vec::<f32>::try_from(all.view([-1])).unwrap()
-        };
-        let (here, there) = (read(0.0, 0.0), read(0.7, -1.3));
+        let here = relative_input([1.0, 1.1], [0.3, -0.2], false);
+        let there = relative_input([1.7, -0.2], [1.0, -1.5], false);
         assert_eq!(here.len(), 2 * OBJECT_GEOMETRY + 2 * PROPRIO as usize + 1);
-        assert!(here.iter().zip(&there).all(|(a, b)| (a - b).abs() < 1e-5), "{here:?} / {there:?}");
+        assert!(close(&here, &there), "{here:?} / {there:?}");
         assert!((here[0] - (0.3 - 1.0)).abs() < 1e-6, "the object's x less the tool's: {here:?}");
         assert!(here[OBJECT_GEOMETRY..2 * OBJECT_GEOMETRY].iter().all(|v| *v == 0.0), "'nothing' reads zero");
         let tool = &here[2 * OBJECT_GEOMETRY..];
         assert!(tool[PROPRIO as usize] == 0.0 && tool[PROPRIO as usize + 1] == 0.0, "the present step at zero");
         assert!((tool[2] - 0.2).abs() < 1e-6 && tool[2 * PROPRIO as usize] == 1.0, "heights, releases kept");
-        assert_ne!(
-            read(0.0, 0.0),
-            {
-                let proprio = proprio_at(0.1, 0.0);
-                let now = tool_xy(&proprio, history);
-                let all = Tensor::cat(
-                    &[relative_features(&attended_at(0.0, 0.0), &now, 2), relative_history(&proprio, history)],
-                    1,
-                );
-                Vec::<f32>::try_from(all.view([-1])).unwrap()
-            },
-            "the tool moved alone: the offsets change"
-        );
+        let moved = relative_input([1.1, 1.1], [0.3, -0.2], false);
+        assert!(!close(&here, &moved), "the tool moved alone: the offsets change");
+    }
+
+    #[test]
+    fn the_distance_input_is_the_same_whichever_side_of_the_tool_the_object_is() {
+        // The object 0.5 from the tool towards -x, then towards +y: the same lengths.
+        let behind = relative_input([1.0, 1.0], [0.5, 1.0], true);
+        let beside = relative_input([1.0, 1.0], [1.0, 1.5], true);
+        assert!(close(&behind, &beside), "{behind:?} / {beside:?}");
+        assert!((behind[0] - 0.5).abs() < 1e-4 && behind[1] == 0.0, "the length, then a zero: {behind:?}");
+        assert!(behind[OBJECT_GEOMETRY] < 1e-3, "'nothing' reads (almost) zero: {behind:?}");
+        let tool = &behind[2 * OBJECT_GEOMETRY..];
+        assert!((tool[0] - 0.1).abs() < 1e-4, "the past step 0.1 away: {tool:?}");
+        let nearer = relative_input([1.0, 1.0], [0.8, 1.0], true);
+        assert!(!close(&behind, &nearer), "a nearer object reads nearer");
+        assert!(!close(&behind, &relative_input([1.0, 1.0], [0.5, 1.0], false)), "offsets are not lengths");
     }
 
     #[test]
