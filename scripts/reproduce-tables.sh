@@ -8,11 +8,14 @@
 #   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
 #   STEPS5 (gradient steps at batch 64 of Table 5's second protocol, 1000; its first is the
 #   paper's, one pass over the demonstrations at batch 256);
-#   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's task encoders:
-#   `words`, `minilm` — the pretrained sentence encoder, scripts/text-model.sh — or `both`, the
-#   default: their policies side by side on the same collection and seeds); SEEDS4 (the training
-#   seeds of Table 4's 60-task word-bag policy, `0 1 2`: one run to the next differs by more
-#   than most recipe changes, so the cell is their mean).
+#   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's policy families,
+#   space-separated: `words` and `minilm` — Tables 4–5's recipe with the word bag and with the
+#   pretrained sentence encoder, scripts/text-model.sh — and `distances`, the zero-shot recipe
+#   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three, side by
+#   side on the same collection and seeds); STEPS4Z (gradient steps of the `distances` family,
+#   40000: the paper's ~2.5 M samples at batch 64); SEEDS4 (the training seeds of the 60-task
+#   policies of the `words` and `distances` families, `0 1 2`: one run to the next differs by
+#   more than most recipe changes, so the cell is their mean).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -27,10 +30,15 @@ episodes=${EPISODES:-20}
 steps=${STEPS:-8000}
 steps5=${STEPS5:-1000}
 noise=${NOISE:-0.01}
-text=${TEXT:-both}
+text=${TEXT:-all}
+steps4z=${STEPS4Z:-40000}
 seeds4=${SEEDS4:-0 1 2}
-case "$text" in words) encoders=(words) ;; minilm) encoders=(minilm) ;; both) encoders=(words minilm) ;;
-  *) echo "TEXT must be words, minilm or both" >&2; exit 2 ;; esac
+case "$text" in both) text="words minilm" ;; all) text="words minilm distances" ;; esac
+read -r -a families <<<"$text"
+for f in "${families[@]}"; do
+  case "$f" in words | minilm | distances) ;;
+    *) echo "TEXT must list words, minilm and/or distances (or be both or all), not $f" >&2; exit 2 ;; esac
+done
 bash scripts/libtorch.sh >/dev/null
 BBSEA_TEXT_MODEL=${BBSEA_TEXT_MODEL:-$(bash scripts/text-model.sh)}
 export BBSEA_TEXT_MODEL
@@ -47,6 +55,12 @@ recipe3=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
 # without the names, and the releases so far (README, *Zero-shot*).
 recipe45=(--cameras wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
   --scene-ground-slots 4 --scene-mentions --task-without-names --release-count)
+# Table 4's zero-shot recipe: no camera; the slots excluding each other's objects by their roles;
+# the head reading how far each slot's object and each past tool position is from the tool, not
+# where on the table or in which direction; the sentence encoder (README, *Zero-shot*).
+recipe4z=(--cameras none --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
+  --scene-ground-slots 4 --scene-mentions --task-without-names --release-count --scene-exclusion
+  --scene-relative --scene-distances --text-encoder minilm)
 recipe=("${recipe3[@]}")
 
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
@@ -82,36 +96,38 @@ if [[ $which == 4 || $which == all ]]; then
   # Table 4: policies trained on appendix D's first 10, 30 and 60 tasks, zero-shot on the four
   # unseen tasks; the data-collection policy on the same seeds is its last column.
   collect suites/train60.json "$out/table4/demos60" "$demos"
-  recipe=("${recipe45[@]}")
-  for enc in "${encoders[@]}"; do
-    # The word-bag policies keep their old directory names; the sentence encoder's get a suffix.
-    suffix=$([[ $enc == words ]] || echo "-$enc")
+  for family in "${families[@]}"; do
+    # Each family's policies: the word bag keeps the old directory names, the others a suffix.
+    case "$family" in
+      words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
+      minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
+      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-distances ;;
+    esac
     for n in 10 30 60; do
-      train "$out/table4/demos60" "$out/table4/policy$n$suffix" "$steps" --tasks-limit "$n" --text-encoder "$enc"
+      train "$out/table4/demos60" "$out/table4/policy$n$suffix" "$budget" --tasks-limit "$n"
       $b eval --policy "$out/table4/policy$n$suffix" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
         --out "$out/table4/eval$n$suffix"
     done
-  done
-  if [[ $text != minilm ]]; then
-    # The 60-task word-bag policy again with each further training seed (seed 0 is policy60).
+    [[ $family == minilm ]] && continue
+    # The 60-task policy again with each further training seed (seed 0 is policy60).
     for seed in $seeds4; do
       [[ $seed == 0 ]] && continue
-      train "$out/table4/demos60" "$out/table4/policy60-seed$seed" "$steps" --text-encoder words --seed "$seed"
-      $b eval --policy "$out/table4/policy60-seed$seed" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
-        --out "$out/table4/eval60-seed$seed"
+      train "$out/table4/demos60" "$out/table4/policy60$suffix-seed$seed" "$budget" --seed "$seed"
+      $b eval --policy "$out/table4/policy60$suffix-seed$seed" --zero-shot --tasks suites/table4.json \
+        --episodes "$episodes" --out "$out/table4/eval60$suffix-seed$seed"
     done
-    seeds_md=$out/table4/seeds60.md
+    seeds_md=$out/table4/seeds60$suffix.md
     {
-      echo "| 60-task word-bag policy, training seed | zero-shot |"
+      echo "| 60-task $family policy, training seed | zero-shot |"
       echo "|---|---:|"
       for seed in $seeds4; do
-        f=$out/table4/eval60$([[ $seed == 0 ]] || echo "-seed$seed")/eval.md
+        f=$out/table4/eval60$suffix$([[ $seed == 0 ]] || echo "-seed$seed")/eval.md
         echo "| $seed | $(grep -m1 '^| \*\*average' "$f" | cut -d'|' -f3 | sed 's/[*% ]//g') % |"
       done
     } >"$seeds_md"
     awk -F'|' 'NR > 2 { s += $3; n++ } END { if (n) printf "| mean of %d | %.1f %% |\n", n, s / n }' "$seeds_md" >>"$seeds_md"
     cat "$seeds_md"
-  fi
+  done
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
 fi
 
@@ -156,4 +172,4 @@ if [[ $which == 5 || $which == all ]]; then
     cat "$out/table5/table5-$protocol.md"
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; seeds60.md: the 60-task policy by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -distances: the zero-shot recipe; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
