@@ -679,7 +679,7 @@ fn tool_xy(proprio: &Tensor, history: i64) -> Tensor {
     proprio.narrow(1, (history - 1) * PROPRIO, 2)
 }
 
-/// Offsets in the table plane [B, n, 2] as they are, or with `distances` as their lengths
+/// Offsets in the table plane [.., 2] (x, y last) as they are, or with `distances` as their lengths
 /// followed by a zero ([`PolicyConfig::scene_distances`]), smoothed at zero so the gradient stays
 /// finite.
 fn planar(offsets: Tensor, distances: bool) -> Tensor {
