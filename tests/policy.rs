@@ -914,7 +914,7 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
 /// identical actions; a policy without slots ignores the scene. The slots also read how the
 /// task names the objects, the task vector is made without those names, and the push's
 /// grounding target is the block it moved; the head reads how far the slots and the tool's
-/// history are from the tool (`scene_relative`, `scene_distances`).
+/// history are from the tool (`scene_relative`, `scene_distances`), without the slots' sizes.
 #[test]
 fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let tmp = tempfile::tempdir().unwrap();
@@ -933,6 +933,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         scene_faces: true,
         scene_relative: true,
         scene_distances: true,
+        scene_without_sizes: true,
         ..PolicyConfig::default()
     };
     let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
@@ -992,6 +993,7 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     assert!(loaded.net.config.task_without_articles && loaded.net.config.partial_names);
     assert!(loaded.net.config.release_count && loaded.net.config.scene_exclusion && loaded.net.config.scene_faces);
     assert!(loaded.net.config.scene_relative && loaded.net.config.scene_distances);
+    assert!(loaded.net.config.scene_without_sizes);
     let lines = bbsea::eval::attended_objects(&loaded, task, &d.scene);
     assert!(lines.len() == 2 && lines[0].starts_with("scene slot 1: "), "{lines:?}");
     assert_eq!(

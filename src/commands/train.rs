@@ -132,6 +132,10 @@ pub struct TrainArgs {
     /// positions are from the tool in the table plane, not in which direction.
     #[arg(long)]
     pub scene_distances: bool,
+    /// The head reads the slots' objects without their sizes, so a skill learned on one kind
+    /// of object reads the same beside another (needs --scene-slots).
+    #[arg(long)]
+    pub scene_without_sizes: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -300,6 +304,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.scene_faces || a.scene_anchor, "--scene-faces needs --scene-anchor");
     anyhow::ensure!(!a.scene_relative || a.scene_slots > 0, "--scene-relative needs --scene-slots");
     anyhow::ensure!(!a.scene_distances || a.scene_relative, "--scene-distances needs --scene-relative");
+    anyhow::ensure!(!a.scene_without_sizes || a.scene_slots > 0, "--scene-without-sizes needs --scene-slots");
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -356,6 +361,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_faces: a.scene_faces,
         scene_relative: a.scene_relative,
         scene_distances: a.scene_distances,
+        scene_without_sizes: a.scene_without_sizes,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,

@@ -182,6 +182,13 @@ pub struct PolicyConfig {
     /// is the same input toward another side (`false` in older checkpoints: offsets).
     #[serde(default)]
     pub scene_distances: bool,
+    /// The head reads each slot's object without its size (the three size features read as
+    /// zero), so what a skill does cannot depend on which kind of object it was trained on — a
+    /// push learned on a bowl reads the same beside a block — and only the task's words and
+    /// where the object is tell the motions apart (needs `scene_slots`; `false` in older
+    /// checkpoints: with sizes).
+    #[serde(default)]
+    pub scene_without_sizes: bool,
 }
 
 /// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
@@ -363,6 +370,7 @@ impl Default for PolicyConfig {
             scene_faces: false,
             scene_relative: false,
             scene_distances: false,
+            scene_without_sizes: false,
         }
     }
 }
@@ -721,6 +729,15 @@ fn relative_features(a: &Attended, now: &Tensor, slots: i64, distances: bool) ->
     Tensor::cat(&[xy, f.narrow(2, 2, OBJECT_GEOMETRY as i64 - 2)], 2).view([b, -1])
 }
 
+/// `a` with every slot's attended size (the last three of its [`OBJECT_GEOMETRY`] features)
+/// read as zero ([`PolicyConfig::scene_without_sizes`]).
+fn without_sizes(a: Attended, slots: i64) -> Attended {
+    let b = a.features.size()[0];
+    let f = a.features.view([b, slots, OBJECT_GEOMETRY as i64]);
+    let features = Tensor::cat(&[f.narrow(2, 0, 3), f.narrow(2, 3, 3).zeros_like()], 2).view([b, -1]);
+    Attended { features, ..a }
+}
+
 /// What the scene attention gives for a batch.
 struct Attended {
     /// The attended geometry [B, slots·6].
@@ -800,6 +817,10 @@ impl PolicyNet {
         scene: Option<&SceneBatch>,
     ) -> Tensor {
         let (task, attended) = self.read_tasks(tasks, scene);
+        let attended = match attended {
+            Some(a) if self.config.scene_without_sizes => Some(without_sizes(a, self.config.scene_slots)),
+            a => a,
+        };
         let relative = self.config.scene_relative && attended.is_some();
         let keypoints = self.keypoints_for(images, &task, shifts);
         let keypoints = match &attended {
@@ -1041,6 +1062,23 @@ mod tests {
         let nearer = relative_input([1.0, 1.0], [0.8, 1.0], true);
         assert!(!close(&behind, &nearer), "a nearer object reads nearer");
         assert!(!close(&behind, &relative_input([1.0, 1.0], [0.5, 1.0], false)), "offsets are not lengths");
+    }
+
+    #[test]
+    fn without_sizes_a_slot_reads_its_place_and_not_its_size() {
+        let attended = |size: f32| Attended {
+            features: Tensor::from_slice(&[0.3f32, -0.2, 0.05, size, 0.4, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+                .view([1, -1]),
+            weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
+            anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+        };
+        let read = |a: Attended| Vec::<f32>::try_from(without_sizes(a, 2).features.view([-1])).unwrap();
+        let (block, bowl) = (read(attended(0.4)), read(attended(1.5)));
+        assert!(close(&block, &bowl), "a bowl-sized box reads as a block-sized one: {block:?} / {bowl:?}");
+        assert_eq!(&block[..3], &[0.3, -0.2, 0.05], "the centre is kept");
+        assert!(block[3..OBJECT_GEOMETRY].iter().all(|v| *v == 0.0), "the sizes read zero: {block:?}");
+        let raw = |size: f32| Vec::<f32>::try_from(attended(size).features.view([-1])).unwrap();
+        assert!(!close(&raw(0.4), &raw(1.5)), "without the setting the size is read");
     }
 
     #[test]
