@@ -122,7 +122,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
             &mut w,
             &mut (),
             &arm,
-            &policy,
+            std::slice::from_ref(&policy),
             Instruction { task: "push the block number 1 towards the right", scene: &[] },
             100,
             &Default::default(),

@@ -209,7 +209,11 @@ pub fn run_pipeline(
     on(Event::Trained(&policy));
     let Some(suite) = &cfg.suite else { return Ok(PipelineReport { collect, eval: None }) };
     let controllers = [
-        EvalController::Policy { policy: &policy, max_steps: policy.horizon(), options: RolloutOptions::default() },
+        EvalController::Policy {
+            policies: std::slice::from_ref(&policy),
+            max_steps: policy.horizon(),
+            options: RolloutOptions::default(),
+        },
         EvalController::Primitives,
     ];
     let report = run_suite(suite, &controllers, judge, &cfg.eval, &|p| on(Event::Evaluating(p)))?;

@@ -71,8 +71,11 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
     let ecfg = EvalConfig { episodes: 4, seed_base: 0, record: Some(tmp.path().join("rollouts")) };
-    let controllers =
-        [EvalController::Policy { policy: &loaded, max_steps: data.max_steps + 10, options: Default::default() }];
+    let controllers = [EvalController::Policy {
+        policies: std::slice::from_ref(&loaded),
+        max_steps: data.max_steps + 10,
+        options: Default::default(),
+    }];
     let report =
         run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
             .unwrap();
@@ -101,11 +104,42 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     assert!(ol.to_markdown().contains("| approach |"));
     // The rollout options run: temporal ensembling, the clamp box.
     let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), clamp: true, ..Default::default() };
-    let controllers = [EvalController::Policy { policy: &loaded, max_steps: 20, options: opts }];
+    let controllers =
+        [EvalController::Policy { policies: std::slice::from_ref(&loaded), max_steps: 20, options: opts }];
     let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
     let r = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
         .unwrap();
     assert_eq!(r.results[0].tasks[0].episodes[0].steps, 20);
+    // A seed ensemble of the policy with itself averages equal chunks: the same joint angles,
+    // step for step, as the policy alone; a policy of another chunk is refused by name.
+    let twins = [Policy::load(&ckpt).unwrap(), Policy::load(&ckpt).unwrap()];
+    let ecfg = EvalConfig { episodes: 2, seed_base: 0, record: Some(tmp.path().join("twins")) };
+    let controllers =
+        [EvalController::Policy { policies: &twins, max_steps: data.max_steps + 10, options: Default::default() }];
+    let t = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
+        .unwrap();
+    for e in &t.results[0].tasks[0].episodes {
+        let read = |dir: &str| {
+            let path = bbsea::collect::episode_path(&tmp.path().join(dir), 0, &suite.tasks[0].task, e.seed);
+            bbsea::data::read_episode(&path).unwrap_or_else(|err| panic!("{err}"))
+        };
+        let (one, two) = (read("rollouts"), read("twins"));
+        assert_eq!(one.steps.len(), two.steps.len(), "seed {}", e.seed);
+        assert!(
+            one.steps.iter().zip(&two.steps).all(|(a, b)| a.q == b.q),
+            "seed {}: the ensemble moved otherwise",
+            e.seed
+        );
+    }
+    let other = Policy::fresh(
+        PolicyConfig { chunk: loaded.net.config.chunk + 1, ..loaded.net.config.clone() },
+        loaded.net.text.vocab().to_vec(),
+        loaded.norm.clone(),
+        loaded.tasks.clone(),
+    );
+    let mixed = [Policy::load(&ckpt).unwrap(), other];
+    let err = bbsea::policy::check_ensemble(&mixed).unwrap_err().to_string();
+    assert!(err.contains("policy 2") && err.contains("chunk"), "{err}");
     // A killed (here: finished) run restarted on the directory resumes instead of retraining.
     let again = train(&data, PolicyConfig::default(), &cfg, &ckpt, &|_| panic!("no step is run again"), None).unwrap();
     assert_eq!(again.state.train_loss, policy.state.train_loss);
@@ -693,7 +727,7 @@ fn relative_actions_are_offsets_from_the_tool_and_come_back_in_the_world_frame()
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let opts = bbsea::policy::RolloutOptions { clamp: true, ..Default::default() };
-    let controllers = [EvalController::Policy { policy: &loaded, max_steps: 5, options: opts }];
+    let controllers = [EvalController::Policy { policies: std::slice::from_ref(&loaded), max_steps: 5, options: opts }];
     let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
     let err = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
         .err()

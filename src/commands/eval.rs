@@ -8,15 +8,16 @@ use clap::Args;
 
 use crate::collect::Judge;
 use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
-use crate::policy::{DeviceChoice, Policy, RolloutOptions};
+use crate::policy::{DeviceChoice, Policy, RolloutOptions, check_ensemble};
 use crate::tasks::Suite;
 
 /// Arguments of `bbsea eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// The policy checkpoint directory.
+    /// The policy checkpoint directory; repeat it for a seed ensemble (policies trained alike
+    /// on other seeds, acting as one: their predicted chunks averaged step by step).
     #[arg(long)]
-    pub policy: Option<PathBuf>,
+    pub policy: Vec<PathBuf>,
     /// The task suite (every task needs a `success` predicate).
     #[arg(long)]
     pub tasks: PathBuf,
@@ -72,7 +73,7 @@ pub struct EvalArgs {
 /// Runs `bbsea eval`.
 pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(
-        a.policy.is_some() || a.primitives || !a.baseline.is_empty(),
+        !a.policy.is_empty() || a.primitives || !a.baseline.is_empty(),
         "give --policy CKPT, --primitives or --baseline (or several)"
     );
     let cfg =
@@ -80,20 +81,27 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     cfg.validate()?;
     let suite = Suite::from_file(&a.tasks)?;
     let device = a.device.device()?;
-    let policy = a.policy.as_ref().map(|p| Policy::load_on(p, device)).transpose()?;
-    if let (true, Some(p)) = (a.zero_shot, &policy) {
-        zero_shot_check(p, &suite)?;
+    let policies = a
+        .policy
+        .iter()
+        .map(|p| Policy::load_on(p, device).with_context(|| format!("--policy {}", p.display())))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if !policies.is_empty() {
+        check_ensemble(&policies).context("--policy")?;
     }
-    if let Some(p) = &policy {
-        let tasks: Vec<&str> = suite.tasks.iter().map(|t| t.task.as_str()).collect();
+    let tasks: Vec<&str> = suite.tasks.iter().map(|t| t.task.as_str()).collect();
+    for (p, dir) in policies.iter().zip(&a.policy) {
+        if a.zero_shot {
+            zero_shot_check(p, &suite).with_context(|| format!("--policy {}", dir.display()))?;
+        }
         p.prepare_tasks(&tasks, a.text_model.as_deref()).with_context(|| a.tasks.display().to_string())?;
     }
-    let horizon = policy.as_ref().map_or(100, Policy::horizon);
+    let horizon = policies.first().map_or(100, Policy::horizon);
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
-    if let Some(p) = &policy {
+    if !policies.is_empty() {
         let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble, clamp: a.clamp };
-        controllers.push(EvalController::Policy { policy: p, max_steps, options });
+        controllers.push(EvalController::Policy { policies: &policies, max_steps, options });
     }
     if a.primitives {
         controllers.push(EvalController::Primitives);

@@ -13,8 +13,8 @@ use crate::sim::{GripperCommand, PHYSICS_DT};
 
 /// The distilled policy, closed-loop for at most `max_steps` control steps.
 pub struct PolicyController<'a> {
-    /// The policy.
-    pub policy: &'a Policy,
+    /// The policy, or several acting as one (their chunks averaged; the first's settings rule).
+    pub policies: &'a [Policy],
     /// The horizon, control steps.
     pub max_steps: usize,
     /// How predicted chunks become targets.
@@ -54,15 +54,23 @@ pub fn attended_objects(policy: &Policy, task: &str, scene: &[SceneObject]) -> V
 impl Controller for PolicyController<'_> {
     fn plan(&mut self, task: &str, first: &SceneGraph) -> Result<Result<Vec<String>, Failure>, EpisodeError> {
         self.scene = policy_scene(first)?;
-        self.policy
-            .prepare_instruction(task, &self.scene)
-            .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
-        Ok(Ok(attended_objects(self.policy, task, &self.scene)))
+        for p in self.policies {
+            p.prepare_instruction(task, &self.scene)
+                .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        }
+        let lines = |(k, p): (usize, &Policy)| {
+            let mut lines = attended_objects(p, task, &self.scene);
+            if self.policies.len() > 1 {
+                lines.iter_mut().for_each(|l| *l = format!("policy {}, {l}", k + 1));
+            }
+            lines
+        };
+        Ok(Ok(self.policies.iter().enumerate().flat_map(lines).collect()))
     }
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let instruction = Instruction { task, scene: &self.scene };
-        let r = rollout(body.world, body.observer, body.arm, self.policy, instruction, self.max_steps, &self.options)
+        let r = rollout(body.world, body.observer, body.arm, self.policies, instruction, self.max_steps, &self.options)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         Ok(Acted {
             notes: vec![format!("distilled policy, {} control steps", r.steps)],
@@ -127,9 +135,16 @@ impl Controller for Relabel<'_> {
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let instruction = Instruction { task, scene: &self.scene };
-        let r =
-            rollout(body.world, body.observer, body.arm, &self.policy, instruction, self.policy_steps, &self.options)
-                .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        let r = rollout(
+            body.world,
+            body.observer,
+            body.arm,
+            std::slice::from_ref(&self.policy),
+            instruction,
+            self.policy_steps,
+            &self.options,
+        )
+        .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         body.observer.restart(body.world);
         let now = body.sense();
         let mut primitives = Primitives::new(self.brain, self.rt);

@@ -39,8 +39,9 @@ impl Baseline {
 pub enum EvalController<'a> {
     /// The distilled policy, for at most this many control steps per episode.
     Policy {
-        /// The policy.
-        policy: &'a Policy,
+        /// The policy, or several acting as one (a seed ensemble: their chunks averaged; the
+        /// first's settings rule).
+        policies: &'a [Policy],
         /// The horizon, control steps.
         max_steps: usize,
         /// How predicted chunks become targets.
@@ -75,8 +76,10 @@ impl EvalController<'_> {
     /// controllers record collect's cameras.
     fn episode_config(&self, record: bool) -> EpisodeConfig {
         match self {
-            EvalController::Policy { policy, .. } => {
-                let c = &policy.net.config;
+            EvalController::Policy { policies, .. } => {
+                let Some(c) = policies.first().map(|p| &p.net.config) else {
+                    return EpisodeConfig { record, ..EpisodeConfig::default() };
+                };
                 EpisodeConfig {
                     record_cameras: Camera::policy_cameras(&c.cameras, c.image_size as usize).unwrap_or_default(),
                     control_hz: c.control_hz,
@@ -103,8 +106,8 @@ impl EvalController<'_> {
     fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64) -> Box<dyn Controller + 'a> {
         let control_hz = EpisodeConfig::default().control_hz;
         match self {
-            EvalController::Policy { policy, max_steps, options } => Box::new(PolicyController {
-                policy,
+            EvalController::Policy { policies, max_steps, options } => Box::new(PolicyController {
+                policies,
                 max_steps: *max_steps,
                 options: options.clone(),
                 scene: Vec::new(),
@@ -203,8 +206,11 @@ pub fn policy_success(
     seed_base: u64,
     judge: Judge<'_>,
 ) -> Result<f64, EvalError> {
-    let controllers =
-        [EvalController::Policy { policy, max_steps: policy.horizon(), options: RolloutOptions::default() }];
+    let controllers = [EvalController::Policy {
+        policies: std::slice::from_ref(policy),
+        max_steps: policy.horizon(),
+        options: RolloutOptions::default(),
+    }];
     let cfg = EvalConfig { episodes, seed_base, record: None };
     let report = run_suite(suite, &controllers, judge, &cfg, &|_| {})?;
     Ok(report.results.first().map_or(0.0, |c| c.mean_success()))

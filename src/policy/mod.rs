@@ -20,7 +20,7 @@ pub use net::{
     releases_before, without_articles,
 };
 pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
-pub use rollout::{Instruction, RolloutOptions, RolloutResult, observe_u8, rollout};
+pub use rollout::{Instruction, RolloutOptions, RolloutResult, check_ensemble, observe_u8, rollout};
 pub use scene::{
     HANDLED, MENTION_FEATURES, MOVED_M, OBJECT_GEOMETRY, SceneBatch, SceneObject, handled_objects, mentions,
     scene_objects, without_names,

@@ -1,6 +1,7 @@
 //! Closed-loop rollouts: at the control rate, render the policy's cameras, predict a chunk of
 //! actions, execute its first `execute` (each end-effector target solved by IK and reached over
-//! one control period; the gripper closed when its probability is over 0.5), and again.
+//! one control period; the gripper closed when its probability is over 0.5), and again. Several
+//! policies (a seed ensemble) act as one: their chunks are averaged.
 
 use tch::Tensor;
 
@@ -71,19 +72,69 @@ pub struct Instruction<'a> {
     pub scene: &'a [SceneObject],
 }
 
-/// Runs the policy on `instruction` from the world's current state for at most `max_steps`
-/// control steps; `observer` sees every physics step.
+/// Checks that `policies` can act as one ensemble: at least one, and all with the first's
+/// cameras, image size, depth range, control rate, chunk and history, so one observation and
+/// one history serve them all and their chunks line up step by step.
+pub fn check_ensemble(policies: &[Policy]) -> Result<(), PolicyError> {
+    let Some(first) = policies.first() else {
+        return Err(PolicyError::Config("a rollout needs at least one policy".into()));
+    };
+    let a = &first.net.config;
+    for (k, p) in policies.iter().enumerate().skip(1) {
+        let b = &p.net.config;
+        let differs = [
+            ("cameras", a.cameras != b.cameras),
+            ("image size", a.image_size != b.image_size),
+            ("depth range", a.depth_max_m != b.depth_max_m),
+            ("control rate", a.control_hz != b.control_hz),
+            ("chunk", a.chunk != b.chunk),
+            ("history", a.history != b.history),
+        ];
+        if let Some((what, _)) = differs.iter().find(|(_, d)| *d) {
+            return Err(PolicyError::Config(format!(
+                "policy {} of the ensemble has another {what} than the first; an ensemble's policies share their observations",
+                k + 1
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// The step-by-step mean of the members' chunks (rotation rows orthonormalised at use, the
+/// gripper probability averaged).
+fn mean_chunk(chunks: &[Vec<[f64; 10]>]) -> Vec<[f64; 10]> {
+    let n = chunks.iter().map(Vec::len).min().unwrap_or(0);
+    (0..n)
+        .map(|t| {
+            let mut a = [0.0; 10];
+            for c in chunks {
+                for j in 0..10 {
+                    a[j] += c[t][j] / chunks.len() as f64;
+                }
+            }
+            a
+        })
+        .collect()
+}
+
+/// Runs the policies on `instruction` from the world's current state for at most `max_steps`
+/// control steps, one policy or several whose chunks are averaged (see [`check_ensemble`]; the
+/// first's settings rule); `observer` sees every physics step.
 pub fn rollout(
     world: &mut World,
     observer: &mut dyn StepObserver,
     arm: &ArmModel,
-    policy: &Policy,
+    policies: &[Policy],
     instruction: Instruction<'_>,
     max_steps: usize,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
     let Instruction { task, scene } = instruction;
-    policy.prepare_instruction(task, scene)?;
+    check_ensemble(policies)?;
+    for p in policies {
+        p.prepare_instruction(task, scene)?;
+    }
+    let policy = &policies[0];
     let cfg = &policy.net.config;
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;
@@ -111,7 +162,12 @@ pub fn rollout(
     let (mut releases, mut closed) = (0usize, false);
     while out.steps < max_steps {
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        chunks.push((out.steps, policy.act(task, &Observation { images: &obs, history: &history, scene, releases })));
+        let o = Observation { images: &obs, history: &history, scene, releases };
+        let chunk = match policies {
+            [one] => one.act(task, &o),
+            many => mean_chunk(&many.iter().map(|p| p.act(task, &o)).collect::<Vec<_>>()),
+        };
+        chunks.push((out.steps, chunk));
         for _ in 0..execute {
             if out.steps >= max_steps {
                 break;
