@@ -126,6 +126,14 @@ if [[ $which == 4 || $which == all ]]; then
       done
     } >"$seeds_md"
     awk -F'|' 'NR > 2 { s += $3; n++ } END { if (n) printf "| mean of %d | %.1f %% |\n", n, s / n }' "$seeds_md" >>"$seeds_md"
+    # The same seeds as one seed ensemble: their predicted chunks averaged at every step.
+    members=()
+    for seed in $seeds4; do
+      members+=(--policy "$out/table4/policy60$suffix$([[ $seed == 0 ]] || echo "-seed$seed")")
+    done
+    $b eval "${members[@]}" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+      --out "$out/table4/eval60$suffix-ensemble"
+    echo "| ensemble of the $((${#members[@]} / 2)) seeds | $(grep -m1 '^| \*\*average' "$out/table4/eval60$suffix-ensemble/eval.md" | cut -d'|' -f3 | sed 's/[*% ]//g') % |" >>"$seeds_md"
     cat "$seeds_md"
   done
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
