@@ -13,9 +13,11 @@
 #   pretrained sentence encoder, scripts/text-model.sh — and `distances`, the zero-shot recipe
 #   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three, side by
 #   side on the same collection and seeds); STEPS4Z (gradient steps of the `distances` family,
-#   40000: the paper's ~2.5 M samples at batch 64); SEEDS4 (the training seeds of the 60-task
-#   policies of the `words` and `distances` families, `0 1 2`: one run to the next differs by
-#   more than most recipe changes, so the cell is their mean).
+#   40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations per task of the
+#   `distances` family's own collection of appendix D, 200: the paper's); SEEDS4 (the training
+#   seeds of the 60-task policies of the `words` family, `0 1 2`) and SEEDS4Z (those of the
+#   `distances` family, `0 1 2 3`): one run to the next differs by more than most recipe
+#   changes, so the cell is their mean, and the seeds also act as one seed ensemble.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -33,6 +35,8 @@ noise=${NOISE:-0.01}
 text=${TEXT:-all}
 steps4z=${STEPS4Z:-40000}
 seeds4=${SEEDS4:-0 1 2}
+seeds4z=${SEEDS4Z:-0 1 2 3}
+demos4z=${DEMOS4Z:-200}
 case "$text" in both) text="words minilm" ;; all) text="words minilm distances" ;; esac
 read -r -a families <<<"$text"
 for f in "${families[@]}"; do
@@ -57,10 +61,11 @@ recipe45=(--cameras wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --
   --scene-ground-slots 4 --scene-mentions --task-without-names --release-count)
 # Table 4's zero-shot recipe: no camera; the slots excluding each other's objects by their roles;
 # the head reading how far each slot's object and each past tool position is from the tool, not
-# where on the table or in which direction; the sentence encoder (README, *Zero-shot*).
+# where on the table or in which direction, nor the objects' sizes; the sentence encoder
+# (README, *Zero-shot*).
 recipe4z=(--cameras none --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
   --scene-ground-slots 4 --scene-mentions --task-without-names --release-count --scene-exclusion
-  --scene-relative --scene-distances --text-encoder minilm)
+  --scene-relative --scene-distances --scene-without-sizes --text-encoder minilm)
 recipe=("${recipe3[@]}")
 
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
@@ -95,24 +100,27 @@ fi
 if [[ $which == 4 || $which == all ]]; then
   # Table 4: policies trained on appendix D's first 10, 30 and 60 tasks, zero-shot on the four
   # unseen tasks; the data-collection policy on the same seeds is its last column.
-  collect suites/train60.json "$out/table4/demos60" "$demos"
   for family in "${families[@]}"; do
-    # Each family's policies: the word bag keeps the old directory names, the others a suffix.
+    # Each family's policies: the word bag keeps the old directory names, the others a suffix;
+    # the zero-shot recipe has its own collection, of the paper's 200 demonstrations per task.
+    data=$out/table4/demos60 per_task=$demos seeds=$seeds4
     case "$family" in
       words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
       minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
-      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-distances ;;
+      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-distances
+        data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z ;;
     esac
+    collect suites/train60.json "$data" "$per_task"
     for n in 10 30 60; do
-      train "$out/table4/demos60" "$out/table4/policy$n$suffix" "$budget" --tasks-limit "$n"
+      train "$data" "$out/table4/policy$n$suffix" "$budget" --tasks-limit "$n"
       $b eval --policy "$out/table4/policy$n$suffix" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
         --out "$out/table4/eval$n$suffix"
     done
     [[ $family == minilm ]] && continue
     # The 60-task policy again with each further training seed (seed 0 is policy60).
-    for seed in $seeds4; do
+    for seed in $seeds; do
       [[ $seed == 0 ]] && continue
-      train "$out/table4/demos60" "$out/table4/policy60$suffix-seed$seed" "$budget" --seed "$seed"
+      train "$data" "$out/table4/policy60$suffix-seed$seed" "$budget" --seed "$seed"
       $b eval --policy "$out/table4/policy60$suffix-seed$seed" --zero-shot --tasks suites/table4.json \
         --episodes "$episodes" --out "$out/table4/eval60$suffix-seed$seed"
     done
@@ -120,7 +128,7 @@ if [[ $which == 4 || $which == all ]]; then
     {
       echo "| 60-task $family policy, training seed | zero-shot |"
       echo "|---|---:|"
-      for seed in $seeds4; do
+      for seed in $seeds; do
         f=$out/table4/eval60$suffix$([[ $seed == 0 ]] || echo "-seed$seed")/eval.md
         echo "| $seed | $(grep -m1 '^| \*\*average' "$f" | cut -d'|' -f3 | sed 's/[*% ]//g') % |"
       done
@@ -128,7 +136,7 @@ if [[ $which == 4 || $which == all ]]; then
     awk -F'|' 'NR > 2 { s += $3; n++ } END { if (n) printf "| mean of %d | %.1f %% |\n", n, s / n }' "$seeds_md" >>"$seeds_md"
     # The same seeds as one seed ensemble: their predicted chunks averaged at every step.
     members=()
-    for seed in $seeds4; do
+    for seed in $seeds; do
       members+=(--policy "$out/table4/policy60$suffix$([[ $seed == 0 ]] || echo "-seed$seed")")
     done
     $b eval "${members[@]}" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
