@@ -11,8 +11,8 @@
 #   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's policy families,
 #   space-separated: `words` and `minilm` — Tables 4–5's recipe with the word bag and with the
 #   pretrained sentence encoder, scripts/text-model.sh — and `distances`, the zero-shot recipe
-#   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three, side by
-#   side on the same collection and seeds); STEPS4Z (gradient steps of the `distances` family,
+#   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three: the first
+#   two side by side on one collection and seeds, the third on its own collection); STEPS4Z (gradient steps of the `distances` family,
 #   40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations per task of the
 #   `distances` family's own collection of appendix D, 200: the paper's); SEEDS4 (the training
 #   seeds of the 60-task policies of the `words` family, `0 1 2`) and SEEDS4Z (those of the
