@@ -573,6 +573,7 @@ fn training_settings_out_of_range_are_refused_by_name() {
         (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "--proprio-noise"),
         (TrainConfig { scene_ground_slots: 5, ..TrainConfig::default() }, "--scene-ground-slots"),
         (TrainConfig { scene_key_dropout: 1.0, ..TrainConfig::default() }, "--scene-key-dropout"),
+        (TrainConfig { scene_ground_nothing: true, ..TrainConfig::default() }, "--scene-ground-nothing"),
     ] {
         let e = cfg.validate().expect_err(flag).to_string();
         assert!(e.contains(flag), "{e}");

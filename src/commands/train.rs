@@ -204,6 +204,11 @@ pub struct TrainArgs {
     /// (also the second grasp and its release, for tasks that move two objects).
     #[arg(long, default_value_t = TrainConfig::default().scene_ground_slots)]
     pub scene_ground_slots: usize,
+    /// The grounding loss also teaches each of those slots that a demonstration gives no object
+    /// (a push's release, a one-object task's second grasp) to attend "nothing" (needs
+    /// --scene-ground above 0).
+    #[arg(long)]
+    pub scene_ground_nothing: bool,
     /// Probability that a training sample's scene slots read only how the task's words name
     /// each object (the mentions), not the objects' names, so a skill cannot ground on the
     /// names it was trained with (needs --scene-mentions).
@@ -280,6 +285,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_shift_m: a.scene_shift_m,
         scene_ground_weight: a.scene_ground_weight,
         scene_ground_slots: a.scene_ground_slots,
+        scene_ground_nothing: a.scene_ground_nothing,
         scene_key_dropout: a.scene_key_dropout,
         text_model: a.text_model.clone(),
         ..TrainConfig::default()

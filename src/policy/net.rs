@@ -899,9 +899,10 @@ impl PolicyNet {
     /// The grounding loss of a batch: the mean negative log attention of slot 0 on the object
     /// each sample's demonstration grasps and of slot 1 on the one it lets go over, and, with
     /// `grounded` above 2, of slots 2 and 3 on its second grasp and release
-    /// ([`SceneBatch::handled`]), over the samples that have them; `None` without a scene
-    /// attention or without any such sample.
-    pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch, grounded: usize) -> Option<Tensor> {
+    /// ([`SceneBatch::handled`]), over the samples that have them; with `nothing`, also of each
+    /// of those slots on the "nothing" key where a sample whose demonstration handles an object
+    /// has none for that slot; `None` without a scene attention or without any such sample.
+    pub fn grounding_loss(&self, tasks: &[&str], scene: &SceneBatch, grounded: usize, nothing: bool) -> Option<Tensor> {
         let w = self.read_tasks(tasks, Some(scene)).1?.weights;
         let (b, slots, columns) = w.size3().ok()?;
         let pairs = slots.min(grounded.min(HANDLED) as i64);
@@ -926,6 +927,11 @@ impl PolicyNet {
                 })
                 .collect();
             valid = Tensor::stack(&columns, 1);
+        }
+        if nothing {
+            // −1 (no object for this slot) clamps to column 0 below, the "nothing" key.
+            let handles = handled.select(1, 0).ge(0).to_kind(Kind::Float).unsqueeze(1);
+            valid = valid + handled.lt(0).to_kind(Kind::Float) * handles;
         }
         let count = valid.sum(Kind::Float).double_value(&[]);
         if count == 0.0 {
@@ -1115,5 +1121,44 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn slots_a_demonstration_gives_no_object_learn_to_attend_nothing() {
+        let config = PolicyConfig { scene_slots: 4, ..PolicyConfig::default() };
+        let vs = nn::VarStore::new(Device::Cpu);
+        let net = PolicyNet::new(&vs.root(), config, vec!["push".into(), "block".into(), "bin".into()]);
+        // Two objects; sample 0 grasps the first and lets go over the second and has no second
+        // grasp, sample 1 handles nothing.
+        let scene = SceneBatch {
+            names: vec!["block".into(), "bin".into()],
+            objects: 2,
+            index: vec![0, 1, 0, 1],
+            geometry: vec![0.1; 4 * OBJECT_GEOMETRY],
+            present: vec![1.0; 4],
+            anchor: vec![0.0; 12],
+            half_size: vec![0.0; 8],
+            handled: vec![1, 2, -1, -1, -1, -1, -1, -1],
+            ..SceneBatch::default()
+        };
+        let tasks = ["push block", "push block"];
+        let value = |nothing: bool| f64::try_from(net.grounding_loss(&tasks, &scene, 4, nothing).unwrap()).unwrap();
+        let one = SceneBatch {
+            index: vec![0, 1],
+            geometry: vec![0.1; 2 * OBJECT_GEOMETRY],
+            present: vec![1.0; 2],
+            anchor: vec![0.0; 6],
+            half_size: vec![0.0; 4],
+            handled: vec![1, 2, -1, -1],
+            ..scene.clone()
+        };
+        let w = net.scene_attention(tasks[0], &one).unwrap();
+        let nll = |slot: usize, column: usize| -(w[slot][column] + 1e-8).ln();
+        let taught = (nll(0, 1) + nll(1, 2)) / 2.0;
+        assert!((value(false) - taught).abs() < 1e-4, "{} against {taught}", value(false));
+        let with_nothing = (nll(0, 1) + nll(1, 2) + nll(2, 0) + nll(3, 0)) / 4.0;
+        assert!((value(true) - with_nothing).abs() < 1e-4, "{} against {with_nothing}", value(true));
+        let none = SceneBatch { handled: vec![-1; 8], ..scene.clone() };
+        assert!(net.grounding_loss(&tasks, &none, 4, true).is_none(), "a sample that handles nothing teaches nothing");
     }
 }

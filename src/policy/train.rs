@@ -67,6 +67,12 @@ pub struct TrainConfig {
     /// How many slots the grounding loss teaches: 2 (the first grasp and where it lets go) or
     /// up to 4 (also the second grasp and its release, for tasks that move two objects).
     pub scene_ground_slots: usize,
+    /// The grounding loss also teaches every taught slot that a demonstration gives no object
+    /// (a push's release, a one-object task's second grasp and its release) to attend
+    /// "nothing", so that slot reads zero instead of whatever object an untaught attention
+    /// happens to pick, which the head would otherwise learn to tell scenes and tasks apart by
+    /// (`false`: such slots are left untaught).
+    pub scene_ground_nothing: bool,
     /// Probability that a training sample's scene attention reads the mention features alone
     /// (its query·key term, learned from the objects' names, left out): the names a skill
     /// was trained with then cannot stand in for the words that name the task's objects, so
@@ -148,6 +154,7 @@ impl Default for TrainConfig {
             scene_shift_m: 0.0,
             scene_ground_weight: 0.0,
             scene_ground_slots: 2,
+            scene_ground_nothing: false,
             scene_key_dropout: 0.0,
             text_model: None,
         }
@@ -171,6 +178,8 @@ impl TrainConfig {
             Err(PolicyError::Config("--scene-ground must be 0 or more".into()))
         } else if !(1..=super::HANDLED).contains(&self.scene_ground_slots) {
             Err(PolicyError::Config(format!("--scene-ground-slots must be in [1, {}]", super::HANDLED)))
+        } else if self.scene_ground_nothing && self.scene_ground_weight == 0.0 {
+            Err(PolicyError::Config("--scene-ground-nothing needs --scene-ground above 0".into()))
         } else if !(0.0..1.0).contains(&self.scene_key_dropout) {
             Err(PolicyError::Config("--scene-key-dropout must be in [0, 1)".into()))
         } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
@@ -386,7 +395,7 @@ pub fn train(
                 &config,
             );
             let l = match (cfg.scene_ground_weight > 0.0)
-                .then(|| policy.net.grounding_loss(&tasks, &b.scene, cfg.scene_ground_slots))
+                .then(|| policy.net.grounding_loss(&tasks, &b.scene, cfg.scene_ground_slots, cfg.scene_ground_nothing))
                 .flatten()
             {
                 Some(g) => l + g * cfg.scene_ground_weight,
