@@ -931,7 +931,7 @@ impl PolicyNet {
         if nothing {
             // −1 (no object for this slot) clamps to column 0 below, the "nothing" key.
             let handles = handled.select(1, 0).ge(0).to_kind(Kind::Float).unsqueeze(1);
-            valid = valid + handled.lt(0).to_kind(Kind::Float) * handles;
+            valid += handled.lt(0).to_kind(Kind::Float) * handles;
         }
         let count = valid.sum(Kind::Float).double_value(&[]);
         if count == 0.0 {
