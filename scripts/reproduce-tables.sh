@@ -14,7 +14,9 @@
 #   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three: the first
 #   two side by side on one collection and seeds, the third on its own collection); STEPS4Z (gradient steps of the `distances` family,
 #   40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations per task of the
-#   `distances` family's own collection of appendix D, 200: the paper's); SEEDS4 (the training
+#   `distances` family's own collection of appendix D, 200: the paper's); PUSHES4Z (demonstrations
+#   per task of suites/push-sizes.json that the `distances` family trains on beside it, 100);
+#   SEEDS4 (the training
 #   seeds of the 60-task policies of the `words` family, `0 1 2`) and SEEDS4Z (those of the
 #   `distances` family, `0 1 2 3`): one run to the next differs by more than most recipe
 #   changes, so the cell is their mean, and the seeds also act as one seed ensemble.
@@ -37,6 +39,7 @@ steps4z=${STEPS4Z:-40000}
 seeds4=${SEEDS4:-0 1 2}
 seeds4z=${SEEDS4Z:-0 1 2 3}
 demos4z=${DEMOS4Z:-200}
+pushes4z=${PUSHES4Z:-100}
 case "$text" in both) text="words minilm" ;; all) text="words minilm distances" ;; esac
 read -r -a families <<<"$text"
 for f in "${families[@]}"; do
@@ -59,21 +62,27 @@ recipe3=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
 # without the names, and the releases so far (README, *Zero-shot*).
 recipe45=(--cameras wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
   --scene-ground-slots 4 --scene-mentions --task-without-names --release-count)
-# Table 4's zero-shot recipe: no camera; the slots excluding each other's objects by their roles;
-# the head reading how far each slot's object and each past tool position is from the tool, not
-# where on the table or in which direction, nor the objects' sizes; the sentence encoder
-# (README, *Zero-shot*).
+# Table 4's zero-shot recipe: no camera; the slots excluding each other's objects by their roles,
+# and those a demonstration gives no object taught "nothing"; positions anchored on the slots'
+# boxes' sides as well as their centres; the head reading how far each slot's object and each
+# past tool position is from the tool, not where on the table or in which direction, nor the
+# objects' sizes; the sentence encoder (README, *Zero-shot*). It trains on suites/push-sizes.json's
+# collection as well as appendix D's.
 recipe4z=(--cameras none --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
-  --scene-ground-slots 4 --scene-mentions --task-without-names --release-count --scene-exclusion
-  --scene-relative --scene-distances --scene-without-sizes --text-encoder minilm)
+  --scene-ground-slots 4 --scene-ground-nothing --scene-mentions --task-without-names --release-count
+  --scene-exclusion --scene-faces --scene-relative --scene-distances --scene-without-sizes
+  --text-encoder minilm)
 recipe=("${recipe3[@]}")
+# Further collections every training of a family reads beside its own (`--data` again).
+more_data=()
 
 # Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
 # any further flags.
 train() {
   local data=$1 ckpt=$2 budget=$3
   shift 3
-  $b train --data "$data" --out "$ckpt" "${recipe[@]}" --epochs 20 --steps-per-epoch $((budget / 20)) "$@"
+  $b train --data "$data" "${more_data[@]}" --out "$ckpt" "${recipe[@]}" --epochs 20 \
+    --steps-per-epoch $((budget / 20)) "$@"
 }
 
 collect() {
@@ -104,11 +113,14 @@ if [[ $which == 4 || $which == all ]]; then
     # Each family's policies: the word bag keeps the old directory names, the others a suffix;
     # the zero-shot recipe has its own collection, of the paper's 200 demonstrations per task.
     data=$out/table4/demos60 per_task=$demos seeds=$seeds4
+    more_data=()
     case "$family" in
       words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
       minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
-      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-distances
-        data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z ;;
+      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
+        data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z
+        collect suites/push-sizes.json "$out/table4/push-sizes-$pushes4z" "$pushes4z"
+        more_data=(--data "$out/table4/push-sizes-$pushes4z") ;;
     esac
     collect suites/train60.json "$data" "$per_task"
     for n in 10 30 60; do
@@ -144,6 +156,7 @@ if [[ $which == 4 || $which == all ]]; then
     echo "| ensemble of the $((${#members[@]} / 2)) seeds | $(grep -m1 '^| \*\*average' "$out/table4/eval60$suffix-ensemble/eval.md" | cut -d'|' -f3 | sed 's/[*% ]//g') % |" >>"$seeds_md"
     cat "$seeds_md"
   done
+  more_data=()
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
 fi
 

@@ -50,6 +50,8 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     collect_demos(&suite, &demos, 4);
     let data = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
     assert_eq!((data.tasks.len(), data.demos.len()), (1, 4));
+    let twice = Dataset::load_all(&[&demos, &demos], &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
+    assert_eq!((twice.tasks.len(), twice.demos.len()), (1, 8), "two collections read as one");
     // The same frames when they lie in a file rather than in memory; the file is unlinked.
     let frames_dir = tmp.path().join("frames");
     let sel = DataSelection { frames_dir: Some(frames_dir.clone()), ..DataSelection::default() };

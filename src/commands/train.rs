@@ -1,6 +1,6 @@
 //! `bbsea train`: distil demonstrations into a policy checkpoint.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Args;
@@ -20,9 +20,10 @@ use crate::tasks::Suite;
 /// Arguments of `bbsea train`.
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// A directory of episodes (searched recursively for `*.mcap`).
-    #[arg(long)]
-    pub data: PathBuf,
+    /// A directory of episodes (searched recursively for `*.mcap`); repeat it to train on
+    /// several collections at once.
+    #[arg(long, required = true)]
+    pub data: Vec<PathBuf>,
     /// The checkpoint directory (a run restarted on it resumes).
     #[arg(long, default_value = "policy")]
     pub out: PathBuf,
@@ -136,6 +137,11 @@ pub struct TrainArgs {
     /// of object reads the same beside another (needs --scene-slots).
     #[arg(long)]
     pub scene_without_sizes: bool,
+    /// The head also reads how far the tool is from each side of each slot's box (a push ends
+    /// a fixed way past the side it started behind, whatever the size; needs --scene-faces and
+    /// --scene-distances).
+    #[arg(long)]
+    pub scene_face_distances: bool,
     /// Make the task vector from the task without the words naming the sensed objects, so
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
@@ -311,6 +317,10 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(!a.scene_relative || a.scene_slots > 0, "--scene-relative needs --scene-slots");
     anyhow::ensure!(!a.scene_distances || a.scene_relative, "--scene-distances needs --scene-relative");
     anyhow::ensure!(!a.scene_without_sizes || a.scene_slots > 0, "--scene-without-sizes needs --scene-slots");
+    anyhow::ensure!(
+        !a.scene_face_distances || (a.scene_faces && a.scene_distances),
+        "--scene-face-distances needs --scene-faces and --scene-distances"
+    );
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
@@ -368,6 +378,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_relative: a.scene_relative,
         scene_distances: a.scene_distances,
         scene_without_sizes: a.scene_without_sizes,
+        scene_face_distances: a.scene_face_distances,
         task_without_names: a.task_without_names,
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,
@@ -395,7 +406,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         frames_dir: (!a.frames_in_memory).then(|| a.out.clone()),
     };
     let t0 = std::time::Instant::now();
-    let data = Dataset::load(&a.data, &config, &sel, cfg.val_fraction)?;
+    let dirs: Vec<&Path> = a.data.iter().map(PathBuf::as_path).collect();
+    let data = Dataset::load_all(&dirs, &config, &sel, cfg.val_fraction)?;
     outln!(
         "{} episodes of {} tasks ({} training samples, {} validation episodes; frames {:.0} MB compressed, {}) read in {:.1} s",
         data.demos.len(),

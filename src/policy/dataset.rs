@@ -412,18 +412,37 @@ impl Dataset {
         sel: &DataSelection,
         val_fraction: f64,
     ) -> Result<Dataset, PolicyError> {
-        let mut files = Vec::new();
-        episode_files(dir, &mut files)?;
-        if files.is_empty() {
-            return Err(PolicyError::Data(format!("{}: no .mcap episodes", dir.display())));
+        Dataset::load_all(&[dir], cfg, sel, val_fraction)
+    }
+
+    /// Reads every episode under each of `dirs` (collections of the same or of other suites)
+    /// that matches `cfg`'s cameras and image size; a task's place in the order `sel` limits by
+    /// is its first collection's suite order.
+    pub fn load_all(
+        dirs: &[&Path],
+        cfg: &PolicyConfig,
+        sel: &DataSelection,
+        val_fraction: f64,
+    ) -> Result<Dataset, PolicyError> {
+        let named = dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ");
+        let mut files: Vec<(usize, PathBuf)> = Vec::new();
+        for (k, dir) in dirs.iter().enumerate() {
+            let mut found = Vec::new();
+            episode_files(dir, &mut found)?;
+            if found.is_empty() {
+                return Err(PolicyError::Data(format!("{}: no .mcap episodes", dir.display())));
+            }
+            files.extend(found.into_iter().map(|f| (k, f)));
         }
         // First pass on summaries: which tasks and seeds, without decoding images.
         let mut metas = Vec::new();
-        for f in &files {
+        let mut collection = Vec::new();
+        for (k, f) in &files {
             let s = crate::data::summarize(f).map_err(|e| PolicyError::Data(e.to_string()))?;
             metas.push((f.clone(), s.meta.task.clone(), s.meta.seed));
+            collection.push(*k);
         }
-        // Suite order: the index collect puts in front of a task's folder name.
+        // Suite order: the collection, then the index collect puts in front of a task's folder name.
         let order = |p: &Path| -> usize {
             p.parent()
                 .and_then(|d| d.file_name())
@@ -432,10 +451,11 @@ impl Dataset {
                 .and_then(|k| k.parse().ok())
                 .unwrap_or(usize::MAX)
         };
-        let mut ranked: Vec<(usize, String)> = metas.iter().map(|m| (order(&m.0), m.1.clone())).collect();
+        let mut ranked: Vec<(usize, usize, String)> =
+            metas.iter().zip(&collection).map(|(m, k)| (*k, order(&m.0), m.1.clone())).collect();
         ranked.sort();
         let mut tasks: Vec<String> = Vec::new();
-        for (_, t) in ranked {
+        for (_, _, t) in ranked {
             if !tasks.contains(&t) {
                 tasks.push(t);
             }
@@ -448,7 +468,7 @@ impl Dataset {
         }
         tasks.sort();
         if tasks.is_empty() {
-            return Err(PolicyError::Data(format!("{}: no episodes of the selected tasks", dir.display())));
+            return Err(PolicyError::Data(format!("{named}: no episodes of the selected tasks")));
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
         /// Task, seed, frames, tool poses, actions, and the scene sensed before and after.

@@ -189,6 +189,13 @@ pub struct PolicyConfig {
     /// checkpoints: with sizes).
     #[serde(default)]
     pub scene_without_sizes: bool,
+    /// With [`PolicyConfig::scene_faces`] and [`PolicyConfig::scene_distances`], the head also
+    /// reads how far the tool is from each of the four sides of each slot's box in the table
+    /// plane: a push ends a fixed way past the side it started behind, whatever the object's
+    /// size, which the distance to the centre alone cannot tell once the sizes are not read
+    /// (`false` in older checkpoints).
+    #[serde(default)]
+    pub scene_face_distances: bool,
 }
 
 /// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
@@ -251,7 +258,8 @@ impl PolicyConfig {
 
     /// Features of the scene attention: the geometry of each slot's attended object.
     pub fn scene_features(&self) -> i64 {
-        self.scene_slots * OBJECT_GEOMETRY as i64
+        let sides = if self.scene_face_distances { FACE_ANCHORS - 1 } else { 0 };
+        self.scene_slots * (OBJECT_GEOMETRY as i64 + sides)
     }
 
     /// The head's own-state inputs per sample: the proprioception history, then the release
@@ -371,6 +379,7 @@ impl Default for PolicyConfig {
             scene_relative: false,
             scene_distances: false,
             scene_without_sizes: false,
+            scene_face_distances: false,
         }
     }
 }
@@ -583,6 +592,7 @@ impl SceneAttention {
         let mut present = vec![Tensor::ones([b, 1], (Kind::Float, dev))];
         let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
         let mut halves = vec![Tensor::zeros([b, 1, 2], (Kind::Float, dev))];
+        let mut tool_halves = vec![Tensor::zeros([b, 1, 2], (Kind::Float, dev))];
         let mut named = vec![Tensor::zeros([b, self.slots, 1], (Kind::Float, dev))];
         let n = scene.objects as i64;
         if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
@@ -601,6 +611,7 @@ impl SceneAttention {
             anchors.push(Tensor::from_slice(&scene.anchor).to_device(dev).view([b, n, 3]));
             if self.faces {
                 halves.push(Tensor::from_slice(&scene.half_size).to_device(dev).view([b, n, 2]));
+                tool_halves.push(Tensor::from_slice(&scene.half_size_tool).to_device(dev).view([b, n, 2]));
             }
         }
         let keys = Tensor::cat(&keys, 1);
@@ -631,7 +642,12 @@ impl SceneAttention {
         } else {
             centres
         };
-        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights }
+        let sides = if tool_halves.len() > 1 {
+            weights.matmul(&Tensor::cat(&tool_halves, 1))
+        } else {
+            Tensor::zeros([b, self.slots, 2], (Kind::Float, dev))
+        };
+        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights, sides }
     }
 }
 
@@ -729,6 +745,23 @@ fn relative_features(a: &Attended, now: &Tensor, slots: i64, distances: bool) ->
     Tensor::cat(&[xy, f.narrow(2, 2, OBJECT_GEOMETRY as i64 - 2)], 2).view([b, -1])
 }
 
+/// How far the tool `now` [B, 2] is from the middle of each of the four sides (+x, −x, +y,
+/// −y) of each slot's attended box in the table plane [B, slots·4]
+/// ([`PolicyConfig::scene_face_distances`]); a slot on "nothing" reads zeros.
+fn side_distances(a: &Attended, now: &Tensor, slots: i64) -> Tensor {
+    let b = now.size()[0];
+    let f = a.features.view([b, slots, OBJECT_GEOMETRY as i64]);
+    let on_objects = a.weights.narrow(2, 0, 1).neg() + 1.0;
+    let centre = f.narrow(2, 0, 2);
+    let zero = a.sides.narrow(2, 0, 1).zeros_like();
+    let along_x = Tensor::cat(&[a.sides.narrow(2, 0, 1), zero.shallow_clone()], 2);
+    let along_y = Tensor::cat(&[zero, a.sides.narrow(2, 1, 1)], 2);
+    let tool = on_objects.shallow_clone() * now.unsqueeze(1);
+    let sides = [&centre + &along_x, &centre - &along_x, &centre + &along_y, &centre - &along_y];
+    let lengths: Vec<Tensor> = sides.iter().map(|s| planar(s - &tool, true).narrow(2, 0, 1) * &on_objects).collect();
+    Tensor::cat(&lengths, 2).view([b, -1])
+}
+
 /// `a` with every slot's attended size (the last three of its [`OBJECT_GEOMETRY`] features)
 /// read as zero ([`PolicyConfig::scene_without_sizes`]).
 fn without_sizes(a: Attended, slots: i64) -> Attended {
@@ -746,6 +779,9 @@ struct Attended {
     weights: Tensor,
     /// The attended centres [B, slots, 3] in the action positions' scale.
     anchors: Tensor,
+    /// The attended boxes' half sizes along x and y [B, slots, 2], scaled as the tool's
+    /// standardised position is (zero without [`PolicyConfig::scene_faces`]).
+    sides: Tensor,
 }
 
 /// The policy network.
@@ -827,6 +863,11 @@ impl PolicyNet {
             Some(a) if relative => {
                 let now = tool_xy(proprio, self.config.history);
                 let features = relative_features(a, &now, self.config.scene_slots, self.config.scene_distances);
+                let features = if self.config.scene_face_distances {
+                    Tensor::cat(&[features, side_distances(a, &now, self.config.scene_slots)], 1)
+                } else {
+                    features
+                };
                 Tensor::cat(&[&keypoints, &features], 1)
             }
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
@@ -1029,6 +1070,7 @@ mod tests {
             features: Tensor::from_slice(&f).view([1, -1]),
             weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
             anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+            sides: Tensor::zeros([1, 2, 2], (Kind::Float, Device::Cpu)),
         };
         let now = tool_xy(&proprio, history);
         let features = relative_features(&attended, &now, 2, distances);
@@ -1077,6 +1119,7 @@ mod tests {
                 .view([1, -1]),
             weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
             anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+            sides: Tensor::zeros([1, 2, 2], (Kind::Float, Device::Cpu)),
         };
         let read = |a: Attended| Vec::<f32>::try_from(without_sizes(a, 2).features.view([-1])).unwrap();
         let (block, bowl) = (read(attended(0.4)), read(attended(1.5)));
@@ -1100,6 +1143,7 @@ mod tests {
             present: vec![1.0],
             anchor: vec![0.3, -0.2, 0.1],
             half_size: vec![0.05, 0.08],
+            half_size_tool: vec![0.5, 0.8],
             ..SceneBatch::default()
         };
         let task = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
@@ -1121,6 +1165,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_distance_past_a_side_reads_the_same_for_any_box_size() {
+        // Slot 0 on a box centred at (0.5, 0.2) of half sizes (`hx`, 0.1), slot 1 on nothing;
+        // the tool at (`x`, 0.2).
+        let read = |hx: f32, x: f32| {
+            let mut f = vec![0.5f32, 0.2, 0.05, 0.0, 0.0, 0.0];
+            f.extend([0.0; OBJECT_GEOMETRY]);
+            let attended = Attended {
+                features: Tensor::from_slice(&f).view([1, -1]),
+                weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
+                anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
+                sides: Tensor::from_slice(&[hx, 0.1, 0.0, 0.0]).view([1, 2, 2]),
+            };
+            let now = Tensor::from_slice(&[x, 0.2]).view([1, 2]);
+            Vec::<f32>::try_from(side_distances(&attended, &now, 2).view([-1])).unwrap()
+        };
+        let (small, large) = (read(0.1, 0.9), read(0.3, 0.9));
+        assert!((small[0] - 0.3).abs() < 1e-3 && (large[0] - 0.1).abs() < 1e-3, "+x side: {small:?} / {large:?}");
+        assert!((small[1] - 0.5).abs() < 1e-3 && (large[1] - 0.7).abs() < 1e-3, "-x side: {small:?} / {large:?}");
+        let y_side = (0.4f32 * 0.4 + 0.1 * 0.1).sqrt();
+        assert!((small[2] - y_side).abs() < 1e-3 && (small[3] - y_side).abs() < 1e-3, "±y sides: {small:?}");
+        assert!(small[4..].iter().all(|v| *v == 0.0), "a slot on nothing reads zeros: {small:?}");
+        let (past_small, past_large) = (read(0.1, 0.65), read(0.3, 0.85));
+        assert!((past_small[0] - past_large[0]).abs() < 1e-4, "5 cm past the +x side of a small and a large box");
+        assert!((past_small[1] - past_large[1]).abs() > 0.1, "but not past the far side");
     }
 
     #[test]

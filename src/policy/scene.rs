@@ -284,6 +284,11 @@ pub struct SceneBatch {
     ///
     /// [`PolicyConfig::scene_faces`]: super::PolicyConfig::scene_faces
     pub half_size: Vec<f32>,
+    /// [B·objects·2]: half the box's size along x and y, scaled as the tool's standardised
+    /// position is, for the distances to the sides ([`PolicyConfig::scene_face_distances`]).
+    ///
+    /// [`PolicyConfig::scene_face_distances`]: super::PolicyConfig::scene_face_distances
+    pub half_size_tool: Vec<f32>,
     /// [B] or empty: 1 where a sample's attention reads the mention features alone (a training
     /// augmentation, [`TrainConfig::scene_key_dropout`]); empty: none does.
     ///
@@ -313,6 +318,8 @@ impl SceneBatch {
                         b.present.push(1.0);
                         b.anchor.extend(o.centre.iter().zip(&action).map(|(v, (offset, scale))| (v - offset) / scale));
                         b.half_size.extend(o.size.iter().zip(&action).take(2).map(|(v, (_, scale))| 0.5 * v / scale));
+                        b.half_size_tool
+                            .extend(o.size.iter().zip(&affine).take(2).map(|(v, (_, scale))| 0.5 * v / scale));
                     }
                     None => {
                         b.index.push(0);
@@ -320,6 +327,7 @@ impl SceneBatch {
                         b.present.push(0.0);
                         b.anchor.extend([0.0; 3]);
                         b.half_size.extend([0.0; 2]);
+                        b.half_size_tool.extend([0.0; 2]);
                     }
                 }
             }
