@@ -201,4 +201,4 @@ if [[ $which == 5 || $which == all ]]; then
     cat "$out/table5/table5-$protocol.md"
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -distances: the zero-shot recipe; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -zero-shot: the zero-shot recipe; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
