@@ -10,16 +10,20 @@
 #   paper's, one pass over the demonstrations at batch 256);
 #   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's policy families,
 #   space-separated: `words` and `minilm` — Tables 4–5's recipe with the word bag and with the
-#   pretrained sentence encoder, scripts/text-model.sh — and `distances`, the zero-shot recipe
-#   with the sentence encoder; `both` is `words minilm`, `all`, the default, all three: the first
-#   two side by side on one collection and seeds, the third on its own collection); STEPS4Z (gradient steps of the `distances` family,
-#   40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations per task of the
-#   `distances` family's own collection of appendix D, 200: the paper's); PUSHES4Z (demonstrations
-#   per task of suites/push-sizes.json that the `distances` family trains on beside it, 100);
-#   SEEDS4 (the training
-#   seeds of the 60-task policies of the `words` family, `0 1 2`) and SEEDS4Z (those of the
-#   `distances` family, `0 1 2 3`): one run to the next differs by more than most recipe
-#   changes, so the cell is their mean, and the seeds also act as one seed ensemble.
+#   pretrained sentence encoder, scripts/text-model.sh — and `distances` and `distances-words`,
+#   the zero-shot recipe with the sentence encoder and with the word bag; `both` is `words
+#   minilm`, `all`, the default, all four: the first two side by side on one collection and
+#   seeds, the last two on their own collection and seeds); STEPS4Z (gradient steps of the
+#   zero-shot recipe, 40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations
+#   per task of the zero-shot recipe's own collection of appendix D, 200: the paper's);
+#   PUSHES4Z (demonstrations per task of suites/push-sizes.json that the zero-shot recipe trains
+#   on beside it, 100); EPISODES4Z (zero-shot episodes per task of the zero-shot recipe, 40:
+#   the paper's); SEEDS4 (the training seeds of the 60-task policies of the `words` family,
+#   `0 1 2`) and SEEDS4Z (those of the `distances` family, `0 1 2 3`): one run to the next
+#   differs by more than most recipe changes, so the cell is their mean, and the seeds also act
+#   as one seed ensemble. The zero-shot recipe's 60-task policies (the word bag's, and the
+#   sentence encoder's seed 0 and ensemble) are also evaluated on suites/train60-paraphrases.json
+#   and on the same tasks in their own words (`eval --own-words`), 20 episodes a task.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 which=${1:-all}
@@ -40,11 +44,13 @@ seeds4=${SEEDS4:-0 1 2}
 seeds4z=${SEEDS4Z:-0 1 2 3}
 demos4z=${DEMOS4Z:-200}
 pushes4z=${PUSHES4Z:-100}
-case "$text" in both) text="words minilm" ;; all) text="words minilm distances" ;; esac
+episodes4z=${EPISODES4Z:-40}
+case "$text" in both) text="words minilm" ;; all) text="words minilm distances distances-words" ;; esac
 read -r -a families <<<"$text"
 for f in "${families[@]}"; do
-  case "$f" in words | minilm | distances) ;;
-    *) echo "TEXT must list words, minilm and/or distances (or be both or all), not $f" >&2; exit 2 ;; esac
+  case "$f" in words | minilm | distances | distances-words) ;;
+    *) echo "TEXT must list words, minilm, distances and/or distances-words (or be both or all), not $f" >&2
+      exit 2 ;; esac
 done
 bash scripts/libtorch.sh >/dev/null
 BBSEA_TEXT_MODEL=${BBSEA_TEXT_MODEL:-$(bash scripts/text-model.sh)}
@@ -85,6 +91,17 @@ train() {
     --steps-per-epoch $((budget / 20)) "$@"
 }
 
+# Evaluates the policy flags (`--policy` repeated) on suites/train60-paraphrases.json into
+# DIR/paraphrases and on the same tasks in their own words into DIR/own-words, 20 episodes a
+# task from seed 2,000,000 (neither Table 4's nor the collection's seeds).
+paraphrases() {
+  local dir=$1
+  shift
+  $b eval "$@" --tasks suites/train60-paraphrases.json --episodes 20 --seed-base 2000000 --out "$dir/paraphrases"
+  $b eval "$@" --own-words --tasks suites/train60-paraphrases.json --episodes 20 --seed-base 2000000 \
+    --out "$dir/own-words"
+}
+
 collect() {
   local suite=$1 dir=$2 n=$3
   $b collect --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 3)) --noise "$noise" --wrist --out "$dir"
@@ -112,29 +129,34 @@ if [[ $which == 4 || $which == all ]]; then
   for family in "${families[@]}"; do
     # Each family's policies: the word bag keeps the old directory names, the others a suffix;
     # the zero-shot recipe has its own collection, of the paper's 200 demonstrations per task.
-    data=$out/table4/demos60 per_task=$demos seeds=$seeds4
+    data=$out/table4/demos60 per_task=$demos seeds=$seeds4 ep=$episodes
     more_data=()
     case "$family" in
       words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
       minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
-      distances) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
-        data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z
+      distances | distances-words) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
+        data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z ep=$episodes4z
+        [[ $family == distances-words ]] && recipe=("${recipe4z[@]/minilm/words}") suffix=-zero-shot-words
         collect suites/push-sizes.json "$out/table4/push-sizes-$pushes4z" "$pushes4z"
         more_data=(--data "$out/table4/push-sizes-$pushes4z") ;;
     esac
     collect suites/train60.json "$data" "$per_task"
     for n in 10 30 60; do
       train "$data" "$out/table4/policy$n$suffix" "$budget" --tasks-limit "$n"
-      $b eval --policy "$out/table4/policy$n$suffix" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+      $b eval --policy "$out/table4/policy$n$suffix" --zero-shot --tasks suites/table4.json --episodes "$ep" \
         --out "$out/table4/eval$n$suffix"
     done
-    [[ $family == minilm ]] && continue
+    if [[ $family == distances* ]]; then
+      # Trained tasks in other words, and the same tasks in their own, on the same seeds.
+      paraphrases "$out/table4/paraphrases60$suffix" --policy "$out/table4/policy60$suffix"
+    fi
+    [[ $family == minilm || $family == distances-words ]] && continue
     # The 60-task policy again with each further training seed (seed 0 is policy60).
     for seed in $seeds; do
       [[ $seed == 0 ]] && continue
       train "$data" "$out/table4/policy60$suffix-seed$seed" "$budget" --seed "$seed"
       $b eval --policy "$out/table4/policy60$suffix-seed$seed" --zero-shot --tasks suites/table4.json \
-        --episodes "$episodes" --out "$out/table4/eval60$suffix-seed$seed"
+        --episodes "$ep" --out "$out/table4/eval60$suffix-seed$seed"
     done
     seeds_md=$out/table4/seeds60$suffix.md
     {
@@ -151,13 +173,17 @@ if [[ $which == 4 || $which == all ]]; then
     for seed in $seeds; do
       members+=(--policy "$out/table4/policy60$suffix$([[ $seed == 0 ]] || echo "-seed$seed")")
     done
-    $b eval "${members[@]}" --zero-shot --tasks suites/table4.json --episodes "$episodes" \
+    $b eval "${members[@]}" --zero-shot --tasks suites/table4.json --episodes "$ep" \
       --out "$out/table4/eval60$suffix-ensemble"
     echo "| ensemble of the $((${#members[@]} / 2)) seeds | $(grep -m1 '^| \*\*average' "$out/table4/eval60$suffix-ensemble/eval.md" | cut -d'|' -f3 | sed 's/[*% ]//g') % |" >>"$seeds_md"
     cat "$seeds_md"
+    [[ $family == distances ]] && paraphrases "$out/table4/paraphrases60$suffix-ensemble" "${members[@]}"
   done
   more_data=()
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
+  if [[ " ${families[*]} " == *" distances"* && $episodes4z != "$episodes" ]]; then
+    $b eval --primitives --tasks suites/table4.json --episodes "$episodes4z" --out "$out/table4/eval-collection-$episodes4z"
+  fi
 fi
 
 if [[ $which == 5 || $which == all ]]; then

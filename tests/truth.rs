@@ -252,6 +252,41 @@ fn a_do_nothing_episode_succeeds_on_no_task_of_any_shipped_suite() {
     assert!(checked >= 60, "{checked} tasks checked");
 }
 
+/// Each paraphrase suite says trained tasks in other words: its `paraphrase_of` is a task of
+/// another shipped suite with the same scene and predicate, `--own-words` evaluates that
+/// wording, and a suite whose task paraphrases nothing is refused naming the field.
+#[test]
+fn every_paraphrase_suite_says_a_trained_task_of_the_same_scene_and_predicate() {
+    let suites: Vec<(std::path::PathBuf, Suite)> = std::fs::read_dir(repo().join("suites"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| {
+            let s = Suite::from_file(&p).unwrap_or_else(|e| panic!("{e}"));
+            (p, s)
+        })
+        .collect();
+    let scene = |t: &SuiteTask| serde_json::to_string(t.spec().expect("loaded")).unwrap();
+    let mut paraphrases = 0;
+    for (path, suite) in suites.iter().filter(|(_, s)| s.tasks.iter().any(|t| t.paraphrase_of.is_some())) {
+        let own = suite.clone().in_own_words(path).unwrap_or_else(|e| panic!("{e}"));
+        for (p, o) in suite.tasks.iter().zip(&own.tasks) {
+            assert_ne!(p.task, o.task, "{}: '{}' is its own words", path.display(), p.task);
+            let trained = suites
+                .iter()
+                .filter(|(q, _)| q != path)
+                .flat_map(|(_, s)| &s.tasks)
+                .filter(|t| t.task == o.task && t.paraphrase_of.is_none())
+                .any(|t| t.success == p.success && scene(t) == scene(p));
+            assert!(trained, "{}: '{}' paraphrases no shipped task of its scene and predicate", path.display(), o.task);
+            paraphrases += 1;
+        }
+    }
+    assert!(paraphrases >= 23, "{paraphrases} paraphrases");
+    let table4 = repo().join("suites/table4.json");
+    let err = Suite::from_file(&table4).unwrap().in_own_words(&table4).unwrap_err().to_string();
+    assert!(err.contains("table4.json") && err.contains("tasks[0].paraphrase_of"), "{err}");
+}
+
 /// `t0` with the named objects' boxes centred at the given points, in order (instances that
 /// share a name take the points in scene-file order).
 fn placed(t0: &GroundTruth, moves: &[(&str, [f64; 3])]) -> GroundTruth {

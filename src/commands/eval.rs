@@ -30,6 +30,10 @@ pub struct EvalArgs {
     /// Episode `k` resets with seed `seed-base + k` (collection uses 0..; keep these apart).
     #[arg(long, default_value_t = EvalConfig::default().seed_base)]
     pub seed_base: u64,
+    /// Evaluate a paraphrase suite's tasks in the trained words they paraphrase (each task's
+    /// `paraphrase_of`) on the same scenes, predicates and seeds.
+    #[arg(long)]
+    pub own_words: bool,
     /// Also run the data-collection policy (the brain's plans by the primitives) on the same seeds.
     #[arg(long)]
     pub primitives: bool,
@@ -79,7 +83,10 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let cfg =
         EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
     cfg.validate()?;
-    let suite = Suite::from_file(&a.tasks)?;
+    let mut suite = Suite::from_file(&a.tasks)?;
+    if a.own_words {
+        suite = suite.in_own_words(&a.tasks).context("--own-words")?;
+    }
     let device = a.device.device()?;
     let policies = a
         .policy

@@ -124,6 +124,23 @@ impl Suite {
     }
 }
 
+impl Suite {
+    /// The same suite in the trained words its tasks paraphrase: each task's words replaced by
+    /// its `paraphrase_of`, scene and predicate kept, so a paraphrase suite and its own words
+    /// are evaluated on the same episodes. `path` names the file in the error when a task has
+    /// no `paraphrase_of`.
+    pub fn in_own_words(mut self, path: &Path) -> Result<Suite, TaskError> {
+        for (i, t) in self.tasks.iter_mut().enumerate() {
+            let own = t.paraphrase_of.take().ok_or_else(|| TaskError::Suite {
+                path: path.to_path_buf(),
+                message: format!("field `tasks[{i}].paraphrase_of`: '{}' paraphrases no task", t.task),
+            })?;
+            t.task = own;
+        }
+        Ok(self)
+    }
+}
+
 impl SuiteTask {
     /// The task's scene (suites read from files have every scene inline).
     pub fn spec(&self) -> Option<&SceneSpec> {
