@@ -227,4 +227,4 @@ if [[ $which == 5 || $which == all ]]; then
     cat "$out/table5/table5-$protocol.md"
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -zero-shot: the zero-shot recipe; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -zero-shot, -zero-shot-words: the zero-shot recipe with the sentence encoder, the word bag; paraphrases60*/: its 60-task policies on train60-paraphrases.json and in own words; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
