@@ -146,6 +146,10 @@ pub struct TrainArgs {
     /// which objects comes only through the scene slots (needs --scene-slots).
     #[arg(long)]
     pub task_without_names: bool,
+    /// With --task-without-names, put this one word where each name was (`move the object
+    /// into the object`) instead of leaving the names out: a sentence for the sentence encoder.
+    #[arg(long, value_name = "WORD")]
+    pub task_name_placeholder: Option<String>,
     /// Make the task vector without the articles (the, a, an): a mean of word embeddings
     /// otherwise weighs a wording's words by how many articles it has.
     #[arg(long)]
@@ -323,6 +327,16 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     );
     anyhow::ensure!(a.scene_key_dropout == 0.0 || a.scene_mentions, "--scene-key-dropout needs --scene-mentions");
     anyhow::ensure!(!a.task_without_names || a.scene_slots > 0, "--task-without-names needs --scene-slots above 0");
+    anyhow::ensure!(
+        a.task_name_placeholder.is_none() || a.task_without_names,
+        "--task-name-placeholder needs --task-without-names"
+    );
+    if let Some(word) = &a.task_name_placeholder {
+        anyhow::ensure!(
+            !word.is_empty() && word.chars().all(|c| c.is_lowercase()),
+            "--task-name-placeholder must be one lower-case word, not '{word}'"
+        );
+    }
     if let Some(cams) = a.cameras.as_deref().filter(|c| c.contains(&PolicyCamera::None)) {
         anyhow::ensure!(cams.len() == 1, "--cameras none takes no other camera");
         anyhow::ensure!(a.scene_slots > 0, "--cameras none needs --scene-slots above 0 (the policy would be blind)");
@@ -380,6 +394,7 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         scene_without_sizes: a.scene_without_sizes,
         scene_face_distances: a.scene_face_distances,
         task_without_names: a.task_without_names,
+        task_name_placeholder: a.task_name_placeholder.clone(),
         task_without_articles: a.task_without_articles,
         frame_keypoints: a.frame_keypoints,
         encoder_channels: [a.encoder_channels[0], a.encoder_channels[1]],

@@ -143,6 +143,11 @@ pub struct PolicyConfig {
     /// its training (needs `scene_slots`; `false` in older checkpoints).
     #[serde(default)]
     pub task_without_names: bool,
+    /// With [`PolicyConfig::task_without_names`], each name is replaced by this one word
+    /// instead of left out (`move the object into the object`), so the sentence encoder reads
+    /// a sentence rather than a fragment (`None` in older checkpoints).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task_name_placeholder: Option<String>,
     /// The task vector is made without the articles (`the`, `a`, `an`): a mean of word
     /// embeddings otherwise weighs the skill's words by how many articles a wording has, so
     /// `push the towards rear` and the trained `push the towards the rear` differ (`false` in
@@ -232,7 +237,7 @@ impl PolicyConfig {
     /// attention) and/or without the articles ([`PolicyConfig::task_without_articles`]).
     pub fn task_text(&self, task: &str, names: &[&str]) -> String {
         let bare = if self.task_without_names && self.scene_slots > 0 {
-            TaskMentions::new(task, names).without_names()
+            TaskMentions::new(task, names).names_as(self.task_name_placeholder.as_deref())
         } else {
             task.to_string()
         };
@@ -372,6 +377,7 @@ impl Default for PolicyConfig {
             scene_mentions: false,
             partial_names: false,
             task_without_names: false,
+            task_name_placeholder: None,
             task_without_articles: false,
             release_count: false,
             scene_exclusion: false,
@@ -915,7 +921,7 @@ impl PolicyNet {
         let bare: Option<Vec<String>> = read
             .as_ref()
             .filter(|_| self.config.task_without_names)
-            .map(|read| read.iter().map(TaskMentions::without_names).collect());
+            .map(|read| read.iter().map(|m| m.names_as(self.config.task_name_placeholder.as_deref())).collect());
         let texts = match (bare, self.config.task_without_articles) {
             (bare, true) => Some(match bare {
                 Some(bare) => bare.iter().map(|t| without_articles(t)).collect(),

@@ -164,13 +164,27 @@ impl TaskMentions {
 
     /// The task without the words of each object's own run ([`without_names`]).
     pub fn without_names(&self) -> String {
-        let mut named = vec![false; self.words.len()];
+        self.names_as(None)
+    }
+
+    /// The task with each object's own run left out, or with `placeholder` given one word in
+    /// its place (`move the object into the object`: the skill as a sentence).
+    pub fn names_as(&self, placeholder: Option<&str>) -> String {
+        let mut run_at = vec![None; self.words.len()];
         for (run, own) in self.runs.iter().zip(&self.own) {
             if let (Some((start, end, _)), true) = (run, own) {
-                named[*start..*end].iter_mut().for_each(|n| *n = true);
+                run_at[*start..*end].iter_mut().for_each(|r| *r = Some(*start));
             }
         }
-        self.words.iter().zip(&named).filter(|(_, n)| !**n).map(|(w, _)| w.as_str()).collect::<Vec<_>>().join(" ")
+        let mut out = Vec::with_capacity(self.words.len());
+        for (i, w) in self.words.iter().enumerate() {
+            match (run_at[i], placeholder) {
+                (None, _) => out.push(w.as_str()),
+                (Some(start), Some(word)) if start == i => out.push(word),
+                (Some(_), _) => {}
+            }
+        }
+        out.join(" ")
     }
 }
 
@@ -465,5 +479,12 @@ mod tests {
         assert_eq!(articles.task_text("Move a red block to the rear", &airplane), "move red block to rear");
         assert!(!PolicyConfig::default().rewrites_tasks() && both.rewrites_tasks() && articles.rewrites_tasks());
         assert_eq!(PolicyConfig::default().task_text(task, &airplane), task, "as written");
+        let placeholder = PolicyConfig { task_name_placeholder: Some("object".into()), ..words.clone() };
+        assert_eq!(placeholder.task_text(task, &airplane), "push the object towards rear");
+        assert_eq!(
+            placeholder.task_text("move the turbo airplane toy to the right side of the red block", &airplane),
+            "move the object to the right side of the object",
+            "one word for each name, however many words it has"
+        );
     }
 }
