@@ -10,16 +10,17 @@
 #   paper's, one pass over the demonstrations at batch 256);
 #   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's policy families,
 #   space-separated: `words` and `minilm` — Tables 4–5's recipe with the word bag and with the
-#   pretrained sentence encoder, scripts/text-model.sh — and `distances` and `distances-words`,
-#   the zero-shot recipe with the sentence encoder and with the word bag; `both` is `words
-#   minilm`, `all`, the default, all four: the first two side by side on one collection and
-#   seeds, the last two on their own collection and seeds); STEPS4Z (gradient steps of the
+#   pretrained sentence encoder, scripts/text-model.sh — `distances` and `distances-words`,
+#   the zero-shot recipe with the sentence encoder and with the word bag, and `distances-object`,
+#   the zero-shot recipe with the sentence encoder reading "object" where each name was; `both`
+#   is `words minilm`, `all`, the default, all five: the first two side by side on one
+#   collection and seeds, the last three on their own collection and seeds); STEPS4Z (gradient steps of the
 #   zero-shot recipe, 40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations
 #   per task of the zero-shot recipe's own collection of appendix D, 200: the paper's);
 #   PUSHES4Z (demonstrations per task of suites/push-sizes.json that the zero-shot recipe trains
 #   on beside it, 100); EPISODES4Z (zero-shot episodes per task of the zero-shot recipe, 40:
 #   the paper's); SEEDS4 (the training seeds of the 60-task policies of the `words` family,
-#   `0 1 2`) and SEEDS4Z (those of the `distances` family, `0 1 2 3`): one run to the next
+#   `0 1 2`) and SEEDS4Z (those of the `distances` and `distances-object` families, `0 1 2 3`): one run to the next
 #   differs by more than most recipe changes, so the cell is their mean, and the seeds also act
 #   as one seed ensemble. The zero-shot recipe's 60-task policies (the word bag's, and the
 #   sentence encoder's seed 0 and ensemble) are also evaluated on suites/train60-paraphrases.json
@@ -45,11 +46,11 @@ seeds4z=${SEEDS4Z:-0 1 2 3}
 demos4z=${DEMOS4Z:-200}
 pushes4z=${PUSHES4Z:-100}
 episodes4z=${EPISODES4Z:-40}
-case "$text" in both) text="words minilm" ;; all) text="words minilm distances distances-words" ;; esac
+case "$text" in both) text="words minilm" ;; all) text="words minilm distances distances-words distances-object" ;; esac
 read -r -a families <<<"$text"
 for f in "${families[@]}"; do
-  case "$f" in words | minilm | distances | distances-words) ;;
-    *) echo "TEXT must list words, minilm, distances and/or distances-words (or be both or all), not $f" >&2
+  case "$f" in words | minilm | distances | distances-words | distances-object) ;;
+    *) echo "TEXT must list words, minilm, distances, distances-words and/or distances-object (or be both or all), not $f" >&2
       exit 2 ;; esac
 done
 bash scripts/libtorch.sh >/dev/null
@@ -134,9 +135,11 @@ if [[ $which == 4 || $which == all ]]; then
     case "$family" in
       words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
       minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
-      distances | distances-words) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
+      distances*) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
         data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z ep=$episodes4z
         [[ $family == distances-words ]] && recipe=("${recipe4z[@]/minilm/words}") suffix=-zero-shot-words
+        [[ $family == distances-object ]] && recipe=("${recipe4z[@]}" --task-name-placeholder object) \
+          suffix=-zero-shot-object
         collect suites/push-sizes.json "$out/table4/push-sizes-$pushes4z" "$pushes4z"
         more_data=(--data "$out/table4/push-sizes-$pushes4z") ;;
     esac
@@ -177,7 +180,8 @@ if [[ $which == 4 || $which == all ]]; then
       --out "$out/table4/eval60$suffix-ensemble"
     echo "| ensemble of the $((${#members[@]} / 2)) seeds | $(grep -m1 '^| \*\*average' "$out/table4/eval60$suffix-ensemble/eval.md" | cut -d'|' -f3 | sed 's/[*% ]//g') % |" >>"$seeds_md"
     cat "$seeds_md"
-    [[ $family == distances ]] && paraphrases "$out/table4/paraphrases60$suffix-ensemble" "${members[@]}"
+    [[ $family == distances || $family == distances-object ]] &&
+      paraphrases "$out/table4/paraphrases60$suffix-ensemble" "${members[@]}"
   done
   more_data=()
   $b eval --primitives --tasks suites/table4.json --episodes "$episodes" --out "$out/table4/eval-collection"
@@ -227,4 +231,4 @@ if [[ $which == 5 || $which == all ]]; then
     cat "$out/table5/table5-$protocol.md"
   done
 fi
-echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -zero-shot, -zero-shot-words: the zero-shot recipe with the sentence encoder, the word bag; paraphrases60*/: its 60-task policies on train60-paraphrases.json and in own words; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
+echo "tables under $out/: table3/eval/eval.md, table4/eval*/eval.md (-minilm: the sentence encoder; -zero-shot, -zero-shot-words, -zero-shot-object: the zero-shot recipe with the sentence encoder, the word bag, the placeholder; paraphrases60*/: its 60-task policies on train60-paraphrases.json and in own words; seeds60*.md: the 60-task policies by training seed), table5/table5-paper.md and table5-steps.md (each cell: table5/eval-*/eval.md)"
