@@ -83,10 +83,9 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");
     let batch = 64;
     let mut step = |policy: &mut Policy| {
-        let b = sample_batch(&data, &cfg, &mut rng, batch, false, true, 0.0).expect("batch");
+        let b = sample_batch(&data, &cfg, &mut rng, batch, false, true).expect("batch");
         let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-        let l =
-            loss(&policy.net.forward(&b.images, &b.proprio, &tasks, Some(&b.shifts), Some(&b.scene)), &b.target, &cfg);
+        let l = loss(&policy.net.forward(&b.images, &b.proprio, &tasks, Some(&b.scene)), &b.target, &cfg);
         opt.backward_step_clip_norm(&l, 1.0);
     };
     for _ in 0..5 {

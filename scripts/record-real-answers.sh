@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Records real answers of a local OpenAI-compatible model into the test cassette, for the
-# answer corpus. Needs a server (e.g. ../shared/tools/local-llm.sh) on $BBSEA_LLM_URL.
+# answer corpus. Needs an OpenAI-compatible server (e.g. llama-cpp-python serving Qwen2.5-Coder-1.5B-Instruct) on $BBSEA_LLM_URL.
 # Not part of the tests: they replay what this wrote.
 set -uo pipefail
 cd "$(dirname "$0")/.."

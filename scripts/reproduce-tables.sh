@@ -3,19 +3,20 @@
 # Usage: scripts/reproduce-tables.sh [3|4|5|all] [OUT_DIR] (default: all, tables/). Every stage
 # resumes when run again. Sizes by environment:
 #   DEMOS3 (200 demonstrations per task, the paper's), EPISODES3 (40 per task, the paper's),
-#   STEPS3 (gradient steps of Table 3's policy, 8000) and SELECT3 (validation rollouts per task
+#   STEPS3 (gradient steps of Table 3's policy; default: recipes/table3.json's) and SELECT3 (validation rollouts per task
 #   that choose Table 3's checkpoint among the last 5 epochs, 10; 0: the last epoch) for Table 3;
-#   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps, 8000) for Tables 4, 5;
+#   DEMOS (50 per task), EPISODES (20 per task) and STEPS (gradient steps; default:
+#   recipes/table45.json's) for Tables 4, 5;
 #   STEPS5 (gradient steps at batch 64 of Table 5's second protocol, 1000; its first is the
 #   paper's, one pass over the demonstrations at batch 256);
-#   NOISE (0.01 rad of DART set-point noise while collecting); TEXT (Table 4's policy families,
+#   NOISE (DART set-point noise while collecting; default: each recipe's); TEXT (Table 4's policy families,
 #   space-separated: `words` and `minilm` — Tables 4–5's recipe with the word bag and with the
 #   pretrained sentence encoder, scripts/text-model.sh — `distances` and `distances-words`,
 #   the zero-shot recipe with the sentence encoder and with the word bag, and `distances-object`,
 #   the zero-shot recipe with the sentence encoder reading "object" where each name was; `both`
 #   is `words minilm`, `all`, the default, all five: the first two side by side on one
 #   collection and seeds, the last three on their own collection and seeds); STEPS4Z (gradient steps of the
-#   zero-shot recipe, 40000: the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations
+#   zero-shot recipe; default: recipes/zero-shot.json's, the paper's ~2.5 M samples at batch 64); DEMOS4Z (demonstrations
 #   per task of the zero-shot recipe's own collection of appendix D, 200: the paper's);
 #   PUSHES4Z (demonstrations per task of suites/push-sizes.json that the zero-shot recipe trains
 #   on beside it, 100); EPISODES4Z (zero-shot episodes per task of the zero-shot recipe, 40:
@@ -32,15 +33,15 @@ out=${2:-tables}
 case "$which" in 3 | 4 | 5 | all) ;; *) echo "usage: $0 [3|4|5|all] [OUT_DIR]" >&2; exit 2 ;; esac
 demos3=${DEMOS3:-200}
 episodes3=${EPISODES3:-40}
-steps3=${STEPS3:-8000}
+steps3=${STEPS3:-}
 select3=${SELECT3:-10}
 demos=${DEMOS:-50}
 episodes=${EPISODES:-20}
-steps=${STEPS:-8000}
+steps=${STEPS:-}
 steps5=${STEPS5:-1000}
-noise=${NOISE:-0.01}
+noise=${NOISE:-}
 text=${TEXT:-all}
-steps4z=${STEPS4Z:-40000}
+steps4z=${STEPS4Z:-}
 seeds4=${SEEDS4:-0 1 2}
 seeds4z=${SEEDS4Z:-0 1 2 3}
 demos4z=${DEMOS4Z:-200}
@@ -60,36 +61,21 @@ export OMP_WAIT_POLICY=PASSIVE
 cargo build --release --locked --bin bbsea
 b=./target/release/bbsea
 
-# Table 3's recipe: the wrist camera, and the sensed scene read by 4 attention slots with the
-# positions anchored on them, the tool positions trained on offset by 10 cm (README, *The
-# policy reads the sensed scene*).
-recipe3=(--wrist --scene-slots 4 --scene-anchor --proprio-noise 0.1)
-# Tables 4 and 5 (many tasks, fewer demonstrations each): the wrist camera alone, the slots
-# taught the handled objects of both grasps, reading how the task names them, the task vector
-# without the names, and the releases so far (README, *Zero-shot*).
-recipe45=(--cameras wrist --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
-  --scene-ground-slots 4 --scene-mentions --task-without-names --release-count)
-# Table 4's zero-shot recipe: no camera; the slots excluding each other's objects by their roles,
-# and those a demonstration gives no object taught "nothing"; positions anchored on the slots'
-# boxes' sides as well as their centres; the head reading how far each slot's object and each
-# past tool position is from the tool, not where on the table or in which direction, nor the
-# objects' sizes; the sentence encoder (README, *Zero-shot*). It trains on suites/push-sizes.json's
-# collection as well as appendix D's.
-recipe4z=(--cameras none --scene-slots 4 --scene-anchor --proprio-noise 0.05 --scene-ground 1
-  --scene-ground-slots 4 --scene-ground-nothing --scene-mentions --task-without-names --release-count
-  --scene-exclusion --scene-faces --scene-relative --scene-distances --scene-without-sizes
-  --text-encoder minilm)
-recipe=("${recipe3[@]}")
+# The recipes are files (recipes/*.json: each says what it is and where its figures are); a
+# family of Table 4 is a recipe with one field set (`--set`). The zero-shot recipe trains on
+# suites/push-sizes.json's collection as well as appendix D's.
+recipe=(--recipe recipes/table3.json)
 # Further collections every training of a family reads beside its own (`--data` again).
 more_data=()
 
-# Trains DATA into CKPT for a budget of STEPS gradient steps at batch 64 (20 epochs), then
-# any further flags.
+# Trains DATA into CKPT by the recipe, for a budget of BUDGET gradient steps over its epochs
+# when BUDGET is set (else the recipe's), then any further flags.
 train() {
   local data=$1 ckpt=$2 budget=$3
   shift 3
-  $b train --data "$data" "${more_data[@]}" --out "$ckpt" "${recipe[@]}" --epochs 20 \
-    --steps-per-epoch $((budget / 20)) "$@"
+  local steps=()
+  [[ -n $budget ]] && steps=(--steps-per-epoch $((budget / 20)))
+  $b train --data "$data" "${more_data[@]}" --out "$ckpt" "${recipe[@]}" "${steps[@]}" "$@"
 }
 
 # Evaluates the policy flags (`--policy` repeated) on suites/train60-paraphrases.json into
@@ -103,9 +89,13 @@ paraphrases() {
     --out "$dir/own-words"
 }
 
+# Collects N demonstrations a task of SUITE into DIR (3N attempts at most) with the current
+# recipe's noise and cameras (its first two words: `--recipe FILE`).
 collect() {
   local suite=$1 dir=$2 n=$3
-  $b collect --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 3)) --noise "$noise" --wrist --out "$dir"
+  local noise_flag=()
+  [[ -n $noise ]] && noise_flag=(--noise "$noise")
+  $b collect "${recipe[@]:0:2}" --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 3)) "${noise_flag[@]}" --out "$dir"
 }
 
 if [[ $which == 3 || $which == all ]]; then
@@ -133,12 +123,12 @@ if [[ $which == 4 || $which == all ]]; then
     data=$out/table4/demos60 per_task=$demos seeds=$seeds4 ep=$episodes
     more_data=()
     case "$family" in
-      words) recipe=("${recipe45[@]}" --text-encoder words) budget=$steps suffix= ;;
-      minilm) recipe=("${recipe45[@]}" --text-encoder minilm) budget=$steps suffix=-minilm ;;
-      distances*) recipe=("${recipe4z[@]}") budget=$steps4z suffix=-zero-shot
+      words) recipe=(--recipe recipes/table45.json) budget=$steps suffix= ;;
+      minilm) recipe=(--recipe recipes/table45.json --set policy.text_encoder=minilm) budget=$steps suffix=-minilm ;;
+      distances*) recipe=(--recipe recipes/zero-shot.json) budget=$steps4z suffix=-zero-shot
         data=$out/table4/demos60-$demos4z per_task=$demos4z seeds=$seeds4z ep=$episodes4z
-        [[ $family == distances-words ]] && recipe=("${recipe4z[@]/minilm/words}") suffix=-zero-shot-words
-        [[ $family == distances-object ]] && recipe=("${recipe4z[@]}" --task-name-placeholder object) \
+        [[ $family == distances-words ]] && recipe+=(--set policy.text_encoder=words) suffix=-zero-shot-words
+        [[ $family == distances-object ]] && recipe+=(--set policy.task_name_placeholder=object) \
           suffix=-zero-shot-object
         collect suites/push-sizes.json "$out/table4/push-sizes-$pushes4z" "$pushes4z"
         more_data=(--data "$out/table4/push-sizes-$pushes4z") ;;
@@ -196,7 +186,7 @@ if [[ $which == 5 || $which == all ]]; then
   # two protocols: the paper's (one pass over the demonstrations at batch 256: `paper-…`) and
   # STEPS5 gradient steps at batch 64 (`steps-…`).
   collect suites/table5.json "$out/table5/demos" 100
-  recipe=("${recipe45[@]}")
+  recipe=(--recipe recipes/table45.json)
   for pre in 0 10 30 60; do
     init=()
     if [[ $pre != 0 ]]; then

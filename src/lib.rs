@@ -1,5 +1,5 @@
 //! bbsea: a simulated arm that proposes, practises and distils its own manipulation skills
-//! (a re-implementation of BBSEA, ICML 2024). See DESIGN.md for the data flow and the rooms.
+//! (a re-implementation of BBSEA, ICML 2024). See docs/architecture.md for the data flow and the rooms.
 #![warn(missing_docs)]
 
 pub mod act;
@@ -12,6 +12,7 @@ pub mod graph;
 pub mod math;
 pub mod pipeline;
 pub mod policy;
+pub mod recipe;
 pub mod report;
 pub mod sense;
 pub mod sim;

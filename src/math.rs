@@ -1,6 +1,6 @@
 //! The boundary math every room speaks: world frame, metres, f64.
 //!
-//! World frame (DESIGN.md §3): robot base at the origin, +x front (towards the front camera),
+//! World frame (docs/architecture.md §3): robot base at the origin, +x front (towards the front camera),
 //! +y right as seen from the front camera, +z up. rapier's own glam types stay inside `sim/`.
 
 /// A rigid transform in the world frame (or the frame its name says).

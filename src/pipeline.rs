@@ -10,11 +10,11 @@ use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset
 use crate::eval::{
     EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, VALIDATION_SEED_BASE, policy_success, run_suite,
 };
-use crate::policy::text::WordOrder;
 use crate::policy::{
     BEST_DIR, Dataset, EpochScorer, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress,
     train,
 };
+use crate::recipe::Recipe;
 use crate::sense::Camera;
 use crate::sim::{SceneSpec, SimError};
 use crate::tasks::{SceneRef, Suite, SuiteTask};
@@ -44,70 +44,33 @@ pub struct PipelineConfig {
 }
 
 impl PipelineConfig {
-    /// Demonstrations per proposed task of the main job.
-    pub const DEMOS_PER_TASK: usize = 20;
-    /// Attempts per task at most.
-    pub const MAX_ATTEMPTS: u64 = 40;
-    /// DART set-point noise while collecting, radians per joint.
-    pub const NOISE_RAD: f64 = 0.01;
-    /// Training epochs.
-    pub const EPOCHS: usize = 20;
-    /// Gradient steps per epoch (batch 64).
-    pub const STEPS_PER_EPOCH: usize = 200;
-    /// Evaluation episodes per task.
-    pub const EPISODES: usize = 5;
-    /// Object slots of the policy's scene attention, its positions anchored on them.
-    pub const SCENE_SLOTS: i64 = 4;
-    /// Weight of the grounding loss that teaches the scene slots the grasped and the released-over
-    /// object: with three blocks of one shape the attention must tell them apart by name.
-    pub const SCENE_GROUND_WEIGHT: f64 = 1.0;
-    /// The Gaussian offset added to the tool positions the policy trains on, metres.
-    pub const PROPRIO_NOISE_M: f64 = 0.05;
-    /// Validation rollouts per suite task that choose the checkpoint.
-    pub const SELECT_EPISODES: usize = 5;
-
-    /// The main job on `scene` with the built-in sizes: 20 demonstrations per task (40 attempts
-    /// at most, 2 jobs, DART noise 0.01 rad), front, top and wrist cameras, FiLM, the ordered
-    /// word encoder and the sensed scene (4 anchored attention slots grounded on the handled
-    /// objects, the tool positions trained on offset by 5 cm), 20 × 200 gradient steps with the
-    /// last 5 epochs scored by validation rollouts, 5 evaluation episodes per task from seed
-    /// 1,000,000.
-    pub fn new(scene: SceneSpec, out: PathBuf) -> PipelineConfig {
-        // Many tasks over the same objects: the task must pick the object (FiLM) and the words'
-        // order matters ("the red block onto the blue block" and its swap are both proposed).
-        // The sensed scene's objects locate what the task names (the images alone do not).
-        let policy = PolicyConfig {
-            cameras: vec!["front".into(), "top".into(), "wrist".into()],
-            film: true,
-            word_order: WordOrder::Gru,
-            scene_slots: Self::SCENE_SLOTS,
-            scene_anchor: true,
-            ..PolicyConfig::default()
-        };
+    /// The main job on `scene` by `recipe` (the built-in one is `recipes/main.json`): its
+    /// collection sizes and noise (2 jobs), its policy recording the cameras it reads, its
+    /// training, its checkpoint choice and its evaluation episodes, from seed 1,000,000.
+    pub fn new(scene: SceneSpec, out: PathBuf, recipe: &Recipe) -> PipelineConfig {
+        let policy = recipe.policy.clone();
         let mut collect = CollectConfig {
-            demos_per_task: Self::DEMOS_PER_TASK,
-            max_attempts: Self::MAX_ATTEMPTS,
+            demos_per_task: recipe.collect.demos_per_task,
+            max_attempts: recipe.collect.max_attempts,
             ..CollectConfig::default()
         };
-        collect.episode.target_noise_rad = Self::NOISE_RAD;
+        collect.episode.target_noise_rad = recipe.collect.noise_rad;
+        let mut cameras = policy.cameras.clone();
+        if recipe.collect.wrist && !cameras.iter().any(|c| c == "wrist") {
+            cameras.push("wrist".into());
+        }
         collect.episode.record_cameras =
-            Camera::policy_cameras(&policy.cameras, policy.image_size as usize).unwrap_or_default();
+            Camera::policy_cameras(&cameras, policy.image_size as usize).unwrap_or_default();
         PipelineConfig {
             scene,
             seed: 0,
             out,
             collect,
             policy,
-            train: TrainConfig {
-                epochs: Self::EPOCHS,
-                steps_per_epoch: Some(Self::STEPS_PER_EPOCH),
-                proprio_noise_m: Self::PROPRIO_NOISE_M,
-                scene_ground_weight: Self::SCENE_GROUND_WEIGHT,
-                ..TrainConfig::default()
-            },
-            eval: EvalConfig { episodes: Self::EPISODES, ..EvalConfig::default() },
+            train: recipe.train.clone(),
+            eval: EvalConfig { episodes: recipe.eval.episodes, ..EvalConfig::default() },
             suite: None,
-            select_episodes: Self::SELECT_EPISODES,
+            select_episodes: recipe.select.episodes,
         }
     }
 }

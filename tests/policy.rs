@@ -104,8 +104,8 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     assert!(ol.close_timing_s.is_none(), "{ol:?}");
     assert!(ol.grasp_foresight.is_empty() && r.episodes.iter().all(|e| e.first_close.is_none()), "a push has no grasp");
     assert!(ol.to_markdown().contains("| approach |"));
-    // The rollout options run: temporal ensembling, the clamp box.
-    let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), clamp: true, ..Default::default() };
+    // The rollout options run: temporal ensembling.
+    let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), ..Default::default() };
     let controllers =
         [EvalController::Policy { policies: std::slice::from_ref(&loaded), max_steps: 20, options: opts }];
     let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
@@ -332,14 +332,8 @@ fn the_best_scored_epoch_is_kept_beside_the_last_and_film_round_trips() {
 fn save_then_load_gives_identical_actions() {
     let (tmp, data) = one_demonstration();
     let wide = PolicyConfig { encoder_channels: [8, 24], keypoints: 12, hidden: 96, ..PolicyConfig::default() };
-    let readouts = PolicyConfig {
-        coord_channels: true,
-        pooled_features: true,
-        flat_readout: 8,
-        keypoint_gain: 5.0,
-        ..PolicyConfig::default()
-    };
-    for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide), ("readouts", readouts)] {
+    let fine = PolicyConfig { conv2_stride: 1, keypoints: 16, ..PolicyConfig::default() };
+    for (name, config) in [("ckpt", PolicyConfig::default()), ("wide", wide), ("fine", fine)] {
         let ckpt = tmp.path().join(name);
         let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
         let trained = train(&data, config.clone(), &cfg, &ckpt, &|_| {}, None).unwrap();
@@ -357,7 +351,13 @@ fn save_then_load_gives_identical_actions() {
             assert_eq!(a.len(), 16);
             assert!(a.iter().all(|x| x.iter().all(|v| v.is_finite()) && (0.0..=1.0).contains(&x[9])));
         }
-        for f in ["model.safetensors", "config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
+        assert_eq!(
+            loaded.train,
+            TrainConfig { device: loaded.train.device, ..cfg.clone() },
+            "{name}: how it was trained"
+        );
+        for f in ["model.safetensors", "train_config.json", "norm.json", "vocab.json", "tasks.json", "train_state.json"]
+        {
             assert!(ckpt.join(f).exists(), "{name}: {f}");
         }
     }
@@ -397,21 +397,23 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
                 "--epochs",
                 "1",
                 "--steps-per-epoch",
-                "2"
+                "2",
+                "--set",
+                "policy.cameras=[\"front\",\"top\"]"
             ]
         )
         .status
         .success()
     );
     let mut cfg: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).unwrap()).unwrap();
-    cfg["hidden"] = serde_json::json!(128);
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("train_config.json")).unwrap()).unwrap();
+    cfg["policy"]["hidden"] = serde_json::json!(128);
     let other = dir.join("other");
     std::fs::create_dir_all(&other).unwrap();
     for f in ["model.safetensors", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
         std::fs::copy(ckpt.join(f), other.join(f)).unwrap();
     }
-    std::fs::write(other.join("config.json"), cfg.to_string()).unwrap();
+    std::fs::write(other.join("train_config.json"), cfg.to_string()).unwrap();
     let o = bbsea(
         dir,
         &["eval", "--policy", other.to_str().unwrap(), "--tasks", suite.to_str().unwrap(), "--episodes", "1"],
@@ -512,6 +514,8 @@ fn a_killed_training_resumes_from_its_last_epoch() {
         "4",
         "--steps-per-epoch",
         "25",
+        "--set",
+        "policy.cameras=[\"front\",\"top\"]",
     ];
     let mut child = std::process::Command::new(crate::util::bbsea_bin())
         .args(args)
@@ -568,19 +572,25 @@ fn the_ordered_word_encoder_tells_a_task_from_its_swap() {
 #[test]
 fn training_settings_out_of_range_are_refused_by_name() {
     use bbsea::policy::TrainConfig;
-    for (cfg, flag) in [
-        (TrainConfig { proprio_dropout: 1.0, ..TrainConfig::default() }, "--proprio-dropout"),
-        (TrainConfig { grasp_focus: 1.5, ..TrainConfig::default() }, "--grasp-focus"),
-        (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "--ema"),
-        (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "--proprio-noise"),
-        (TrainConfig { scene_ground_slots: 5, ..TrainConfig::default() }, "--scene-ground-slots"),
-        (TrainConfig { scene_key_dropout: 1.0, ..TrainConfig::default() }, "--scene-key-dropout"),
-        (TrainConfig { scene_ground_nothing: true, ..TrainConfig::default() }, "--scene-ground-nothing"),
+    let slots = PolicyConfig { scene_slots: 4, ..PolicyConfig::default() };
+    for (cfg, field) in [
+        (TrainConfig { epochs: 0, ..TrainConfig::default() }, "train.epochs"),
+        (TrainConfig { steps_per_epoch: Some(0), ..TrainConfig::default() }, "train.steps_per_epoch"),
+        (TrainConfig { val_fraction: 0.5, ..TrainConfig::default() }, "train.val_fraction"),
+        (TrainConfig { lr: 0.0, ..TrainConfig::default() }, "train.lr"),
+        (TrainConfig { ema: Some(1.0), ..TrainConfig::default() }, "train.ema"),
+        (TrainConfig { proprio_noise_m: -0.01, ..TrainConfig::default() }, "train.proprio_noise_m"),
+        (TrainConfig { scene_ground_slots: 5, ..TrainConfig::default() }, "train.scene_ground_slots"),
+        (TrainConfig { scene_ground_nothing: true, ..TrainConfig::default() }, "train.scene_ground_nothing"),
+        (TrainConfig { select_last: 0, ..TrainConfig::default() }, "train.select_last"),
     ] {
-        let e = cfg.validate().expect_err(flag).to_string();
-        assert!(e.contains(flag), "{e}");
+        let e = cfg.validate(&slots).expect_err(field).to_string();
+        assert!(e.contains(field), "{e}");
     }
-    assert!(TrainConfig { proprio_dropout: 0.5, ..TrainConfig::default() }.validate().is_ok());
+    let grounded = TrainConfig { scene_ground_weight: 1.0, ..TrainConfig::default() };
+    let e = grounded.validate(&PolicyConfig::default()).unwrap_err().to_string();
+    assert!(e.contains("train.scene_ground_weight needs policy.scene_slots"), "{e}");
+    assert!(grounded.validate(&slots).is_ok() && TrainConfig::default().validate(&PolicyConfig::default()).is_ok());
 }
 
 /// A sentence-encoder policy: trains, saves the vectors of its tasks in `sentences.json`,
@@ -683,226 +693,6 @@ fn dagger_relabelling_records_the_primitives_from_where_the_policy_left_the_arm(
     assert!(bbsea::error_chain(&err).contains("controller"), "{}", bbsea::error_chain(&err));
 }
 
-/// Relative actions: the targets are offsets from the tool position at the step predicted from
-/// (the last action repeated past the end), the range is theirs, and the policy hands back
-/// world-frame positions — an overfitted relative policy's open-loop error is centimetres, not
-/// the tool's distance from the origin.
-#[test]
-fn relative_actions_are_offsets_from_the_tool_and_come_back_in_the_world_frame() {
-    use bbsea::policy::ActionFrame;
-    let tmp = tempfile::tempdir().unwrap();
-    let suite = one_task_suite(tmp.path());
-    let demos = tmp.path().join("demos");
-    collect_demos(&suite, &demos, 2);
-    let pc = PolicyConfig { action_frame: ActionFrame::Relative, ..PolicyConfig::default() };
-    let data = Dataset::load(&demos, &pc, &DataSelection::default(), 0.0).unwrap();
-    let absolute = Dataset::load(&demos, &PolicyConfig::default(), &DataSelection::default(), 0.0).unwrap();
-    let d = &data.demos[0];
-    let n = d.actions.len();
-    for (t, k) in [(0, 0), (3, 5), (n - 2, 15)] {
-        let rel = d.target(t, k, ActionFrame::Relative);
-        let abs = d.target(t, k, ActionFrame::Absolute);
-        assert_eq!(abs, d.actions[(t + k).min(n - 1)]);
-        for j in 0..3 {
-            assert!((rel[j] - (abs[j] - d.tcp[t][j])).abs() < 1e-6, "step {t}, offset {k}, axis {j}");
-        }
-        assert_eq!(rel[3..], abs[3..], "rotations and the gripper stay absolute");
-    }
-    assert!(data.norm.action_min[0] < 0.0 && data.norm.action_max[0] > 0.0, "offsets both ways: {:?}", data.norm);
-    assert_eq!(data.norm.action_min[3..], absolute.norm.action_min[3..]);
-    // Each action of the chunk is scaled by its own offsets' range: the next one spans less than
-    // the last, and the absolute policy has none.
-    let span = |k: usize| data.norm.offset_max[3 * k] - data.norm.offset_min[3 * k];
-    assert_eq!(data.norm.offset_min.len(), 3 * 16);
-    assert!(span(0) < span(15), "{} vs {}", span(0), span(15));
-    assert!(absolute.norm.offset_min.is_empty());
-    let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 25, steps_per_epoch: Some(8), ..TrainConfig::default() };
-    train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
-    let loaded = Policy::load(&ckpt).unwrap();
-    assert_eq!(loaded.net.config.action_frame, ActionFrame::Relative);
-    let mut held = data;
-    held.val = (0..held.demos.len()).collect();
-    let ol = bbsea::policy::open_loop(&loaded, &held).unwrap();
-    assert!(ol.overall.position_cm.is_finite() && ol.overall.position_cm < 5.0, "{ol:?}");
-    // The clamp box bounds absolute positions: refused for this policy, by name.
-    let suite = Suite::from_file(&suite).unwrap();
-    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
-    let rt = tokio::runtime::Runtime::new().unwrap();
-    let opts = bbsea::policy::RolloutOptions { clamp: true, ..Default::default() };
-    let controllers = [EvalController::Policy { policies: std::slice::from_ref(&loaded), max_steps: 5, options: opts }];
-    let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None };
-    let err = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
-        .err()
-        .map(|e| format!("{:#}", anyhow::Error::new(e)));
-    assert!(err.as_deref().is_some_and(|e| e.contains("--clamp")), "{err:?}");
-}
-
-/// The keyframe loss: the head predicts one row more (the action at the demonstration's next
-/// gripper change, or its last action), which is trained on but never executed or returned.
-#[test]
-fn the_keyframe_row_is_the_next_gripper_change_and_is_never_executed() {
-    use rand::SeedableRng;
-    let (tmp, data) = one_demonstration();
-    let d = &data.demos[0];
-    let n = d.actions.len();
-    let closed = |i: usize| d.actions[i][9] > 0.5;
-    for t in 0..n {
-        let expected = (t + 1..n).find(|&i| closed(i) != closed(i - 1)).unwrap_or(n - 1);
-        assert_eq!(d.keyframe(t), d.actions[expected], "step {t}");
-    }
-    let pc = PolicyConfig { keyframe_weight: 1.0, ..PolicyConfig::default() };
-    assert_eq!((pc.output_rows(), PolicyConfig::default().output_rows()), (17, 16));
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let b = bbsea::policy::sample_batch(&data, &pc, &mut rng, 4, false, false, 0.0).unwrap();
-    assert_eq!(b.target.size(), [4, 17, 10]);
-    // Without the keyframe the loss is the chunk's alone; with it, the row adds its own term.
-    let zero = tch::Tensor::zeros([4, 17, 10], (tch::Kind::Float, tch::Device::Cpu));
-    let chunk_only = PolicyConfig { keyframe_weight: 0.0, ..pc.clone() };
-    let l_chunk =
-        bbsea::policy::loss(&zero.narrow(1, 0, 16), &b.target.narrow(1, 0, 16), &chunk_only).double_value(&[]);
-    let l_both = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
-    assert!(l_both > l_chunk, "{l_both} vs {l_chunk}");
-    let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
-    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
-    let loaded = Policy::load(&ckpt).unwrap();
-    assert_eq!(loaded.net.config.keyframe_weight, 1.0);
-    let hist = [d.tcp[3], d.tcp[4]];
-    let a = trained.act(&data.tasks[0], &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 });
-    assert_eq!(
-        a,
-        loaded.act(&data.tasks[0], &Observation { images: &d.frame(4), history: &hist, scene: &[], releases: 0 })
-    );
-    assert_eq!(a.len(), 16, "the keyframe row is not an action to execute");
-}
-
-/// The locator: a second head on the image keypoints and the task vector alone predicts the
-/// keyframe (one more row, after the head's keyframe); it does not move with the tool's pose
-/// while the chunk does, its loss adds a term, and it is never executed but comes back from a
-/// saved checkpoint.
-#[test]
-fn the_locator_sees_only_the_images_and_the_task_and_is_never_executed() {
-    use rand::SeedableRng;
-    let (tmp, data) = one_demonstration();
-    let d = &data.demos[0];
-    let pc = PolicyConfig { keyframe_weight: 0.5, locate_weight: 1.0, locate_feed: true, ..PolicyConfig::default() };
-    assert_eq!((pc.head_rows(), pc.output_rows(), pc.auxiliary_weights()), (17, 18, vec![0.5, 1.0]));
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let b = bbsea::policy::sample_batch(&data, &pc, &mut rng, 4, false, false, 0.0).unwrap();
-    assert_eq!(b.target.size(), [4, 18, 10]);
-    assert!(b.target.narrow(1, 16, 1).equal(&b.target.narrow(1, 17, 1)), "both auxiliary rows are the keyframe");
-    let zero = tch::Tensor::zeros([4, 18, 10], (tch::Kind::Float, tch::Device::Cpu));
-    let without = PolicyConfig { locate_weight: 0.0, locate_feed: false, ..pc.clone() };
-    let l_without = bbsea::policy::loss(&zero.narrow(1, 0, 17), &b.target.narrow(1, 0, 17), &without).double_value(&[]);
-    let l_with = bbsea::policy::loss(&zero, &b.target, &pc).double_value(&[]);
-    assert!(l_with > l_without, "{l_with} vs {l_without}");
-    let ckpt = tmp.path().join("ckpt");
-    let cfg = TrainConfig { epochs: 1, steps_per_epoch: Some(3), ..TrainConfig::default() };
-    let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
-    let task = &data.tasks[0];
-    let (here, elsewhere) = ([d.tcp[3], d.tcp[4]], [d.tcp[0], d.tcp[0]]);
-    assert_ne!(d.tcp[0], d.tcp[4], "the tool moved between the two histories");
-    let located =
-        trained.located(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }).unwrap();
-    assert_eq!(
-        Some(located),
-        trained.located(task, &Observation { images: &d.frame(4), history: &elsewhere, scene: &[], releases: 0 }),
-        "the locator ignores the tool's pose"
-    );
-    assert_ne!(
-        trained.act(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
-        trained.act(task, &Observation { images: &d.frame(4), history: &elsewhere, scene: &[], releases: 0 })
-    );
-    let loaded = Policy::load(&ckpt).unwrap();
-    assert_eq!(loaded.net.config.locate_weight, 1.0);
-    assert_eq!(
-        loaded.located(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
-        Some(located)
-    );
-    assert_eq!(
-        trained.act(task, &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }).len(),
-        16,
-        "the locator's row is not an action to execute"
-    );
-    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
-    assert_eq!(
-        plain.located("push", &Observation { images: &d.frame(4), history: &here, scene: &[], releases: 0 }),
-        None
-    );
-}
-
-/// The keypoint gain: a fresh network's spatial softmaxes spread over nearly the whole map
-/// (the keypoints average the frame); a learned per-keypoint gain, saved with the checkpoint,
-/// concentrates them from the start.
-#[test]
-fn a_keypoint_gain_concentrates_the_spatial_softmax() {
-    use tch::{Device, Kind, Tensor};
-    tch::manual_seed(3);
-    let fresh = |gain: f64| {
-        let cfg = PolicyConfig { keypoint_gain: gain, ..PolicyConfig::default() };
-        Policy::fresh(cfg, vec!["push".into()], bbsea::policy::Norm::identity(), vec!["push".into()])
-    };
-    let frame = Tensor::randint(256, [8, 64, 64], (Kind::Uint8, Device::Cpu));
-    let plain = fresh(0.0).keypoint_spread(&frame, "push");
-    let sharp = fresh(50.0).keypoint_spread(&frame, "push");
-    assert_eq!(plain.len(), 2, "one spread per camera");
-    for ((p, map), (s, _)) in plain.iter().zip(&sharp) {
-        assert_eq!(*map, 100, "a 10×10 map on the 56-pixel crop");
-        assert!(*p > 90.0, "without a gain a softmax spreads over {p:.1} of 100 cells");
-        assert!(*s < p / 2.0, "with gain 50 it covers {s:.1} cells, against {p:.1}");
-    }
-    let names: Vec<String> = fresh(10.0).vs.variables().into_keys().collect();
-    assert!(names.iter().any(|n| n == "camera0.log_gain"), "{names:?}");
-    assert!(!fresh(0.0).vs.variables().contains_key("camera0.log_gain"));
-}
-
-/// Frame keypoints: a crop shifted by one keypoint cell (4 pixels) sees the frame's content one
-/// cell over; with the offset added back its keypoints are the central crop's, without it they
-/// move by the cell's width, and a policy without the option ignores the offsets.
-#[test]
-fn frame_keypoints_undo_the_random_crop_shift() {
-    use tch::{Device, Kind, Tensor};
-    tch::manual_seed(11);
-    let cfg = PolicyConfig { frame_keypoints: true, ..PolicyConfig::default() };
-    let (s, c) = (cfg.image_size, cfg.crop);
-    let centre = (s - c) / 2;
-    let policy = Policy::fresh(cfg.clone(), vec!["push".into()], bbsea::policy::Norm::identity(), vec!["push".into()]);
-    // Sharpen every encoder's spatial softmax (its last convolution's logits ×200), so each
-    // keypoint sits on one cell instead of spreading over the map.
-    tch::no_grad(|| {
-        for (name, mut t) in policy.vs.variables() {
-            if name.contains("camera") && name.contains("c3") {
-                let _ = t.g_mul_scalar_(200.0);
-            }
-        }
-    });
-    let frame = Tensor::randint(256, [4 * cfg.cameras.len() as i64, s, s], (Kind::Uint8, Device::Cpu));
-    let crop = |ox: i64| frame.narrow(1, centre, c).narrow(2, ox, c).to_kind(Kind::Float).unsqueeze(0) / 255.0;
-    let kp = |ox: i64, shift: Option<&Tensor>| policy.net.keypoints(&crop(ox), &["push"], shift);
-    let k0 = kp(centre, None);
-    let shift = Tensor::from_slice(&[4f32, 0.0]).view([1, 2]);
-    let with = kp(centre + 4, Some(&shift));
-    let without = kp(centre + 4, None);
-    let k = cfg.keypoints;
-    // The x coordinates (the first K of each camera's 2K) moved; the y's did not.
-    let x_error = |a: &Tensor| -> Vec<f64> {
-        let d = (a - &k0).abs();
-        let xs: Vec<Tensor> = (0..cfg.cameras.len() as i64).map(|i| d.narrow(1, 2 * k * i, k)).collect();
-        let mut v: Vec<f64> = Vec::<f64>::try_from(Tensor::cat(&xs, 1).view([-1]).to_kind(Kind::Double)).unwrap();
-        v.sort_by(f64::total_cmp);
-        v
-    };
-    let median = |v: Vec<f64>| v[v.len() / 2];
-    let cell = 2.0 / 9.0;
-    let (m_with, m_without) = (median(x_error(&with)), median(x_error(&without)));
-    assert!(m_with < 0.01, "with the offset added back the keypoints stay: median error {m_with}");
-    assert!((m_without - cell).abs() < 0.01, "without it they move by one cell ({cell}): {m_without}");
-    let plain = Policy::fresh(PolicyConfig::default(), vec!["push".into()], bbsea::policy::Norm::identity(), vec![]);
-    let p = |shift| plain.net.keypoints(&crop(centre + 4), &["push"], shift);
-    assert!(p(Some(&shift)).equal(&p(None)), "without frame_keypoints the offsets are ignored");
-}
-
 /// Where the gripper first closes, beside the object to grasp: the primitives close over the
 /// block's centre on every seed (the eval table lists it), and the spread's slope is 1 for a
 /// gripper that follows the object and 0 for one that closes in one place.
@@ -963,8 +753,6 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         scene_anchor: true,
         scene_mentions: true,
         task_without_names: true,
-        task_without_articles: true,
-        partial_names: true,
         release_count: true,
         scene_exclusion: true,
         scene_faces: true,
@@ -988,7 +776,6 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         steps_per_epoch: Some(3),
         scene_ground_weight: 1.0,
         scene_ground_slots: 4,
-        scene_key_dropout: 0.5,
         ..TrainConfig::default()
     };
     let trained = train(&data, pc, &cfg, &ckpt, &|_| {}, None).unwrap();
@@ -1008,16 +795,6 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
         trained.act(task, &Observation { images: &d.frame(4), history: &hist, scene: &d.scene, releases: 1 }),
         "the head reads the releases so far"
     );
-    let mut keyless = bbsea::policy::SceneBatch::new(&[&d.scene], &trained.norm, trained.net.config.action_scaling);
-    keyless.keys_off = vec![1.0];
-    let names: Vec<&str> = d.scene.iter().map(|o| o.name.as_str()).collect();
-    let unnamed: Vec<usize> =
-        (0..d.scene.len()).filter(|&k| bbsea::policy::mentions(task, &names)[k][0] == 0.0).collect();
-    assert!(unnamed.len() >= 2, "{names:?}");
-    for w in trained.net.scene_attention(task, &keyless).unwrap() {
-        let first = w[1 + unnamed[0]];
-        assert!(unnamed.iter().all(|&k| (w[1 + k] - first).abs() < 1e-9), "without keys, mentions alone: {w:?}");
-    }
     let weights = trained.scene_attention(task, &d.scene).unwrap();
     assert_eq!(weights.len(), 2);
     for w in &weights {
@@ -1027,7 +804,6 @@ fn the_scene_attention_reads_the_sensed_objects_and_round_trips() {
     let loaded = Policy::load(&ckpt).unwrap();
     assert_eq!((loaded.net.config.scene_slots, loaded.net.config.scene_anchor), (2, true));
     assert!(loaded.net.config.scene_mentions && loaded.net.config.task_without_names);
-    assert!(loaded.net.config.task_without_articles && loaded.net.config.partial_names);
     assert!(loaded.net.config.release_count && loaded.net.config.scene_exclusion && loaded.net.config.scene_faces);
     assert!(loaded.net.config.scene_relative && loaded.net.config.scene_distances);
     assert!(loaded.net.config.scene_without_sizes);

@@ -1,4 +1,4 @@
-//! The nine primitive calls as the LLM writes them (DESIGN.md §3), typed, printable in the same
+//! The nine primitive calls as the LLM writes them (docs/architecture.md §3), typed, printable in the same
 //! syntax, and checked against the scene graph before the body sees them.
 
 use std::fmt;

@@ -95,6 +95,13 @@ impl Report {
         Report { tasks, truncated, resumed, wall_s }
     }
 
+    /// One line: demonstrations kept, attempts, attempts replayed from the ledger, seconds.
+    pub fn summary(&self) -> String {
+        let kept: usize = self.tasks.iter().map(|t| t.successes).sum();
+        let attempts: usize = self.tasks.iter().map(|t| t.attempts).sum();
+        format!("{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s", self.resumed, self.wall_s)
+    }
+
     /// The report as a Markdown table, with a totals line.
     pub fn table(&self) -> String {
         let mut kinds: Vec<&str> = FailureKind::ALL

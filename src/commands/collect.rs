@@ -1,5 +1,4 @@
-//! `bbsea collect`: attempt each task of a suite or task file, keep the demonstrations the
-//! judge says yes to, print the report.
+//! `bbsea collect`: attempt each task, keep the demonstrations the judge says yes to, report.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -7,11 +6,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use crate::collect::{
-    CollectConfig, CollectController, Controller, EpisodeConfig, EpisodeError, Judge, Shard, run_collect_with,
-};
-use crate::eval::{Relabel, RelabelExpert};
-use crate::policy::{Policy, RolloutOptions};
+use crate::collect::{CollectConfig, EpisodeConfig, Judge, Shard, run_collect_with};
+use crate::eval::{RelabelExpert, collect_dagger};
+use crate::policy::Policy;
 use crate::sense::Camera;
 use crate::tasks::Suite;
 
@@ -21,12 +18,16 @@ pub struct CollectArgs {
     /// A task suite (JSON, see `suites/`) or a task file written by `bbsea propose`.
     #[arg(long)]
     pub tasks: PathBuf,
-    /// Demonstrations to keep per task.
-    #[arg(long, default_value_t = CollectConfig::default().demos_per_task)]
-    pub demos_per_task: usize,
-    /// Attempts per task at most.
-    #[arg(long, default_value_t = CollectConfig::default().max_attempts)]
-    pub max_attempts: u64,
+    /// Take the demonstrations per task, attempts, noise and wrist camera of this recipe (a file
+    /// or a shipped name, see `bbsea train --recipe`); the flags override it.
+    #[arg(long, value_name = "NAME|FILE")]
+    pub recipe: Option<String>,
+    /// Demonstrations to keep per task (default: the recipe's, else 10).
+    #[arg(long)]
+    pub demos_per_task: Option<usize>,
+    /// Attempts per task at most (default: the recipe's, else 50).
+    #[arg(long)]
+    pub max_attempts: Option<u64>,
     /// Stop a task whose success rate is under this fraction...
     #[arg(long, default_value_t = CollectConfig::default().floor_rate)]
     pub floor: f64,
@@ -51,28 +52,25 @@ pub struct CollectArgs {
     /// Recording rate, Hz.
     #[arg(long, default_value_t = EpisodeConfig::default().control_hz)]
     pub control_hz: f64,
-    /// Noise injected into the arm's joint set-points while the primitives act (DART),
-    /// standard deviation per joint in radians; the demonstrations record the clean set-points,
-    /// so they show the arm off its path and the way back (0: none).
-    #[arg(long, default_value_t = EpisodeConfig::default().target_noise_rad)]
-    pub noise: f64,
+    /// DART noise on the arm's joint set-points while the primitives act, radians per joint (the
+    /// clean set-points are recorded; default: the recipe's, else 0).
+    #[arg(long)]
+    pub noise: Option<f64>,
     /// Also record a wrist camera (on the tool, looking past the fingertips) for the policy.
     #[arg(long)]
     pub wrist: bool,
-    /// DAgger: a policy checkpoint that acts first in every attempt; the brain's plan then takes
-    /// over from the scene the policy left, and only that part is recorded (the relabelled
-    /// states the policy visits).
+    /// DAgger: a policy checkpoint that acts first in every attempt; the brain's plan takes over
+    /// from the scene it left, and only that part is recorded.
     #[arg(long)]
     pub dagger: Option<PathBuf>,
-    /// With `--dagger`: the policy's control steps before the hand-over are drawn uniformly in
-    /// MIN..=MAX per attempt.
+    /// With `--dagger`: the policy's steps before the hand-over are drawn in MIN..=MAX.
     #[arg(long, default_value_t = 8)]
     pub dagger_steps_min: usize,
     /// With `--dagger`: see `--dagger-steps-min`.
     #[arg(long, default_value_t = 48)]
     pub dagger_steps_max: usize,
-    /// With `--dagger`: how the primitives take over (`replan`: as in collection, rising to the
-    /// transit height first; `continue`: straight on from the tool's pose when the way is free).
+    /// With `--dagger`: how the primitives take over (`replan`: as in collection; `continue`:
+    /// straight on from the tool's pose when the way is free).
     #[arg(long, value_enum, default_value_t = RelabelExpert::Replan)]
     pub dagger_expert: RelabelExpert,
     #[command(flatten)]
@@ -81,83 +79,41 @@ pub struct CollectArgs {
 
 /// Runs `bbsea collect`.
 pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
+    let recipe = crate::recipe::CollectSettings::of(a.recipe.as_deref())?;
     let cfg = CollectConfig {
         out: a.out.clone(),
-        demos_per_task: a.demos_per_task,
-        max_attempts: a.max_attempts,
+        demos_per_task: a.demos_per_task.unwrap_or(recipe.demos_per_task),
+        max_attempts: a.max_attempts.unwrap_or(recipe.max_attempts),
         floor_rate: a.floor,
         floor_after: a.floor_after,
         jobs: a.jobs.max(1),
         shard: a.shard.unwrap_or(Shard::ALL),
         seed_base: a.seed_base,
         episode: EpisodeConfig {
-            record_cameras: if a.wrist {
-                Camera::policy_pair(a.image_size).into_iter().chain([Camera::wrist(a.image_size)]).collect()
-            } else {
-                Camera::policy_pair(a.image_size)
-            },
+            record_cameras: Camera::recorded(a.image_size, a.wrist || recipe.wrist),
             control_hz: a.control_hz,
-            target_noise_rad: a.noise,
+            target_noise_rad: a.noise.unwrap_or(recipe.noise_rad),
             ..EpisodeConfig::default()
         },
     };
     cfg.validate()?;
     let suite = Suite::from_file(&a.tasks)?;
-    let brain = a.llm.brain()?;
-    let rt = super::llm_args::runtime()?;
+    let (brain, rt) = (a.llm.brain()?, super::llm_args::runtime()?);
     if let Some(dir) = &a.dagger {
         Policy::load(dir).with_context(|| format!("--dagger {}", dir.display()))?;
+        anyhow::ensure!(a.dagger_steps_min <= a.dagger_steps_max, "--dagger-steps-min is over --dagger-steps-max");
     }
-    if a.dagger.is_some() && a.dagger_steps_min > a.dagger_steps_max {
-        anyhow::bail!("--dagger-steps-min must not be over --dagger-steps-max");
-    }
-    let (lo, hi) = (a.dagger_steps_min, a.dagger_steps_max);
-    let handle = rt.handle();
-    let judge = Judge { brain: &brain, rt: handle };
+    let judge = Judge { brain: &brain, rt: rt.handle() };
     let bars = super::progress::StageBars::default();
+    let steps = a.dagger_steps_min..=a.dagger_steps_max;
     let report = match &a.dagger {
-        Some(dir) => {
-            let relabel = |seed: u64, attempt: u64| -> Result<Box<dyn Controller + '_>, EpisodeError> {
-                let policy = Policy::load(dir)
-                    .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
-                Ok(Box::new(Relabel {
-                    policy,
-                    policy_steps: Relabel::handover_step(seed, attempt, lo, hi),
-                    options: RolloutOptions::default(),
-                    brain: &brain,
-                    rt: handle,
-                    expert: a.dagger_expert,
-                    scene: Vec::new(),
-                }))
-            };
-            let controller = CollectController {
-                label: format!(
-                    "dagger {} steps {lo}..={hi}{}",
-                    dir.display(),
-                    match a.dagger_expert {
-                        RelabelExpert::Replan => "",
-                        RelabelExpert::Continue => ", continuing",
-                    }
-                ),
-                make: &relabel,
-            };
-            run_collect_with(&suite, judge, &cfg, Some(&controller), &|p| bars.collect(p))
-        }
-        _ => run_collect_with(&suite, judge, &cfg, None, &|p| bars.collect(p)),
+        Some(dir) => collect_dagger(&suite, judge, &cfg, dir, steps, a.dagger_expert, &|p| bars.collect(p)),
+        None => run_collect_with(&suite, judge, &cfg, None, &|p| bars.collect(p)),
     }
     .with_context(|| format!("collect into {}", a.out.display()))?;
     bars.finish();
-    for t in &report.truncated {
-        eprintln!("truncated or unreadable, not counted: {}", t.display());
-    }
+    report.truncated.iter().for_each(|t| eprintln!("truncated or unreadable, not counted: {}", t.display()));
     out!("{}", report.table());
-    let (kept, attempts): (usize, usize) =
-        report.tasks.iter().fold((0, 0), |(k, n), t| (k + t.successes, n + t.attempts));
-    outln!(
-        "{kept} demonstrations from {attempts} attempts ({} replayed) in {:.1} s; report: {}",
-        report.resumed,
-        report.wall_s,
-        a.out.display()
-    );
+    outln!("{}; report: {}", report.summary(), a.out.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -53,9 +53,6 @@ pub struct EvalArgs {
     /// action for that step, weighted `exp(-K · age in steps)` (0: equal weights).
     #[arg(long, value_name = "K")]
     pub ensemble: Option<f64>,
-    /// Clamp the policy's target positions to the box its training actions spanned (+2 cm).
-    #[arg(long)]
-    pub clamp: bool,
     /// Where the policy runs: `cpu`, `cuda` or `auto`.
     #[arg(long, value_enum, default_value_t)]
     pub device: DeviceChoice,
@@ -83,19 +80,15 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let cfg =
         EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record: a.record.then(|| a.out.join("rollouts")) };
     cfg.validate()?;
-    let mut suite = Suite::from_file(&a.tasks)?;
-    if a.own_words {
-        suite = suite.in_own_words(&a.tasks).context("--own-words")?;
-    }
+    let suite = Suite::from_file(&a.tasks)?;
+    let suite = if a.own_words { suite.in_own_words(&a.tasks).context("--own-words")? } else { suite };
     let device = a.device.device()?;
     let policies = a
         .policy
         .iter()
         .map(|p| Policy::load_on(p, device).with_context(|| format!("--policy {}", p.display())))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    if !policies.is_empty() {
-        check_ensemble(&policies).context("--policy")?;
-    }
+    (!policies.is_empty()).then(|| check_ensemble(&policies)).transpose().context("--policy")?;
     let tasks: Vec<&str> = suite.tasks.iter().map(|t| t.task.as_str()).collect();
     for (p, dir) in policies.iter().zip(&a.policy) {
         if a.zero_shot {
@@ -107,7 +100,7 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
     if !policies.is_empty() {
-        let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble, clamp: a.clamp };
+        let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble };
         controllers.push(EvalController::Policy { policies: &policies, max_steps, options });
     }
     if a.primitives {

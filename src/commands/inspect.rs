@@ -1,4 +1,4 @@
-//! `bbsea inspect`: summarise demonstration files.
+//! `bbsea inspect`: summarise demonstration files, or say how a policy checkpoint was made.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -10,7 +10,8 @@ use crate::data::summarize;
 /// Arguments of `bbsea inspect`.
 #[derive(Debug, Args)]
 pub struct InspectArgs {
-    /// An episode file, or a directory searched for `*.mcap`.
+    /// An episode file, a directory searched for `*.mcap`, or a policy checkpoint directory
+    /// (its whole training configuration and how its training went).
     pub path: PathBuf,
     /// Print one JSON object per episode instead of the table.
     #[arg(long)]
@@ -33,6 +34,15 @@ fn find(path: &Path, out: &mut Vec<PathBuf>) -> std::io::Result<()> {
 /// Runs `bbsea inspect`.
 pub fn run(a: &InspectArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(a.path.exists(), "{}: no such file or directory", a.path.display());
+    if a.path.join("model.safetensors").exists() {
+        let made = crate::policy::Policy::read_train_config(&a.path)?;
+        outln!("{}", serde_json::to_string_pretty(&made)?);
+        if let Ok(text) = std::fs::read_to_string(a.path.join("train_state.json")) {
+            let state: crate::policy::TrainState = serde_json::from_str(&text)?;
+            outln!("{}: {} of {} epochs, {}", a.path.display(), state.epoch, state.epochs, state.summary());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut files = Vec::new();
     if a.path.is_file() {
         files.push(a.path.clone());

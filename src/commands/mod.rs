@@ -7,6 +7,8 @@ mod output;
 pub use output::is_broken_pipe;
 
 mod analyze;
+mod analyze_brain;
+mod analyze_feasibility;
 mod audit;
 mod collect;
 mod decompose;

@@ -13,7 +13,7 @@ use crate::tasks::Suite;
 /// The built-in evaluation suite of the default scene.
 const DEFAULT_SUITE: &str = include_str!("../../suites/default.json");
 
-/// Arguments of `bbsea run` (the defaults are [`PipelineConfig::new`]'s).
+/// Arguments of `bbsea run` (the defaults are the recipe's).
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// The scene file (the built-in default, and its suite, if absent).
@@ -28,24 +28,30 @@ pub struct RunArgs {
     /// Where the demonstrations, the policy and the evaluation go (a run restarted on it resumes).
     #[arg(long, default_value = "bbsea-run")]
     out: PathBuf,
-    /// Demonstrations to collect per proposed task.
-    #[arg(long, default_value_t = PipelineConfig::DEMOS_PER_TASK)]
-    demos_per_task: usize,
-    /// Attempts per task at most.
-    #[arg(long, default_value_t = PipelineConfig::MAX_ATTEMPTS)]
-    max_attempts: u64,
+    /// The recipe: a file, or a shipped one by name (see `bbsea train --recipe`).
+    #[arg(long, default_value = "main", value_name = "NAME|FILE")]
+    recipe: String,
+    /// Override a recipe field, e.g. `--set train.seed=1` (see `bbsea train --set`).
+    #[arg(long, value_name = "PATH=VALUE")]
+    set: Vec<String>,
+    /// Demonstrations to collect per proposed task (`collect.demos_per_task`).
+    #[arg(long)]
+    demos_per_task: Option<usize>,
+    /// Attempts per task at most (`collect.max_attempts`).
+    #[arg(long)]
+    max_attempts: Option<u64>,
     /// Attempts run in parallel.
     #[arg(long, default_value_t = CollectConfig::default().jobs)]
     jobs: usize,
-    /// Training epochs.
-    #[arg(long, default_value_t = PipelineConfig::EPOCHS)]
-    epochs: usize,
-    /// Gradient steps per epoch (batch 64).
-    #[arg(long, default_value_t = PipelineConfig::STEPS_PER_EPOCH)]
-    steps_per_epoch: usize,
-    /// Evaluation episodes per task.
-    #[arg(long, default_value_t = PipelineConfig::EPISODES)]
-    episodes: usize,
+    /// Training epochs (`train.epochs`).
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Gradient steps per epoch (`train.steps_per_epoch`).
+    #[arg(long)]
+    steps_per_epoch: Option<usize>,
+    /// Evaluation episodes per task (`eval.episodes`).
+    #[arg(long)]
+    episodes: Option<usize>,
     #[command(flatten)]
     llm: super::llm_args::LlmArgs,
 }
@@ -54,10 +60,18 @@ pub struct RunArgs {
 pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let spec = crate::sim::SceneSpec::from_file_or_default(a.scene.as_deref())?;
-    let mut cfg = PipelineConfig::new(spec.clone(), a.out.clone());
-    (cfg.seed, cfg.collect.demos_per_task, cfg.collect.max_attempts, cfg.collect.jobs) =
-        (a.seed, a.demos_per_task, a.max_attempts, a.jobs);
-    (cfg.train.epochs, cfg.train.steps_per_epoch, cfg.eval.episodes) = (a.epochs, Some(a.steps_per_epoch), a.episodes);
+    let mut sets = a.set.clone();
+    let flags = [
+        ("collect.demos_per_task", a.demos_per_task.map(|v| v.to_string())),
+        ("collect.max_attempts", a.max_attempts.map(|v| v.to_string())),
+        ("train.epochs", a.epochs.map(|v| v.to_string())),
+        ("train.steps_per_epoch", a.steps_per_epoch.map(|v| v.to_string())),
+        ("eval.episodes", a.episodes.map(|v| v.to_string())),
+    ];
+    sets.extend(flags.into_iter().filter_map(|(k, v)| Some(format!("{k}={}", v?))));
+    let recipe = crate::recipe::Recipe::load(&a.recipe, &sets)?;
+    let mut cfg = PipelineConfig::new(spec.clone(), a.out.clone(), &recipe);
+    (cfg.seed, cfg.collect.jobs) = (a.seed, a.jobs);
     cfg.suite = if a.scene.is_none() { Some(Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?) } else { None };
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;

@@ -66,7 +66,7 @@ pub struct Step {
     pub tcp: [f64; 10],
     /// Finger gap, metres.
     pub gripper_width_m: f64,
-    /// The 10-D action (DESIGN.md §6): the end-effector target of the next step and the
+    /// The 10-D action (docs/architecture.md §6): the end-effector target of the next step and the
     /// gripper command.
     pub action: [f64; 10],
     /// Both cameras' images (not in the JSON step message: they have their own channels).

@@ -237,3 +237,37 @@ impl Controller for RandomBaseline {
         Ok(Acted { notes: vec![note], control_steps: self.max_steps, unreachable, ..Acted::default() })
     }
 }
+
+/// DAgger collection (`bbsea collect --dagger`): in every attempt the policy checkpoint in
+/// `dir` acts first for a number of control steps drawn in `steps` (per seed and attempt), then
+/// the brain's plan takes over from the scene it left with `expert`; only that part is recorded.
+pub fn collect_dagger(
+    suite: &crate::tasks::Suite,
+    judge: crate::collect::Judge<'_>,
+    cfg: &crate::collect::CollectConfig,
+    dir: &std::path::Path,
+    steps: std::ops::RangeInclusive<usize>,
+    expert: RelabelExpert,
+    on_progress: &(dyn Fn(&crate::collect::Progress) + Sync),
+) -> Result<crate::collect::Report, crate::collect::CollectError> {
+    let (lo, hi) = (*steps.start(), *steps.end());
+    let relabel = |seed: u64, attempt: u64| -> Result<Box<dyn Controller + '_>, EpisodeError> {
+        let policy = Policy::load(dir)
+            .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
+        Ok(Box::new(Relabel {
+            policy,
+            policy_steps: Relabel::handover_step(seed, attempt, lo, hi),
+            options: RolloutOptions::default(),
+            brain: judge.brain,
+            rt: judge.rt,
+            expert,
+            scene: Vec::new(),
+        }))
+    };
+    let continuing = if expert == RelabelExpert::Continue { ", continuing" } else { "" };
+    let controller = crate::collect::CollectController {
+        label: format!("dagger {} steps {lo}..={hi}{continuing}", dir.display()),
+        make: &relabel,
+    };
+    crate::collect::run_collect_with(suite, judge, cfg, Some(&controller), on_progress)
+}

@@ -1,4 +1,4 @@
-//! The scene graph as the LLM reads it, byte for byte the paper's format (DESIGN.md §3).
+//! The scene graph as the LLM reads it, byte for byte the paper's format (docs/architecture.md §3).
 
 use serde::{Deserialize, Serialize};
 

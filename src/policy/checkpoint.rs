@@ -1,5 +1,6 @@
-//! One checkpoint directory: `model.safetensors` (the weights), `config.json` (the
-//! architecture and data layout), `norm.json` (normalisation), `vocab.json` (the text
+//! One checkpoint directory: `model.safetensors` (the weights), `train_config.json` (the
+//! checkpoint format, the architecture and data layout, and the training settings: how it was
+//! made, see [`TrainConfigFile`]), `norm.json` (normalisation), `vocab.json` (the text
 //! encoder's words), `tasks.json` (the training tasks), `train_state.json` (epochs done, losses)
 //! and, for a sentence-encoder policy, `sentences.json` (the encoder's directory and the
 //! vectors of the tasks it has met).
@@ -13,12 +14,57 @@ use serde::{Deserialize, Serialize};
 use tch::nn;
 use tch::{Device, Tensor};
 
-use super::PolicyError;
-use super::dataset::{Norm, proprio_row};
-use super::net::release_features;
-use super::net::{ACTION, ActionFrame, PolicyConfig, PolicyNet};
+use super::config::{ACTION, PolicyConfig, release_features};
+use super::dataset::proprio_row;
+use super::error::PolicyError;
+use super::net::PolicyNet;
+use super::norm::Norm;
 use super::scene::{SceneBatch, SceneObject};
 use super::text::TaskText;
+use super::train_config::TrainConfig;
+
+/// The checkpoint format this build writes and reads. Checkpoints of another format are
+/// refused by name (retrain them with this build).
+pub const CHECKPOINT_FORMAT: u32 = 2;
+
+/// The file of a checkpoint that says how it was made.
+const TRAIN_CONFIG: &str = "train_config.json";
+
+/// `train_config.json`: the checkpoint's format, its architecture and its training settings —
+/// the recipe it was trained with, resolved.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfigFile {
+    /// [`CHECKPOINT_FORMAT`] when written.
+    pub format: u32,
+    /// The architecture and data layout.
+    pub policy: PolicyConfig,
+    /// The training settings.
+    pub train: TrainConfig,
+}
+
+/// The first setting (`policy.FIELD` or `train.FIELD`) in which two policies' configurations
+/// differ, with its value in `a` and in `b`, as JSON.
+pub fn first_difference(a: &Policy, b: &Policy) -> Option<(String, String, String)> {
+    let value = |p: &Policy| serde_json::json!({ "policy": p.net.config, "train": p.train });
+    json_difference(&value(a), &value(b), "")
+}
+
+/// The first path at which two JSON values differ, with both values.
+fn json_difference(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> Option<(String, String, String)> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            keys.into_iter().find_map(|k| {
+                let sub = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                json_difference(x.get(k).unwrap_or(&Value::Null), y.get(k).unwrap_or(&Value::Null), &sub)
+            })
+        }
+        _ if a != b => Some((path.to_string(), a.to_string(), b.to_string())),
+        _ => None,
+    }
+}
 
 /// `sentences.json`: where the sentence encoder was and the vectors it gave.
 #[derive(Debug, Default, Serialize, Deserialize)]
@@ -58,6 +104,19 @@ pub struct TrainState {
 }
 
 impl TrainState {
+    /// One line per finished epoch: its training loss, its validation loss, its rollout score
+    /// when it was scored.
+    pub fn epochs_table(&self) -> String {
+        let mut s = String::new();
+        for (i, l) in self.train_loss.iter().enumerate() {
+            let val = self.val_loss.get(i).map(|v| format!("  val {v:.4}")).unwrap_or_default();
+            let scored = self.selection.iter().find(|(e, _)| *e == i + 1);
+            let scored = scored.map(|(_, v)| format!("  rollouts {:.1} %", 100.0 * v)).unwrap_or_default();
+            s.push_str(&format!("epoch {:>3}: loss {l:.4}{val}{scored}\n", i + 1));
+        }
+        s
+    }
+
     /// One line: the loss of the first and last epochs, the last epoch's throughput and the
     /// epoch chosen by rollouts, if any.
     pub fn summary(&self) -> String {
@@ -98,6 +157,8 @@ pub struct Policy {
     pub state: TrainState,
     /// The sentence encoder's directory recorded in the checkpoint, if any.
     pub text_model: Option<PathBuf>,
+    /// The training settings it was (or is being) trained with.
+    pub train: TrainConfig,
 }
 
 /// What the policy sees at one control step.
@@ -132,7 +193,7 @@ impl Policy {
     ) -> Policy {
         let vs = nn::VarStore::new(device);
         let net = PolicyNet::new(&vs.root(), config, vocab);
-        Policy { vs, net, norm, tasks, state: TrainState::default(), text_model: None }
+        Policy { vs, net, norm, tasks, state: TrainState::default(), text_model: None, train: TrainConfig::default() }
     }
 
     /// Loads a checkpoint directory onto the CPU.
@@ -150,13 +211,14 @@ impl Policy {
         if !dir.join("model.safetensors").exists() {
             return Err(PolicyError::Checkpoint(format!("{}: not a checkpoint (no model.safetensors)", dir.display())));
         }
-        let config: PolicyConfig = read_json(dir, "config.json")?;
+        let made = Policy::read_train_config(dir)?;
         let vocab: Vec<String> = read_json(dir, "vocab.json")?;
         let norm: Norm = read_json(dir, "norm.json")?;
         let tasks: Vec<String> = read_json(dir, "tasks.json")?;
         let state: TrainState = read_json(dir, "train_state.json")?;
-        let mut p = Policy::fresh_on(config, vocab, norm, tasks, device);
+        let mut p = Policy::fresh_on(made.policy, vocab, norm, tasks, device);
         p.state = state;
+        p.train = TrainConfig { device, ..made.train };
         if let TaskText::Sentence(text) = &p.net.text {
             let file: SentenceFile = read_json(dir, SENTENCES)?;
             text.insert_cached(file.vectors)
@@ -165,7 +227,7 @@ impl Policy {
         }
         p.vs.load(dir.join("model.safetensors")).map_err(|e| {
             PolicyError::Checkpoint(format!(
-                "{}: the weights do not fit its config.json (a checkpoint of another configuration?): {e}",
+                "{}: the weights do not fit its train_config.json (a checkpoint of another configuration?): {e}",
                 dir.display()
             ))
         })?;
@@ -179,7 +241,9 @@ impl Policy {
         self.vs.save(&tmp).map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", tmp.display())))?;
         std::fs::rename(&tmp, dir.join("model.safetensors"))
             .map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.display())))?;
-        write_json(dir, "config.json", &self.net.config)?;
+        let made =
+            TrainConfigFile { format: CHECKPOINT_FORMAT, policy: self.net.config.clone(), train: self.train.clone() };
+        write_json(dir, TRAIN_CONFIG, &made)?;
         write_json(dir, "vocab.json", &self.net.text.vocab().to_vec())?;
         write_json(dir, "norm.json", &self.norm)?;
         write_json(dir, "tasks.json", &self.tasks)?;
@@ -218,50 +282,60 @@ impl Policy {
     }
 
     /// The action chunk for `task` (prepared, see [`Policy::prepare_tasks`]) from one
-    /// observation. Positions in the world frame whatever the policy's [`ActionFrame`]
-    /// (relative ones are added to the last pose of the history); rotation rows as predicted
-    /// (orthonormalised at use), the gripper as a probability.
+    /// observation: positions in the world frame, rotation rows as predicted (orthonormalised
+    /// at use), the gripper as a probability.
     pub fn act(&self, task: &str, obs: &Observation<'_>) -> Vec<[f64; 10]> {
         let cfg = &self.net.config;
         let v = self.output_rows(task, obs);
-        let now = obs.history.last().copied().unwrap_or([f32::NAN; 10]);
         v.chunks(ACTION as usize)
             .take(cfg.chunk as usize)
-            .enumerate()
-            .map(|(k, a)| {
+            .map(|a| {
                 let mut out = [0.0; 10];
                 for j in 0..9 {
-                    let (offset, scale) = self.norm.target_affine(k, j, cfg.action_scaling);
+                    let (offset, scale) = self.norm.action_affine(j, cfg.action_scaling);
                     out[j] = (a[j] * scale + offset) as f64;
                 }
                 out[9] = 1.0 / (1.0 + (-(a[9] as f64)).exp());
-                if cfg.action_frame == ActionFrame::Relative {
-                    for j in 0..3 {
-                        out[j] += now[j] as f64;
-                    }
-                }
                 out
             })
             .collect()
     }
 
-    /// The locator's prediction for `task` from one observation (as for [`Policy::act`]): the action at the
-    /// next gripper change, seen from the images and the task alone, in the world frame with the
-    /// gripper as a probability; `None` for a policy without a locator.
-    pub fn located(&self, task: &str, obs: &Observation<'_>) -> Option<[f64; 10]> {
-        let cfg = &self.net.config;
-        if cfg.locate_weight <= 0.0 {
-            return None;
+    /// Reads how the checkpoint in `dir` was made (`train_config.json`), refusing one of
+    /// another format by name.
+    pub fn read_train_config(dir: &Path) -> Result<TrainConfigFile, PolicyError> {
+        if !dir.join(TRAIN_CONFIG).exists() {
+            let old = if dir.join("config.json").exists() {
+                " (it has config.json: an older bbsea wrote it, format 1)"
+            } else {
+                ""
+            };
+            return Err(PolicyError::Checkpoint(format!(
+                "{}: no {TRAIN_CONFIG}{old}; this bbsea reads checkpoint format {CHECKPOINT_FORMAT}: retrain it",
+                dir.display()
+            )));
         }
-        let v = self.output_rows(task, obs);
-        let row = v.chunks(ACTION as usize).nth(cfg.head_rows() as usize)?;
-        let mut out = [0.0; 10];
-        for j in 0..9 {
-            let (offset, scale) = self.norm.action_affine(j, cfg.action_scaling);
-            out[j] = (row[j] * scale + offset) as f64;
+        let text = std::fs::read_to_string(dir.join(TRAIN_CONFIG))
+            .map_err(|e| PolicyError::Checkpoint(format!("{}: {e}", dir.join(TRAIN_CONFIG).display())))?;
+        let format = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| v.get("format").and_then(serde_json::Value::as_u64));
+        if format != Some(u64::from(CHECKPOINT_FORMAT)) {
+            return Err(PolicyError::Checkpoint(format!(
+                "{}: checkpoint format {}, this bbsea reads format {CHECKPOINT_FORMAT}: retrain it",
+                dir.join(TRAIN_CONFIG).display(),
+                format.map_or("unknown".to_string(), |f| f.to_string())
+            )));
         }
-        out[9] = 1.0 / (1.0 + (-(row[9] as f64)).exp());
-        Some(out)
+        let de = &mut serde_json::Deserializer::from_str(&text);
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            PolicyError::Checkpoint(format!(
+                "{}: field `{}`: {}",
+                dir.join(TRAIN_CONFIG).display(),
+                e.path(),
+                e.inner()
+            ))
+        })
     }
 
     /// Each scene slot's attention for a task and scene: per slot, the weight of "nothing"
@@ -303,7 +377,7 @@ impl Policy {
         }
         let p = Tensor::from_slice(&p).view([1, -1]).to_device(dev);
         let scene = SceneBatch::new(&[obs.scene], &self.norm, self.net.config.action_scaling);
-        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], None, Some(&scene))).to_device(Device::Cpu);
+        let y = tch::no_grad(|| self.net.forward(&x, &p, &[task], Some(&scene))).to_device(Device::Cpu);
         y.view([-1]).try_into().unwrap_or_default()
     }
 }

@@ -7,13 +7,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rand::Rng;
-use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
-use super::PolicyError;
-use super::net::{
-    ACTION, ActionFrame, ActionScaling, PROPRIO, PolicyConfig, RELEASE_CLASSES, release_features, releases_before,
-};
+use super::config::{ACTION, PROPRIO, PolicyConfig, RELEASE_CLASSES, release_features, releases_before};
+use super::error::PolicyError;
+use super::norm::Norm;
 use super::scene::{HANDLED, SceneBatch, SceneObject, handled_objects, scene_objects};
 
 /// One episode, ready to sample from.
@@ -219,134 +217,10 @@ impl Demo {
         self.spans.iter().map(ExactSizeIterator::len).sum()
     }
 
-    /// The action at the first gripper change after step `t` (the grasp's close, the release's
-    /// open), or the last action when none follows: the keyframe the auxiliary loss predicts.
-    pub fn keyframe(&self, t: usize) -> [f32; 10] {
-        let n = self.actions.len();
-        let closed = |i: usize| self.actions[i][9] > 0.5;
-        let change = (t + 1..n).find(|&i| closed(i) != closed(i - 1)).unwrap_or(n - 1);
-        self.actions[change]
-    }
-
     /// The training target for the `k`-th action of the chunk predicted at step `t` (the last
-    /// step's action past the end), its position measured in `frame`.
-    pub fn target(&self, t: usize, k: usize, frame: ActionFrame) -> [f32; 10] {
-        let n = self.actions.len();
-        let mut a = self.actions[(t + k).min(n - 1)];
-        if frame == ActionFrame::Relative {
-            let tool = self.tcp[t.min(n - 1)];
-            for (v, origin) in a.iter_mut().zip(tool).take(3) {
-                *v -= origin;
-            }
-        }
-        a
-    }
-}
-
-/// What [`relative_position_stats`] found.
-struct OffsetStats {
-    /// Per axis over every offset: mean, spread, least and largest.
-    overall: [(f32, f32, f32, f32); 3],
-    /// Per action of the chunk and axis (`3·k + axis`), the least offset.
-    min: Vec<f32>,
-    /// The largest.
-    max: Vec<f32>,
-}
-
-/// The chunk targets' positions under `ActionFrame::Relative` (every step's offsets to each of
-/// the next `chunk` actions), summarised without holding them.
-fn relative_position_stats(demos: &[&Demo], chunk: usize) -> OffsetStats {
-    let mut sum = [0f64; 3];
-    let mut sq = [0f64; 3];
-    let mut min = vec![f32::INFINITY; 3 * chunk];
-    let mut max = vec![f32::NEG_INFINITY; 3 * chunk];
-    let mut n = 0f64;
-    for d in demos {
-        for t in 0..d.actions.len() {
-            for k in 0..chunk {
-                let a = d.target(t, k, ActionFrame::Relative);
-                for j in 0..3 {
-                    sum[j] += a[j] as f64;
-                    sq[j] += (a[j] as f64).powi(2);
-                    min[3 * k + j] = min[3 * k + j].min(a[j]);
-                    max[3 * k + j] = max[3 * k + j].max(a[j]);
-                }
-                n += 1.0;
-            }
-        }
-    }
-    let n = n.max(1.0);
-    let overall = std::array::from_fn(|j| {
-        let mean = sum[j] / n;
-        let std = (sq[j] / n - mean * mean).max(0.0).sqrt() as f32;
-        let lo = (0..chunk).map(|k| min[3 * k + j]).fold(f32::INFINITY, f32::min);
-        let hi = (0..chunk).map(|k| max[3 * k + j]).fold(f32::NEG_INFINITY, f32::max);
-        (mean as f32, std.max(0.02), lo, hi)
-    });
-    OffsetStats { overall, min, max }
-}
-
-/// Mean and spread of the regressed values, for normalisation.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Norm {
-    /// Mean of the tool pose (proprioception) per dimension.
-    pub proprio_mean: Vec<f32>,
-    /// Its spread.
-    pub proprio_std: Vec<f32>,
-    /// Mean of the first 9 action values.
-    pub action_mean: Vec<f32>,
-    /// Their spread.
-    pub action_std: Vec<f32>,
-    /// The smallest of each of the first 9 action values over the training episodes (empty
-    /// in checkpoints older than it).
-    #[serde(default)]
-    pub action_min: Vec<f32>,
-    /// The largest.
-    #[serde(default)]
-    pub action_max: Vec<f32>,
-    /// With relative actions, the smallest position offset per action of the chunk and axis
-    /// (`3·k + axis`): the near offsets span centimetres, the far ones decimetres, and each is
-    /// scaled by its own range (empty with absolute actions).
-    #[serde(default)]
-    pub offset_min: Vec<f32>,
-    /// The largest.
-    #[serde(default)]
-    pub offset_max: Vec<f32>,
-}
-
-impl Norm {
-    /// The normalisation that leaves every value as it is (zero mean, unit spread, the range
-    /// [−1, 1]), for synthetic data in tests and benchmarks.
-    pub fn identity() -> Norm {
-        Norm {
-            proprio_mean: vec![0.0; PROPRIO as usize],
-            proprio_std: vec![1.0; PROPRIO as usize],
-            action_mean: vec![0.0; 9],
-            action_std: vec![1.0; 9],
-            action_min: vec![-1.0; 9],
-            action_max: vec![1.0; 9],
-            offset_min: Vec::new(),
-            offset_max: Vec::new(),
-        }
-    }
-
-    /// The offset and scale of action value `j` under `scaling`: the network sees
-    /// `(v − offset) / scale`.
-    pub fn action_affine(&self, j: usize, scaling: ActionScaling) -> (f32, f32) {
-        self.target_affine(0, j, scaling)
-    }
-
-    /// The offset and scale of value `j` of the chunk's `k`-th action: [`Norm::action_affine`],
-    /// but relative positions under `range` scaling by the range of their own offset `k`.
-    pub fn target_affine(&self, k: usize, j: usize, scaling: ActionScaling) -> (f32, f32) {
-        let per_offset = (j < 3).then(|| (self.offset_min.get(3 * k + j), self.offset_max.get(3 * k + j)));
-        if let (ActionScaling::Range, Some((Some(lo), Some(hi)))) = (scaling, per_offset) {
-            return (0.5 * (lo + hi), (0.5 * (hi - lo)).max(0.005));
-        }
-        match (scaling, self.action_min.get(j), self.action_max.get(j)) {
-            (ActionScaling::Range, Some(lo), Some(hi)) => (0.5 * (lo + hi), (0.5 * (hi - lo)).max(0.01)),
-            _ => (self.action_mean[j], self.action_std[j]),
-        }
+    /// step's action past the end).
+    pub fn target(&self, t: usize, k: usize) -> [f32; 10] {
+        self.actions[(t + k).min(self.actions.len() - 1)]
     }
 }
 
@@ -570,36 +444,17 @@ impl Dataset {
         let rows_p: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].tcp.iter().copied()).collect();
         let rows_a: Vec<[f32; 10]> = train.iter().flatten().flat_map(|&i| demos[i].actions.iter().copied()).collect();
         let (pm, ps) = stats(&rows_p, PROPRIO as usize, 0.02);
-        let (mut am, mut as_) = stats(&rows_a, 9, 0.02);
-        let mut action_min: Vec<f32> =
-            (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::INFINITY, f32::min)).collect();
-        let mut action_max: Vec<f32> =
+        let (am, as_) = stats(&rows_a, 9, 0.02);
+        let action_min: Vec<f32> = (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::INFINITY, f32::min)).collect();
+        let action_max: Vec<f32> =
             (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
-        let (mut offset_min, mut offset_max) = (Vec::new(), Vec::new());
-        if cfg.action_frame == ActionFrame::Relative {
-            let training: Vec<&Demo> = train.iter().flatten().map(|&i| &demos[i]).collect();
-            let offsets = relative_position_stats(&training, cfg.chunk as usize);
-            for (j, (mean, std, lo, hi)) in offsets.overall.into_iter().enumerate() {
-                (am[j], as_[j], action_min[j], action_max[j]) = (mean, std, lo, hi);
-            }
-            (offset_min, offset_max) = (offsets.min, offsets.max);
-        }
         let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
         Ok(Dataset {
             tasks,
             demos,
             train,
             val,
-            norm: Norm {
-                proprio_mean: pm,
-                proprio_std: ps,
-                action_mean: am,
-                action_std: as_,
-                action_min,
-                action_max,
-                offset_min,
-                offset_max,
-            },
+            norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_, action_min, action_max },
             max_steps,
         })
     }
@@ -638,6 +493,18 @@ impl Dataset {
         bare
     }
 
+    /// One line: episodes, tasks, training samples, validation episodes, compressed frames.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} episodes of {} tasks ({} training samples, {} validation episodes; frames {:.0} MB compressed)",
+            self.demos.len(),
+            self.tasks.len(),
+            self.train_samples(),
+            self.val.len(),
+            self.frame_bytes() as f64 / 1e6
+        )
+    }
+
     /// Training samples (steps of training episodes).
     pub fn train_samples(&self) -> usize {
         self.train.iter().flatten().map(|&i| self.demos[i].tcp.len()).sum()
@@ -645,9 +512,8 @@ impl Dataset {
 }
 
 /// A batch: images [B, 4·cams, crop, crop] in [0, 1], proprioception [B, history·10], the
-/// release classes [B, 4 or 0] and
-/// targets [B, rows, 10] (9 normalised values, gripper 0/1; the chunk, then the keyframe for
-/// each auxiliary row the configuration has), and the tasks.
+/// release classes [B, 4 or 0], targets [B, chunk, 10] (9 normalised values, gripper 0/1) and
+/// the tasks.
 pub struct Batch {
     /// Images.
     pub images: Tensor,
@@ -660,8 +526,6 @@ pub struct Batch {
     pub target: Tensor,
     /// Task per row.
     pub tasks: Vec<String>,
-    /// Each sample's crop offset from the central crop, in pixels (x, y): [B, 2].
-    pub shifts: Tensor,
     /// Each sample's sensed objects, for a configuration with a scene attention (else empty).
     pub scene: SceneBatch,
 }
@@ -674,19 +538,8 @@ pub fn proprio_row(norm: &Norm, history: &[[f32; 10]]) -> Vec<f32> {
         .collect()
 }
 
-/// Steps before a gripper close that `grasp_focus` draws from: the observations whose chunk
-/// holds the grasp.
-pub const GRASP_WINDOW: usize = 16;
-
-/// The steps at which the recorded gripper command goes from open to closed.
-fn closes(demo: &Demo) -> Vec<usize> {
-    demo.actions.windows(2).enumerate().filter(|(_, w)| w[0][9] <= 0.5 && w[1][9] > 0.5).map(|(i, _)| i + 1).collect()
-}
-
 /// Draws a batch: a task uniformly, then an episode and a step of it (`val`: from the
-/// validation episodes). `augment` crops at random and jitters colours. A fraction
-/// `grasp_focus` of the samples (of episodes with a grasp) is drawn from the [`GRASP_WINDOW`]
-/// steps before a gripper close instead of uniformly.
+/// validation episodes). `augment` crops at random and jitters colours.
 pub fn sample_batch(
     d: &Dataset,
     cfg: &PolicyConfig,
@@ -694,23 +547,19 @@ pub fn sample_batch(
     batch: usize,
     val: bool,
     augment: bool,
-    grasp_focus: f64,
 ) -> Option<Batch> {
     let tasks_with: Vec<usize> = (0..d.tasks.len()).filter(|&t| !d.train[t].is_empty()).collect();
     if tasks_with.is_empty() || (val && d.val.is_empty()) {
         return None;
     }
     let (s, c) = (cfg.image_size, cfg.crop);
-    let affine: Vec<Vec<(f32, f32)>> = (0..cfg.chunk as usize)
-        .map(|k| (0..9).map(|j| d.norm.target_affine(k, j, cfg.action_scaling)).collect())
-        .collect();
+    let affine: Vec<(f32, f32)> = (0..9).map(|j| d.norm.action_affine(j, cfg.action_scaling)).collect();
     let mut imgs = Vec::with_capacity(batch);
     let mut proprio = Vec::with_capacity(batch * (cfg.history * PROPRIO) as usize);
     let mut releases = Vec::new();
-    let mut target = Vec::with_capacity(batch * (cfg.output_rows() * ACTION) as usize);
+    let mut target = Vec::with_capacity(batch * (cfg.chunk * ACTION) as usize);
     let mut tasks = Vec::with_capacity(batch);
     let mut gains = Vec::with_capacity(batch);
-    let mut shifts = Vec::with_capacity(2 * batch);
     let mut scenes: Vec<&[SceneObject]> = Vec::with_capacity(batch);
     let mut handled = Vec::with_capacity(batch);
     for _ in 0..batch {
@@ -722,37 +571,21 @@ pub fn sample_batch(
         };
         let demo = &d.demos[di];
         let n = demo.tcp.len();
-        let focus = if grasp_focus > 0.0 && rng.random_bool(grasp_focus.min(1.0)) { closes(demo) } else { Vec::new() };
-        let t = match focus.as_slice() {
-            [] => rng.random_range(0..n),
-            c => {
-                let close = c[rng.random_range(0..c.len())];
-                rng.random_range(close.saturating_sub(GRASP_WINDOW)..close.min(n))
-            }
-        };
+        let t = rng.random_range(0..n);
         let (ox, oy) = if augment {
             (rng.random_range(0..=s - c), rng.random_range(0..=s - c))
         } else {
             ((s - c) / 2, (s - c) / 2)
         };
         imgs.push(demo.frame(t).narrow(1, oy, c).narrow(2, ox, c));
-        shifts.extend([(ox - (s - c) / 2) as f32, (oy - (s - c) / 2) as f32]);
         let hist: Vec<[f32; 10]> = (0..cfg.history as usize).rev().map(|h| demo.tcp[t.saturating_sub(h)]).collect();
         proprio.extend(proprio_row(&d.norm, &hist));
         if cfg.release_count {
             releases.extend(release_features(releases_before(&demo.actions, t)));
         }
-        for (k, row) in affine.iter().enumerate() {
-            let a = demo.target(t, k, cfg.action_frame);
-            for (v, (offset, scale)) in a.iter().zip(row) {
-                target.push((v - offset) / scale);
-            }
-            target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
-        }
-        for _ in cfg.auxiliary_weights() {
-            let a = demo.keyframe(t);
-            for (j, v) in a.iter().take(9).enumerate() {
-                let (offset, scale) = d.norm.action_affine(j, cfg.action_scaling);
+        for k in 0..cfg.chunk as usize {
+            let a = demo.target(t, k);
+            for (v, (offset, scale)) in a.iter().zip(&affine) {
                 target.push((v - offset) / scale);
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
@@ -782,9 +615,8 @@ pub fn sample_batch(
         images,
         proprio: Tensor::from_slice(&proprio).view([b, cfg.history * PROPRIO]),
         releases: Tensor::from_slice(&releases).view([b, if cfg.release_count { RELEASE_CLASSES } else { 0 }]),
-        target: Tensor::from_slice(&target).view([b, cfg.output_rows(), ACTION]),
+        target: Tensor::from_slice(&target).view([b, cfg.chunk, ACTION]),
         tasks,
-        shifts: Tensor::from_slice(&shifts).view([b, 2]),
         scene: if cfg.scene_slots > 0 {
             SceneBatch::new(&scenes, &d.norm, cfg.action_scaling).with_handled(&handled)
         } else {

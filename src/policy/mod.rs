@@ -2,64 +2,47 @@
 //! (MCAP episodes) become task-balanced batches; a conv + spatial-softmax network conditioned
 //! on the task's words predicts chunks of 10-D actions; checkpoints are directories; rollouts
 //! run the policy closed-loop in the simulator. Must not depend on the brain.
+//!
+//! The files depend on each other in one direction only (checked by `tests/layout.rs`):
+//! `error` and `text` under `config`, `norm` on `config`, `scene` on both, `net` on `scene`,
+//! `dataset` on `scene`, `checkpoint` on `net` and `dataset`, and `train`, `rollout` and
+//! `openloop` on `checkpoint`.
 
 mod checkpoint;
+mod config;
 mod dataset;
+mod error;
 mod net;
+mod norm;
 mod openloop;
 mod rollout;
 mod scene;
 mod sentence;
 pub mod text;
 mod train;
+mod train_config;
 
-pub use checkpoint::{Observation, Policy, TrainState};
-pub use dataset::{Batch, DataSelection, Dataset, Demo, Norm, sample_batch};
-pub use net::{
-    ARTICLES, ActionFrame, ActionScaling, PolicyConfig, PolicyNet, RELEASE_CLASSES, RegressionLoss, release_features,
-    releases_before, without_articles,
+pub use checkpoint::{CHECKPOINT_FORMAT, Observation, Policy, TrainConfigFile, TrainState};
+pub use config::{
+    ACTION, ActionScaling, FACE_ANCHORS, OBJECT_GEOMETRY, POLICY_CAMERAS, PROPRIO, PolicyConfig, RELEASE_CLASSES,
+    RegressionLoss, release_features, releases_before,
 };
-pub use openloop::{Foreseer, GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
+pub use dataset::{Batch, DataSelection, Dataset, Demo, sample_batch};
+pub use error::PolicyError;
+pub use net::PolicyNet;
+pub use norm::Norm;
+pub use openloop::{GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
 pub use rollout::{Instruction, RolloutOptions, RolloutResult, check_ensemble, observe_u8, rollout};
 pub use scene::{
-    HANDLED, MENTION_FEATURES, MOVED_M, OBJECT_GEOMETRY, SceneBatch, SceneObject, handled_objects, mentions,
-    scene_objects, without_names,
+    HANDLED, MENTION_FEATURES, MOVED_M, SceneBatch, SceneObject, handled_objects, mentions, scene_objects,
+    without_names,
 };
 pub use sentence::SentenceEncoder;
-pub use train::{BEST_DIR, EpochScorer, TrainConfig, TrainProgress, loss, train};
+pub use train::{BEST_DIR, EpochScorer, TrainProgress, loss, train};
+pub use train_config::TrainConfig;
 
 use tch::nn::{self, Module, OptimizerConfig};
 use tch::{Device, Kind, Tensor};
-
-/// The one error type of `policy/`.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PolicyError {
-    /// libtorch reported an error.
-    #[error("libtorch: {0}")]
-    Torch(#[from] tch::TchError),
-    /// The demonstrations could not be read or do not fit the policy.
-    #[error("data: {0}")]
-    Data(String),
-    /// A checkpoint could not be written or read, or does not fit.
-    #[error("checkpoint: {0}")]
-    Checkpoint(String),
-    /// The sentence encoder's files could not be read or do not fit.
-    #[error("text model: {0}")]
-    TextModel(String),
-    /// The settings cannot train.
-    #[error("{0}")]
-    Config(String),
-    /// Scoring an epoch's checkpoint by rollouts failed.
-    #[error("choosing the checkpoint: scoring epoch {epoch}")]
-    Selection {
-        /// The epoch (1-based).
-        epoch: usize,
-        /// What failed.
-        #[source]
-        source: Box<dyn std::error::Error + Send + Sync>,
-    },
-}
 
 /// Where the network trains and runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]

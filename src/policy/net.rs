@@ -3,397 +3,12 @@
 //! proprioception history concatenated, an MLP head predicting a chunk of future 10-D actions
 //! (position and rotation rows regressed, the gripper as a logit).
 
-use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::scene::{HANDLED, MENTION_FEATURES, OBJECT_GEOMETRY, SceneBatch, TaskMentions};
-#[cfg(doc)]
-use super::scene::{mentions, without_names};
-use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag, WordOrder};
-
-/// The architecture and the data layout it expects; saved with every checkpoint.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PolicyConfig {
-    /// Recorded image side, pixels.
-    pub image_size: i64,
-    /// Side of the (random at training, central at run time) crop fed to the encoders.
-    pub crop: i64,
-    /// Camera names, in input order.
-    pub cameras: Vec<String>,
-    /// Depth is scaled by this before use, metres.
-    pub depth_max_m: f64,
-    /// Proprioception steps (now and earlier).
-    pub history: i64,
-    /// Actions predicted per step.
-    pub chunk: i64,
-    /// Of them, executed before predicting again.
-    pub execute: i64,
-    /// Keypoints per camera.
-    pub keypoints: i64,
-    /// Task vector size.
-    pub text_dim: i64,
-    /// Hidden width of the head.
-    pub hidden: i64,
-    /// The control rate of the data, Hz.
-    pub control_hz: f64,
-    /// How the regressed action values are scaled for the network (checkpoints older than the
-    /// field were trained with `standard`).
-    #[serde(default)]
-    pub action_scaling: ActionScaling,
-    /// The loss on the regressed action values (`mse` in checkpoints older than the field).
-    #[serde(default)]
-    pub regression_loss: RegressionLoss,
-    /// FiLM: the task vector scales and shifts the channels of every camera encoder's first two
-    /// layers, so what the keypoints track can depend on the task (`false` in older checkpoints).
-    #[serde(default)]
-    pub film: bool,
-    /// Stride of the encoder's second convolution: 2 gives a 10×10 keypoint map on a 56 crop,
-    /// 1 a 22×22 one (finer localisation, about 3× the encoder's work; 2 in older checkpoints).
-    #[serde(default = "default_conv2_stride")]
-    pub conv2_stride: i64,
-    /// How the task's word embeddings are combined (`bag` in older checkpoints).
-    #[serde(default)]
-    pub word_order: WordOrder,
-    /// The task encoder (`words` in older checkpoints).
-    #[serde(default)]
-    pub text_encoder: TextEncoderKind,
-    /// Where predicted positions are measured from (`absolute` in older checkpoints).
-    #[serde(default)]
-    pub action_frame: ActionFrame,
-    /// Weight of the auxiliary keyframe loss: with it above 0 the head also predicts the action
-    /// at the demonstration's next gripper change (where the grasp closes or the release opens),
-    /// one row after the chunk that is never executed, so the features must locate it (0 in
-    /// older checkpoints: no such row).
-    #[serde(default)]
-    pub keyframe_weight: f64,
-    /// Keypoints in the coordinates of the whole frame rather than of the crop: the random
-    /// crop's offset from the centre is added back to each expected keypoint, so a shift
-    /// augmentation no longer moves where a fixed camera sees an object (`false` in older
-    /// checkpoints: crop coordinates).
-    #[serde(default)]
-    pub frame_keypoints: bool,
-    /// Channels of each camera encoder's first two convolutions (16, 32 in older checkpoints);
-    /// the third has one per keypoint.
-    #[serde(default = "default_encoder_channels")]
-    pub encoder_channels: [i64; 2],
-    /// Weight of the locator's loss: with it above 0 a small second head that sees only the
-    /// image keypoints and the task vector — not the tool's pose — predicts the action at the
-    /// demonstration's next gripper change, one row after the head's, never executed. The
-    /// demonstrations' tool is always on its way to the true object, so the head can continue
-    /// that path; the locator cannot, and its gradient makes the encoders locate the object in
-    /// the images (0 in older checkpoints: no locator).
-    #[serde(default)]
-    pub locate_weight: f64,
-    /// The head also reads the locator's prediction (`false` in older checkpoints).
-    #[serde(default)]
-    pub locate_feed: bool,
-    /// Initial gain of a learned per-keypoint scale on the spatial softmax's logits (0: no
-    /// such scale, as in older checkpoints). At the default initialisation the logits are small
-    /// and each softmax spreads over nearly the whole map, so a keypoint is a weak average of
-    /// the frame rather than where one thing is; a gain sharpens it from the start.
-    #[serde(default)]
-    pub keypoint_gain: f64,
-    /// Two coordinate channels (x and y across the crop, in [-1, 1]) appended to every camera's
-    /// input, CoordConv: a convolution can then compute where a feature is, not only whether
-    /// (`false` in older checkpoints).
-    #[serde(default)]
-    pub coord_channels: bool,
-    /// Every camera also gives the spatial mean of each of its keypoint maps (its last
-    /// convolution's output): with coordinate channels a feature's mean can carry a position
-    /// (`false` in older checkpoints).
-    #[serde(default)]
-    pub pooled_features: bool,
-    /// Features of a learned linear readout of every camera's whole last map, flattened, so
-    /// which cell responds says where (0: none, as in older checkpoints).
-    #[serde(default)]
-    pub flat_readout: i64,
-    /// Object slots of the scene attention (0: none, as in older checkpoints): each slot's
-    /// query, from the task vector, attends over the objects of the scene graph the senses
-    /// built at the episode's start (keys from their names through the task encoder), and
-    /// gives the head the attended box centre and size, so where the task's objects are comes
-    /// from sensing rather than from keypoints that must find a 4 cm block in a 64-pixel frame.
-    #[serde(default)]
-    pub scene_slots: i64,
-    /// Anchored positions: every predicted position is a learned mixture, per row, of the scene
-    /// slots' attended object centres (or none) plus the regressed offset, so a chunk that
-    /// anchors on the block moves with the sensed block by construction instead of continuing
-    /// the path the tool is on (needs `scene_slots` and absolute actions; `false` in older
-    /// checkpoints).
-    #[serde(default)]
-    pub scene_anchor: bool,
-    /// The scene slots also read how the task's words name each object ([`mentions`]: the
-    /// share of its name in the task, whether that mention is its own, the mention's order):
-    /// a task-made weight per slot and feature adds to each object's attention, so "the object
-    /// named first" or "the one named last" can be a slot's choice for any names, including
-    /// combinations never trained on (needs `scene_slots`; `false` in older checkpoints).
-    #[serde(default)]
-    pub scene_mentions: bool,
-    /// With [`PolicyConfig::scene_mentions`], an object's own mention counts as its whole
-    /// name: `the block` for a scene's one block and `the line` for its one line read as `the
-    /// red block` and `the blue line` would, instead of as half a name, which no training task
-    /// may have shown (`false` in older checkpoints).
-    #[serde(default)]
-    pub partial_names: bool,
-    /// The task vector is made from the task without the words that name the sensed objects
-    /// ([`without_names`]): `move the green block into the green bin` reads as the skill `move
-    /// the into the`, whichever objects it names, and which objects comes only through the
-    /// scene slots, so a new combination of trained skills and objects looks to the head like
-    /// its training (needs `scene_slots`; `false` in older checkpoints).
-    #[serde(default)]
-    pub task_without_names: bool,
-    /// With [`PolicyConfig::task_without_names`], each name is replaced by this one word
-    /// instead of left out (`move the object into the object`), so the sentence encoder reads
-    /// a sentence rather than a fragment (`None` in older checkpoints).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub task_name_placeholder: Option<String>,
-    /// The task vector is made without the articles (`the`, `a`, `an`): a mean of word
-    /// embeddings otherwise weighs the skill's words by how many articles a wording has, so
-    /// `push the towards rear` and the trained `push the towards the rear` differ (`false` in
-    /// older checkpoints).
-    #[serde(default)]
-    pub task_without_articles: bool,
-    /// The head also reads how many times the gripper has let go so far in the episode (one
-    /// of 0, 1, 2, 3 or more, [`RELEASE_CLASSES`]): above a container with the gripper open,
-    /// a gather that has placed one object and one that has placed both look alike to the
-    /// senses, and only the count says whether the second object is still to fetch (`false`
-    /// in older checkpoints).
-    #[serde(default)]
-    pub release_count: bool,
-    /// The grounded slots exclude each other's objects by their roles ([`excluded_by`]): a
-    /// release slot does not attend the object its grasp slot holds, a second grasp not the
-    /// first's, so a gather's second grasp is "the other named object" for any names, which one
-    /// trained gather cannot teach by the names alone (`false` in older checkpoints).
-    #[serde(default)]
-    pub scene_exclusion: bool,
-    /// Positions may also anchor on the four sides of a slot's attended box in the table plane
-    /// (the centre plus or minus half its size along x or along y), not only on its centre: a
-    /// push starts a fixed gap behind the side it pushes, whatever the object's size, so a push
-    /// learned on a bowl carries to a block (needs `scene_anchor`; `false` in older checkpoints).
-    #[serde(default)]
-    pub scene_faces: bool,
-    /// The head reads where things are relative to the tool, not on the table: each slot's
-    /// attended centre and each history step's tool position enter in the table plane as
-    /// offsets from the tool's present position, so nothing the head reads tells one scene's
-    /// layout from another's and a motion learned beside a bowl at one place is the same
-    /// function beside a block at another (positions still anchor on the sensed objects;
-    /// needs `scene_slots`; `false` in older checkpoints: absolute).
-    #[serde(default)]
-    pub scene_relative: bool,
-    /// With [`PolicyConfig::scene_relative`], the head reads how far each slot's object and
-    /// each past tool position is from the tool in the table plane, not in which direction
-    /// (the offset's length, then a zero), so a second grasp learned toward one side of a bin
-    /// is the same input toward another side (`false` in older checkpoints: offsets).
-    #[serde(default)]
-    pub scene_distances: bool,
-    /// The head reads each slot's object without its size (the three size features read as
-    /// zero), so what a skill does cannot depend on which kind of object it was trained on — a
-    /// push learned on a bowl reads the same beside a block — and only the task's words and
-    /// where the object is tell the motions apart (needs `scene_slots`; `false` in older
-    /// checkpoints: with sizes).
-    #[serde(default)]
-    pub scene_without_sizes: bool,
-    /// With [`PolicyConfig::scene_faces`] and [`PolicyConfig::scene_distances`], the head also
-    /// reads how far the tool is from each of the four sides of each slot's box in the table
-    /// plane: a push ends a fixed way past the side it started behind, whatever the object's
-    /// size, which the distance to the centre alone cannot tell once the sizes are not read
-    /// (`false` in older checkpoints).
-    #[serde(default)]
-    pub scene_face_distances: bool,
-}
-
-/// Anchors per scene slot with [`PolicyConfig::scene_faces`]: the box's centre, then its sides
-/// at +x, −x, +y and −y.
-pub const FACE_ANCHORS: i64 = 5;
-
-/// The classes of [`PolicyConfig::release_count`]: none, one, two, three or more releases.
-pub const RELEASE_CLASSES: i64 = 4;
-
-/// The one-hot [`RELEASE_CLASSES`] features of `releases` gripper releases so far.
-pub fn release_features(releases: usize) -> [f32; RELEASE_CLASSES as usize] {
-    let mut f = [0.0; RELEASE_CLASSES as usize];
-    f[releases.min(RELEASE_CLASSES as usize - 1)] = 1.0;
-    f
-}
-
-/// How many times the gripper commands `actions` go from closed to open before step `t` (the
-/// releases executed before the observation of step `t`).
-pub fn releases_before(actions: &[[f32; 10]], t: usize) -> usize {
-    actions[..t.min(actions.len())].windows(2).filter(|w| w[0][9] > 0.5 && w[1][9] <= 0.5).count()
-}
-
-/// The words [`PolicyConfig::task_without_articles`] leaves out.
-pub const ARTICLES: [&str; 3] = ["the", "a", "an"];
-
-/// `text`'s words without the articles ([`ARTICLES`]), lower case, joined by spaces.
-pub fn without_articles(text: &str) -> String {
-    super::text::words(text).into_iter().filter(|w| !ARTICLES.contains(&w.as_str())).collect::<Vec<_>>().join(" ")
-}
-
-impl PolicyConfig {
-    /// What a task's vector is made from in a scene whose objects have these names: the task
-    /// as written, or without the names ([`PolicyConfig::task_without_names`], with a scene
-    /// attention) and/or without the articles ([`PolicyConfig::task_without_articles`]).
-    pub fn task_text(&self, task: &str, names: &[&str]) -> String {
-        let bare = if self.task_without_names && self.scene_slots > 0 {
-            TaskMentions::new(task, names).names_as(self.task_name_placeholder.as_deref())
-        } else {
-            task.to_string()
-        };
-        if self.task_without_articles { without_articles(&bare) } else { bare }
-    }
-
-    /// Whether [`PolicyConfig::task_text`] can differ from the task as written.
-    pub fn rewrites_tasks(&self) -> bool {
-        (self.task_without_names && self.scene_slots > 0) || self.task_without_articles
-    }
-
-    /// The side of each camera's last map (valid convolutions 5/2, 3/`conv2_stride`, 3/1 on
-    /// the crop).
-    pub fn map_side(&self) -> i64 {
-        let c1 = (self.crop - 5) / 2 + 1;
-        (c1 - 3) / self.conv2_stride.max(1) + 1 - 2
-    }
-
-    /// Image features per camera: the keypoints' x's and y's, the pooled maps, the flat readout.
-    pub fn camera_features(&self) -> i64 {
-        2 * self.keypoints + if self.pooled_features { self.keypoints } else { 0 } + self.flat_readout
-    }
-
-    /// Features of the scene attention: the geometry of each slot's attended object.
-    pub fn scene_features(&self) -> i64 {
-        let sides = if self.scene_face_distances { FACE_ANCHORS - 1 } else { 0 };
-        self.scene_slots * (OBJECT_GEOMETRY as i64 + sides)
-    }
-
-    /// The head's own-state inputs per sample: the proprioception history, then the release
-    /// classes with [`PolicyConfig::release_count`].
-    pub fn proprio_features(&self) -> i64 {
-        self.history * PROPRIO + if self.release_count { RELEASE_CLASSES } else { 0 }
-    }
-
-    /// Anchors each scene slot offers the anchored positions: its centre, and with
-    /// [`PolicyConfig::scene_faces`] its box's four sides too.
-    pub fn anchors_per_slot(&self) -> i64 {
-        if self.scene_faces { FACE_ANCHORS } else { 1 }
-    }
-
-    /// Rows the head itself predicts: the chunk, and the keyframe when its loss is on.
-    pub fn head_rows(&self) -> i64 {
-        self.chunk + i64::from(self.keyframe_weight > 0.0)
-    }
-
-    /// Rows the network outputs: the head's, then the locator's when it has one.
-    pub fn output_rows(&self) -> i64 {
-        self.head_rows() + i64::from(self.locate_weight > 0.0)
-    }
-
-    /// The weights of the auxiliary rows after the chunk, in output order (the head's keyframe,
-    /// the locator's); each is trained on the demonstration's keyframe.
-    pub fn auxiliary_weights(&self) -> Vec<f64> {
-        [self.keyframe_weight, self.locate_weight].into_iter().filter(|w| *w > 0.0).collect()
-    }
-}
-
-/// Hidden width of the locator.
-const LOCATOR_HIDDEN: i64 = 128;
-
-fn default_conv2_stride() -> i64 {
-    2
-}
-
-fn default_encoder_channels() -> [i64; 2] {
-    [16, 32]
-}
-
-/// How regressed action values are scaled before the network sees them as targets.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionScaling {
-    /// Zero mean, unit spread per dimension.
-    #[default]
-    Standard,
-    /// Per dimension, the training range mapped to [−1, 1] (Diffusion Policy, ACT).
-    Range,
-}
-
-/// Where the positions of a predicted chunk are measured from; rotations are always absolute.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionFrame {
-    /// The world frame: each action is the tool position to reach.
-    #[default]
-    Absolute,
-    /// Offsets from the tool position measured when the chunk is predicted (UMI's relative
-    /// trajectories): the network says how far to go from where it is, which the wrist camera
-    /// sees directly, instead of where the object is on the table.
-    Relative,
-}
-
-/// The loss on the regressed action values (the gripper is always a logistic loss).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum RegressionLoss {
-    /// Mean squared error.
-    #[default]
-    Mse,
-    /// Mean absolute error (ACT).
-    L1,
-}
-
-impl Default for PolicyConfig {
-    fn default() -> Self {
-        PolicyConfig {
-            image_size: 64,
-            crop: 56,
-            cameras: vec!["front".into(), "top".into()],
-            depth_max_m: 2.5,
-            history: 2,
-            chunk: 16,
-            execute: 16,
-            keypoints: 32,
-            text_dim: 32,
-            hidden: 256,
-            control_hz: 10.0,
-            action_scaling: ActionScaling::Range,
-            regression_loss: RegressionLoss::L1,
-            film: false,
-            conv2_stride: 2,
-            word_order: WordOrder::Bag,
-            text_encoder: TextEncoderKind::Words,
-            action_frame: ActionFrame::Absolute,
-            keyframe_weight: 0.0,
-            frame_keypoints: false,
-            encoder_channels: default_encoder_channels(),
-            locate_weight: 0.0,
-            locate_feed: false,
-            keypoint_gain: 0.0,
-            coord_channels: false,
-            pooled_features: false,
-            flat_readout: 0,
-            scene_slots: 0,
-            scene_anchor: false,
-            scene_mentions: false,
-            partial_names: false,
-            task_without_names: false,
-            task_name_placeholder: None,
-            task_without_articles: false,
-            release_count: false,
-            scene_exclusion: false,
-            scene_faces: false,
-            scene_relative: false,
-            scene_distances: false,
-            scene_without_sizes: false,
-            scene_face_distances: false,
-        }
-    }
-}
-
-/// Proprioception per history step: the measured tool pose as 10-D (gap last).
-pub const PROPRIO: i64 = 10;
-/// Action size.
-pub const ACTION: i64 = 10;
+use super::config::{ACTION, FACE_ANCHORS, OBJECT_GEOMETRY, PROPRIO, PolicyConfig};
+use super::scene::{HANDLED, MENTION_FEATURES, SceneBatch, TaskMentions};
+use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag};
 
 /// A task-conditioned scale and shift per channel (FiLM), starting as the identity.
 #[derive(Debug)]
@@ -424,37 +39,18 @@ struct Encoder {
     c1: nn::Conv2D,
     c2: nn::Conv2D,
     c3: nn::Conv2D,
-    conv2_stride: i64,
     film: Option<[Film; 2]>,
-    /// The log of each keypoint's softmax gain [1, K, 1], with [`PolicyConfig::keypoint_gain`].
-    log_gain: Option<Tensor>,
-    /// Append coordinate channels to the input.
-    coord_channels: bool,
-    /// Give the maps' spatial means.
-    pooled: bool,
-    /// The flat readout of the last map.
-    flat: Option<nn::Linear>,
 }
 
 impl Encoder {
     fn new(p: nn::Path, config: &PolicyConfig, film_text_dim: Option<i64>) -> Encoder {
         let s2 = nn::ConvConfig { stride: 2, ..Default::default() };
         let [a, b] = config.encoder_channels;
-        let (keypoints, conv2_stride) = (config.keypoints, config.conv2_stride);
         Encoder {
-            c1: nn::conv2d(&p / "c1", if config.coord_channels { 6 } else { 4 }, a, 5, s2),
-            c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: conv2_stride, ..Default::default() }),
-            c3: nn::conv2d(&p / "c3", b, keypoints, 3, Default::default()),
-            conv2_stride,
+            c1: nn::conv2d(&p / "c1", 4, a, 5, s2),
+            c2: nn::conv2d(&p / "c2", a, b, 3, nn::ConvConfig { stride: config.conv2_stride, ..Default::default() }),
+            c3: nn::conv2d(&p / "c3", b, config.keypoints, 3, Default::default()),
             film: film_text_dim.map(|d| [Film::new(&p / "film1", d, a), Film::new(&p / "film2", d, b)]),
-            log_gain: (config.keypoint_gain > 0.0)
-                .then(|| p.var("log_gain", &[1, keypoints, 1], nn::Init::Const(config.keypoint_gain.ln()))),
-            coord_channels: config.coord_channels,
-            pooled: config.pooled_features,
-            flat: (config.flat_readout > 0).then(|| {
-                let cells = config.map_side().pow(2);
-                nn::linear(&p / "flat", keypoints * cells, config.flat_readout, Default::default())
-            }),
         }
     }
 
@@ -465,54 +61,22 @@ impl Encoder {
             Some(f) => f[k].apply(&y, task),
             None => y,
         };
-        let x = if self.coord_channels {
-            let (b, _, h, w) = x.size4().unwrap_or((1, 1, 1, 1));
-            let opts = (Kind::Float, x.device());
-            let xs = Tensor::linspace(-1.0, 1.0, w, opts).view([1, 1, 1, w]).expand([b, 1, h, w], false);
-            let ys = Tensor::linspace(-1.0, 1.0, h, opts).view([1, 1, h, 1]).expand([b, 1, h, w], false);
-            Tensor::cat(&[x.shallow_clone(), xs, ys], 1)
-        } else {
-            x.shallow_clone()
-        };
         let f = modulate(0, x.apply(&self.c1)).relu();
         modulate(1, f.apply(&self.c2)).relu().apply(&self.c3)
     }
 
-    /// Each keypoint's softmax over the map: [B, K, H·W] and the map's (H, W).
+    /// Each keypoint's softmax over the map of [B, 4, S, S] images: [B, K, H·W] and the map's
+    /// (H, W).
     fn attention(&self, x: &Tensor, task: &Tensor) -> (Tensor, (i64, i64)) {
-        self.attention_of(&self.maps(x, task))
-    }
-
-    /// The softmax of maps `f` [B, K, H, W].
-    fn attention_of(&self, f: &Tensor) -> (Tensor, (i64, i64)) {
-        let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
-        let logits = f.view([b, k, h * w]);
-        let logits = match &self.log_gain {
-            Some(g) => logits * g.exp(),
-            None => logits,
-        };
-        (logits.softmax(-1, Kind::Float), (h, w))
-    }
-
-    /// [B, 4, S, S] and the task vectors → [B, features]: the keypoints ([`Encoder::keypoints`]),
-    /// then the pooled maps and the flat readout when configured.
-    fn forward(&self, x: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
         let f = self.maps(x, task);
-        let mut parts = vec![self.keypoints(&f, shifts)];
-        if self.pooled {
-            parts.push(f.mean_dim([2i64, 3].as_slice(), false, Kind::Float));
-        }
-        if let Some(l) = &self.flat {
-            parts.push(f.flatten(1, -1).apply(l));
-        }
-        if parts.len() == 1 { parts.remove(0) } else { Tensor::cat(&parts, 1) }
+        let (b, k, h, w) = f.size4().unwrap_or((1, 1, 1, 1));
+        (f.view([b, k, h * w]).softmax(-1, Kind::Float), (h, w))
     }
 
-    /// Maps [B, K, H, W] → [B, 2K] expected keypoint coordinates in [-1, 1] of the crop, or,
-    /// given each sample's crop offset from the centre `shifts` [B, 2] (x, y pixels), of the
-    /// frame (the same scale, moved by the offset).
-    fn keypoints(&self, f: &Tensor, shifts: Option<&Tensor>) -> Tensor {
-        let (p, (h, w)) = self.attention_of(f);
+    /// [B, 4, S, S] and the task vectors → [B, 2K] expected keypoint coordinates in [-1, 1] of
+    /// the crop (the x's, then the y's).
+    fn forward(&self, x: &Tensor, task: &Tensor) -> Tensor {
+        let (p, (h, w)) = self.attention(x, task);
         let xs = Tensor::linspace(-1.0, 1.0, w, (Kind::Float, p.device())).repeat([h]);
         let ys = Tensor::linspace(-1.0, 1.0, h, (Kind::Float, p.device())).repeat_interleave_self_int(
             w,
@@ -521,22 +85,7 @@ impl Encoder {
         );
         let ex = (&p * xs.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
         let ey = (&p * ys.view([1, 1, h * w])).sum_dim_intlist([2i64].as_slice(), false, Kind::Float);
-        match shifts {
-            Some(s) => {
-                // The map's first and last cells are centred `stride · (cells − 1)` input pixels
-                // apart (valid convolutions of strides 2, conv2_stride and 1): that span is 2.
-                let stride = (2 * self.conv2_stride) as f64;
-                let (sx, sy) = (s.narrow(1, 0, 1), s.narrow(1, 1, 1));
-                Tensor::cat(
-                    &[
-                        ex + sx * (2.0 / (stride * (w - 1).max(1) as f64)),
-                        ey + sy * (2.0 / (stride * (h - 1).max(1) as f64)),
-                    ],
-                    1,
-                )
-            }
-            None => Tensor::cat(&[ex, ey], 1),
-        }
+        Tensor::cat(&[ex, ey], 1)
     }
 }
 
@@ -554,8 +103,6 @@ struct SceneAttention {
     slots: i64,
     /// Per slot, the task-made weights of the mention features ([`PolicyConfig::scene_mentions`]).
     mention: Option<nn::Linear>,
-    /// [`PolicyConfig::partial_names`].
-    whole_own: bool,
     /// [`PolicyConfig::scene_exclusion`].
     exclusion: bool,
     /// [`PolicyConfig::scene_faces`].
@@ -570,7 +117,6 @@ impl SceneAttention {
             mention: config
                 .scene_mentions
                 .then(|| nn::linear(&p / "mention", text_dim, slots * features, Default::default())),
-            whole_own: config.partial_names,
             query: nn::linear(&p / "query", text_dim, slots * SCENE_KEY, Default::default()),
             key: nn::linear(&p / "key", text_dim, SCENE_KEY, Default::default()),
             nothing: p.var("nothing", &[1, 1, SCENE_KEY], nn::Init::Randn { mean: 0.0, stdev: 0.1 }),
@@ -598,16 +144,14 @@ impl SceneAttention {
         let mut present = vec![Tensor::ones([b, 1], (Kind::Float, dev))];
         let mut anchors = vec![Tensor::zeros([b, 1, 3], (Kind::Float, dev))];
         let mut halves = vec![Tensor::zeros([b, 1, 2], (Kind::Float, dev))];
-        let mut tool_halves = vec![Tensor::zeros([b, 1, 2], (Kind::Float, dev))];
         let mut named = vec![Tensor::zeros([b, self.slots, 1], (Kind::Float, dev))];
         let n = scene.objects as i64;
         if let Some(names) = names.filter(|_| n > 0 && scene.len() as i64 == b) {
             if let (Some(mention), Some(read)) = (&self.mention, read.filter(|r| r.len() as i64 == b)) {
                 let features = MENTION_FEATURES as i64;
                 let weights = task.apply(mention).view([b, self.slots, features]);
-                let of_objects = Tensor::from_slice(&mention_features(read, scene, self.whole_own))
-                    .to_device(dev)
-                    .view([b, n, features]);
+                let of_objects =
+                    Tensor::from_slice(&mention_features(read, scene)).to_device(dev).view([b, n, features]);
                 named.push(weights.matmul(&of_objects.transpose(1, 2)));
             }
             let index = Tensor::from_slice(&scene.index).to_device(dev);
@@ -617,18 +161,11 @@ impl SceneAttention {
             anchors.push(Tensor::from_slice(&scene.anchor).to_device(dev).view([b, n, 3]));
             if self.faces {
                 halves.push(Tensor::from_slice(&scene.half_size).to_device(dev).view([b, n, 2]));
-                tool_halves.push(Tensor::from_slice(&scene.half_size_tool).to_device(dev).view([b, n, 2]));
             }
         }
         let keys = Tensor::cat(&keys, 1);
         let present = Tensor::cat(&present, 1).unsqueeze(1);
         let logits = q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt();
-        let logits = if scene.keys_off.len() as i64 == b && named.len() > 1 {
-            let keep = Tensor::from_slice(&scene.keys_off).to_device(dev).view([b, 1, 1]).neg() + 1.0;
-            logits * keep
-        } else {
-            logits
-        };
         let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
         let logits = logits.masked_fill(&present.eq(0.0), -1e9);
         let weights = if self.exclusion { excluding(&logits) } else { logits.softmax(-1, Kind::Float) };
@@ -648,12 +185,7 @@ impl SceneAttention {
         } else {
             centres
         };
-        let sides = if tool_halves.len() > 1 {
-            weights.matmul(&Tensor::cat(&tool_halves, 1))
-        } else {
-            Tensor::zeros([b, self.slots, 2], (Kind::Float, dev))
-        };
-        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights, sides }
+        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights }
     }
 }
 
@@ -688,13 +220,13 @@ fn excluding(logits: &Tensor) -> Tensor {
     Tensor::stack(&weights, 1)
 }
 
-/// The mention features ([`mentions`], own runs whole with `whole_own`) of every sample's
+/// The mention features ([`mentions`](super::scene::mentions)) of every sample's
 /// objects for its task, [B·objects·F] (padding zeros).
-fn mention_features(read: &[TaskMentions], scene: &SceneBatch, whole_own: bool) -> Vec<f32> {
+fn mention_features(read: &[TaskMentions], scene: &SceneBatch) -> Vec<f32> {
     let n = scene.objects;
     let mut out = Vec::with_capacity(read.len() * n * MENTION_FEATURES);
     for (b, task) in read.iter().enumerate() {
-        let mut present = task.features(whole_own).into_iter();
+        let mut present = task.features().into_iter();
         for k in b * n..(b + 1) * n {
             let f = if scene.present[k] > 0.0 { present.next().unwrap_or_default() } else { Default::default() };
             out.extend(f);
@@ -751,23 +283,6 @@ fn relative_features(a: &Attended, now: &Tensor, slots: i64, distances: bool) ->
     Tensor::cat(&[xy, f.narrow(2, 2, OBJECT_GEOMETRY as i64 - 2)], 2).view([b, -1])
 }
 
-/// How far the tool `now` [B, 2] is from the middle of each of the four sides (+x, −x, +y,
-/// −y) of each slot's attended box in the table plane [B, slots·4]
-/// ([`PolicyConfig::scene_face_distances`]); a slot on "nothing" reads zeros.
-fn side_distances(a: &Attended, now: &Tensor, slots: i64) -> Tensor {
-    let b = now.size()[0];
-    let f = a.features.view([b, slots, OBJECT_GEOMETRY as i64]);
-    let on_objects = a.weights.narrow(2, 0, 1).neg() + 1.0;
-    let centre = f.narrow(2, 0, 2);
-    let zero = a.sides.narrow(2, 0, 1).zeros_like();
-    let along_x = Tensor::cat(&[a.sides.narrow(2, 0, 1), zero.shallow_clone()], 2);
-    let along_y = Tensor::cat(&[zero, a.sides.narrow(2, 1, 1)], 2);
-    let tool = on_objects.shallow_clone() * now.unsqueeze(1);
-    let sides = [&centre + &along_x, &centre - &along_x, &centre + &along_y, &centre - &along_y];
-    let lengths: Vec<Tensor> = sides.iter().map(|s| planar(s - &tool, true).narrow(2, 0, 1) * &on_objects).collect();
-    Tensor::cat(&lengths, 2).view([b, -1])
-}
-
 /// `a` with every slot's attended size (the last three of its [`OBJECT_GEOMETRY`] features)
 /// read as zero ([`PolicyConfig::scene_without_sizes`]).
 fn without_sizes(a: Attended, slots: i64) -> Attended {
@@ -785,9 +300,6 @@ struct Attended {
     weights: Tensor,
     /// The attended centres [B, slots, 3] in the action positions' scale.
     anchors: Tensor,
-    /// The attended boxes' half sizes along x and y [B, slots, 2], scaled as the tool's
-    /// standardised position is (zero without [`PolicyConfig::scene_faces`]).
-    sides: Tensor,
 }
 
 /// The policy network.
@@ -801,8 +313,6 @@ pub struct PolicyNet {
     l1: nn::Linear,
     l2: nn::Linear,
     l3: nn::Linear,
-    /// The locator's two layers, when [`PolicyConfig::locate_weight`] is on.
-    locator: Option<(nn::Linear, nn::Linear)>,
     /// The scene attention, when [`PolicyConfig::scene_slots`] is above 0.
     scene: Option<SceneAttention>,
     /// Per output row of the head, the logits of anchoring on each slot or on none, with
@@ -824,56 +334,35 @@ impl PolicyNet {
         };
         let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
         let scene = (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", &config));
-        let locator = (config.locate_weight > 0.0).then(|| {
-            (
-                nn::linear(root / "locate1", seen, LOCATOR_HIDDEN, Default::default()),
-                nn::linear(root / "locate2", LOCATOR_HIDDEN, ACTION, Default::default()),
-            )
-        });
-        let fed = if config.locate_feed && locator.is_some() { ACTION } else { 0 };
-        let input = seen + config.proprio_features() + fed;
+        let input = seen + config.proprio_features();
         let h = config.hidden;
         let l1 = nn::linear(root / "l1", input, h, Default::default());
         let l2 = nn::linear(root / "l2", h, h, Default::default());
-        let l3 = nn::linear(root / "l3", h, config.head_rows() * ACTION, Default::default());
+        let l3 = nn::linear(root / "l3", h, config.chunk * ACTION, Default::default());
         let anchor = (config.scene_anchor && config.scene_slots > 0).then(|| {
             let choices = config.scene_slots * config.anchors_per_slot() + 1;
-            nn::linear(root / "anchor", h, config.head_rows() * choices, Default::default())
+            nn::linear(root / "anchor", h, config.chunk * choices, Default::default())
         });
-        PolicyNet { config, encoders, text, l1, l2, l3, locator, scene, anchor }
+        PolicyNet { config, encoders, text, l1, l2, l3, scene, anchor }
     }
 
     /// `images` [B, 4·cameras, crop, crop] in [0, 1], `proprio` [B, [`PolicyConfig::proprio_features`]]
     /// (the history normalised, then the release classes when configured):
-    /// [B, rows, 10] (9 regressed values, then the gripper's logit; the chunk's rows, then the
-    /// keyframe's and the locator's if [`PolicyConfig::output_rows`] has them). `shifts` [B, 2]:
-    /// each sample's crop offset from the centre in pixels (x, y), used with
-    /// [`PolicyConfig::frame_keypoints`] (`None`: central crops). `scene`: each sample's sensed
-    /// objects, read by the scene attention when the configuration has one (`None`: no object).
-    pub fn forward(
-        &self,
-        images: &Tensor,
-        proprio: &Tensor,
-        tasks: &[&str],
-        shifts: Option<&Tensor>,
-        scene: Option<&SceneBatch>,
-    ) -> Tensor {
+    /// [B, chunk, 10] (9 regressed values, then the gripper's logit). `scene`: each sample's
+    /// sensed objects, read by the scene attention when the configuration has one (`None`: no
+    /// object).
+    pub fn forward(&self, images: &Tensor, proprio: &Tensor, tasks: &[&str], scene: Option<&SceneBatch>) -> Tensor {
         let (task, attended) = self.read_tasks(tasks, scene);
         let attended = match attended {
             Some(a) if self.config.scene_without_sizes => Some(without_sizes(a, self.config.scene_slots)),
             a => a,
         };
         let relative = self.config.scene_relative && attended.is_some();
-        let keypoints = self.keypoints_for(images, &task, shifts);
+        let keypoints = self.keypoints_for(images, &task);
         let keypoints = match &attended {
             Some(a) if relative => {
                 let now = tool_xy(proprio, self.config.history);
                 let features = relative_features(a, &now, self.config.scene_slots, self.config.scene_distances);
-                let features = if self.config.scene_face_distances {
-                    Tensor::cat(&[features, side_distances(a, &now, self.config.scene_slots)], 1)
-                } else {
-                    features
-                };
                 Tensor::cat(&[&keypoints, &features], 1)
             }
             Some(a) => Tensor::cat(&[&keypoints, &a.features], 1),
@@ -884,28 +373,19 @@ impl PolicyNet {
         } else {
             proprio.shallow_clone()
         };
-        let located = self.locator.as_ref().map(|(a, b)| Tensor::cat(&[&keypoints, &task], 1).apply(a).relu().apply(b));
-        let mut parts = vec![keypoints, proprio, task];
-        if let Some(l) = located.as_ref().filter(|_| self.config.locate_feed) {
-            parts.push(l.shallow_clone());
-        }
-        let y = Tensor::cat(&parts, 1).apply(&self.l1).relu().apply(&self.l2).relu();
-        let rows = self.l3.forward(&y).view([-1, self.config.head_rows(), ACTION]);
-        let rows = match (&self.anchor, &attended) {
+        let y = Tensor::cat(&[keypoints, proprio, task], 1).apply(&self.l1).relu().apply(&self.l2).relu();
+        let rows = self.l3.forward(&y).view([-1, self.config.chunk, ACTION]);
+        match (&self.anchor, &attended) {
             (Some(anchor), Some(a)) => {
                 let choices = self.config.scene_slots * self.config.anchors_per_slot();
                 let b = rows.size()[0];
-                let weights = y.apply(anchor).view([b, self.config.head_rows(), choices + 1]).softmax(-1, Kind::Float);
+                let weights = y.apply(anchor).view([b, self.config.chunk, choices + 1]).softmax(-1, Kind::Float);
                 let none = Tensor::zeros([b, 1, 3], (Kind::Float, rows.device()));
                 let centres = weights.matmul(&Tensor::cat(&[&a.anchors, &none], 1));
-                let zeros = Tensor::zeros([b, self.config.head_rows(), ACTION - 3], (Kind::Float, rows.device()));
+                let zeros = Tensor::zeros([b, self.config.chunk, ACTION - 3], (Kind::Float, rows.device()));
                 rows + Tensor::cat(&[centres, zeros], 2)
             }
             _ => rows,
-        };
-        match located {
-            Some(l) => Tensor::cat(&[rows, l.view([-1, 1, ACTION])], 1),
-            None => rows,
         }
     }
 
@@ -922,14 +402,7 @@ impl PolicyNet {
             .as_ref()
             .filter(|_| self.config.task_without_names)
             .map(|read| read.iter().map(|m| m.names_as(self.config.task_name_placeholder.as_deref())).collect());
-        let texts = match (bare, self.config.task_without_articles) {
-            (bare, true) => Some(match bare {
-                Some(bare) => bare.iter().map(|t| without_articles(t)).collect(),
-                None => tasks.iter().map(|t| without_articles(t)).collect(),
-            }),
-            (bare, false) => bare,
-        };
-        let task = match &texts {
+        let task = match &bare {
             Some(texts) => self.text.encode(&texts.iter().map(String::as_str).collect::<Vec<_>>()),
             None => self.text.encode(tasks),
         };
@@ -999,8 +472,8 @@ impl PolicyNet {
     /// The expected keypoints the head sees, [B, cameras·2·keypoints] in [-1, 1] (per camera
     /// the x's, then the y's), for the same inputs as [`PolicyNet::forward`]: where each
     /// keypoint of each encoder looks.
-    pub fn keypoints(&self, images: &Tensor, tasks: &[&str], shifts: Option<&Tensor>) -> Tensor {
-        self.keypoints_for(images, &self.text.encode(tasks), shifts)
+    pub fn keypoints(&self, images: &Tensor, tasks: &[&str]) -> Tensor {
+        self.keypoints_for(images, &self.text.encode(tasks))
     }
 
     /// How spread each camera's keypoints are for the same inputs as [`PolicyNet::forward`]
@@ -1021,16 +494,15 @@ impl PolicyNet {
             .collect()
     }
 
-    fn keypoints_for(&self, images: &Tensor, task: &Tensor, shifts: Option<&Tensor>) -> Tensor {
+    fn keypoints_for(&self, images: &Tensor, task: &Tensor) -> Tensor {
         if self.encoders.is_empty() {
             return Tensor::zeros([task.size()[0], 0], (Kind::Float, task.device()));
         }
-        let shifts = shifts.filter(|_| self.config.frame_keypoints);
         let per_camera: Vec<Tensor> = self
             .encoders
             .iter()
             .enumerate()
-            .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), task, shifts))
+            .map(|(i, e)| e.forward(&images.narrow(1, 4 * i as i64, 4), task))
             .collect();
         Tensor::cat(&per_camera, 1)
     }
@@ -1076,7 +548,6 @@ mod tests {
             features: Tensor::from_slice(&f).view([1, -1]),
             weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
             anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
-            sides: Tensor::zeros([1, 2, 2], (Kind::Float, Device::Cpu)),
         };
         let now = tool_xy(&proprio, history);
         let features = relative_features(&attended, &now, 2, distances);
@@ -1125,7 +596,6 @@ mod tests {
                 .view([1, -1]),
             weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
             anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
-            sides: Tensor::zeros([1, 2, 2], (Kind::Float, Device::Cpu)),
         };
         let read = |a: Attended| Vec::<f32>::try_from(without_sizes(a, 2).features.view([-1])).unwrap();
         let (block, bowl) = (read(attended(0.4)), read(attended(1.5)));
@@ -1149,7 +619,6 @@ mod tests {
             present: vec![1.0],
             anchor: vec![0.3, -0.2, 0.1],
             half_size: vec![0.05, 0.08],
-            half_size_tool: vec![0.5, 0.8],
             ..SceneBatch::default()
         };
         let task = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
@@ -1174,33 +643,6 @@ mod tests {
     }
 
     #[test]
-    fn the_distance_past_a_side_reads_the_same_for_any_box_size() {
-        // Slot 0 on a box centred at (0.5, 0.2) of half sizes (`hx`, 0.1), slot 1 on nothing;
-        // the tool at (`x`, 0.2).
-        let read = |hx: f32, x: f32| {
-            let mut f = vec![0.5f32, 0.2, 0.05, 0.0, 0.0, 0.0];
-            f.extend([0.0; OBJECT_GEOMETRY]);
-            let attended = Attended {
-                features: Tensor::from_slice(&f).view([1, -1]),
-                weights: Tensor::from_slice(&[0.0f32, 1.0, 1.0, 0.0]).view([1, 2, 2]),
-                anchors: Tensor::zeros([1, 2, 3], (Kind::Float, Device::Cpu)),
-                sides: Tensor::from_slice(&[hx, 0.1, 0.0, 0.0]).view([1, 2, 2]),
-            };
-            let now = Tensor::from_slice(&[x, 0.2]).view([1, 2]);
-            Vec::<f32>::try_from(side_distances(&attended, &now, 2).view([-1])).unwrap()
-        };
-        let (small, large) = (read(0.1, 0.9), read(0.3, 0.9));
-        assert!((small[0] - 0.3).abs() < 1e-3 && (large[0] - 0.1).abs() < 1e-3, "+x side: {small:?} / {large:?}");
-        assert!((small[1] - 0.5).abs() < 1e-3 && (large[1] - 0.7).abs() < 1e-3, "-x side: {small:?} / {large:?}");
-        let y_side = (0.4f32 * 0.4 + 0.1 * 0.1).sqrt();
-        assert!((small[2] - y_side).abs() < 1e-3 && (small[3] - y_side).abs() < 1e-3, "±y sides: {small:?}");
-        assert!(small[4..].iter().all(|v| *v == 0.0), "a slot on nothing reads zeros: {small:?}");
-        let (past_small, past_large) = (read(0.1, 0.65), read(0.3, 0.85));
-        assert!((past_small[0] - past_large[0]).abs() < 1e-4, "5 cm past the +x side of a small and a large box");
-        assert!((past_small[1] - past_large[1]).abs() > 0.1, "but not past the far side");
-    }
-
-    #[test]
     fn slots_a_demonstration_gives_no_object_learn_to_attend_nothing() {
         let config = PolicyConfig { scene_slots: 4, ..PolicyConfig::default() };
         let vs = nn::VarStore::new(Device::Cpu);
@@ -1216,7 +658,6 @@ mod tests {
             anchor: vec![0.0; 12],
             half_size: vec![0.0; 8],
             handled: vec![1, 2, -1, -1, -1, -1, -1, -1],
-            ..SceneBatch::default()
         };
         let tasks = ["push block", "push block"];
         let value = |nothing: bool| f64::try_from(net.grounding_loss(&tasks, &scene, 4, nothing).unwrap()).unwrap();

@@ -11,8 +11,8 @@ use serde::Serialize;
 use tch::Tensor;
 
 use super::checkpoint::{Observation, Policy};
+use super::config::releases_before;
 use super::dataset::{Dataset, Demo};
-use super::net::releases_before;
 use crate::data::pose_from_action;
 
 /// Steps either side of a gripper command change that count as its grasp or release segment.
@@ -96,11 +96,8 @@ pub struct OpenLoopReport {
 /// closes where the object usually is, near 0.
 #[derive(Clone, Debug, Serialize)]
 pub struct GraspForesight {
-    /// What predicted the close position.
-    pub by: Foreseer,
-    /// Control steps before the close it was predicted at (`None`: at the episode's first step,
-    /// a lead that differs per episode).
-    pub lead_steps: Option<usize>,
+    /// Control steps before the close it was predicted at.
+    pub lead_steps: usize,
     /// Episodes with a close at least that late.
     pub episodes: usize,
     /// Mean distance in the table plane of the predicted from the recorded close position, cm.
@@ -112,31 +109,8 @@ pub struct GraspForesight {
     pub slope: f64,
 }
 
-/// What foresaw a grasp in the open-loop report.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Foreseer {
-    /// The head's chunk, its row for the close step.
-    Chunk,
-    /// The locator ([`super::net::PolicyConfig::locate_weight`]): the images and the task alone.
-    Locator,
-}
-
 /// Lead times of the grasp foresight, control steps (within a 16-step chunk).
 const FORESIGHT_LEADS: [usize; 3] = [4, 8, 15];
-
-/// The locator's predictions in the report, after the chunk's: from the episode's first step,
-/// then 8 steps before the close.
-const LOCATOR_LEADS: [Option<usize>; 2] = [None, Some(8)];
-
-/// The foresight rows in the order of a [`CloseSample`]'s predictions.
-fn foreseers() -> Vec<(Foreseer, Option<usize>)> {
-    FORESIGHT_LEADS
-        .iter()
-        .map(|&l| (Foreseer::Chunk, Some(l)))
-        .chain(LOCATOR_LEADS.iter().map(|&l| (Foreseer::Locator, l)))
-        .collect()
-}
 
 /// Per episode: its task, the recorded close position (x, y) and, per [`foreseers`] row, the
 /// predicted one.
@@ -150,10 +124,10 @@ fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
         e.1 += 1;
     }
     let mean = |task: usize| mean_of.get(&task).map_or([0.0; 2], |(s, n)| [s[0] / *n as f64, s[1] / *n as f64]);
-    foreseers()
-        .into_iter()
+    FORESIGHT_LEADS
+        .iter()
         .enumerate()
-        .filter_map(|(k, (by, lead))| {
+        .filter_map(|(k, &lead)| {
             let (mut n, mut err, mut base, mut sxy, mut sxx) = (0usize, 0.0, 0.0, 0.0, 0.0);
             for (task, rec, preds) in samples {
                 let Some(Some(p)) = preds.get(k) else { continue };
@@ -167,7 +141,6 @@ fn foresight(samples: &[CloseSample]) -> Vec<GraspForesight> {
                 }
             }
             (n > 0).then(|| GraspForesight {
-                by,
                 lead_steps: lead,
                 episodes: n,
                 xy_error_cm: 100.0 * err / n as f64,
@@ -323,19 +296,14 @@ pub fn open_loop(policy: &Policy, data: &Dataset) -> Result<OpenLoopReport, supe
             all.push(e);
         }
         if let Some(c) = first_change(&rec_grip, 0, true) {
-            let predicted: Vec<Option<[f64; 2]>> = foreseers()
-                .into_iter()
-                .map(|(by, lead)| match by {
-                    Foreseer::Chunk => lead.filter(|&l| l <= c && l < chunk).map(|lead| {
+            let predicted: Vec<Option<[f64; 2]>> = FORESIGHT_LEADS
+                .iter()
+                .map(|&lead| {
+                    (lead <= c && lead < chunk).then(|| {
                         let step = DemoStep::of(demo, c - lead, h);
                         let at = policy.act(task, &step.observation(demo));
                         at.get(lead).map_or([f64::NAN; 2], |a| [a[0], a[1]])
-                    }),
-                    Foreseer::Locator => {
-                        let t = lead.map_or(Some(0), |l| c.checked_sub(l))?;
-                        let step = DemoStep::of(demo, t, h);
-                        policy.located(task, &step.observation(demo)).map(|a| [a[0], a[1]])
-                    }
+                    })
                 })
                 .collect();
             let rec = demo.actions[c];
@@ -407,20 +375,14 @@ impl OpenLoopReport {
             }
         }
         if !self.grasp_foresight.is_empty() {
-            s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, or the locator's keyframe from the images alone, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
-            s.push_str(
-                "| predicted | before the close | episodes | error (cm) | the task's mean position (cm) | slope |\n",
-            );
-            s.push_str("|---|---|---:|---:|---:|---:|\n");
+            s.push_str("\nThe first grasp foreseen (the chunk's row for the close step, in the table plane; slope 1: it follows the object, 0: it closes where the object usually is):\n\n");
+            s.push_str("| before the close | episodes | error (cm) | the task's mean position (cm) | slope |\n");
+            s.push_str("|---|---:|---:|---:|---:|\n");
             for f in &self.grasp_foresight {
-                let by = match f.by {
-                    Foreseer::Chunk => "the chunk",
-                    Foreseer::Locator => "the locator",
-                };
-                let when = f.lead_steps.map_or("from the first step".to_string(), |l| format!("{l} steps"));
+                let when = format!("{} steps", f.lead_steps);
                 let _ = writeln!(
                     s,
-                    "| {by} | {when} | {} | {:.2} | {:.2} | {:.2} |",
+                    "| {when} | {} | {:.2} | {:.2} | {:.2} |",
                     f.episodes, f.xy_error_cm, f.mean_xy_error_cm, f.slope
                 );
             }

@@ -5,9 +5,8 @@
 
 use tch::Tensor;
 
-use super::PolicyError;
 use super::checkpoint::{Observation, Policy};
-use super::net::ActionFrame;
+use super::error::PolicyError;
 use super::scene::SceneObject;
 use crate::act::{ArmModel, IkParams, solve_ik};
 use crate::data::{action_from_pose, pose_from_action};
@@ -52,13 +51,7 @@ pub struct RolloutOptions {
     /// chunk's action for this step, the weight of a prediction `exp(-ensemble · age)`, age in
     /// control steps (0: equal weights; larger: the newest prediction counts more).
     pub ensemble: Option<f64>,
-    /// Clamp target positions to the box the training actions spanned (grown by 2 cm), so an
-    /// off-distribution prediction moves the arm to the box's edge instead of freezing it.
-    pub clamp: bool,
 }
-
-/// Margin of the clamp box around the training actions, metres.
-const CLAMP_MARGIN_M: f32 = 0.02;
 
 /// What the policy is asked to do: the task in words and the objects the senses saw at the
 /// episode's start (read by a policy with a scene attention, [`PolicyConfig::scene_slots`]).
@@ -147,15 +140,6 @@ pub fn rollout(
         Some(_) => 1,
         None => options.execute.unwrap_or(cfg.execute as usize).clamp(1, cfg.chunk as usize),
     };
-    let norm = &policy.norm;
-    if options.clamp && cfg.action_frame != ActionFrame::Absolute {
-        return Err(PolicyError::Config(
-            "--clamp bounds absolute target positions; this policy predicts relative ones".into(),
-        ));
-    }
-    let bounds = (options.clamp && norm.action_min.len() >= 3 && norm.action_max.len() >= 3).then(|| {
-        std::array::from_fn::<_, 3, _>(|k| (norm.action_min[k] - CLAMP_MARGIN_M, norm.action_max[k] + CLAMP_MARGIN_M))
-    });
     // Every chunk predicted so far that still covers a future step, with the step it began at.
     let mut chunks: Vec<(usize, Vec<[f64; 10]>)> = Vec::new();
     // The releases executed so far, and whether the last executed command closed the gripper.
@@ -172,15 +156,10 @@ pub fn rollout(
             if out.steps >= max_steps {
                 break;
             }
-            let mut a = match options.ensemble {
+            let a = match options.ensemble {
                 Some(k) => ensembled(&chunks, out.steps, k),
                 None => chunks.last().and_then(|(t0, c)| c.get(out.steps - t0).copied()).unwrap_or([f64::NAN; 10]),
             };
-            if let Some(b) = &bounds {
-                for (k, (lo, hi)) in b.iter().enumerate() {
-                    a[k] = a[k].clamp(*lo as f64, *hi as f64);
-                }
-            }
             let (pose, grip) = pose_from_action(&a);
             let from = world.arm_target_q();
             let solved = if a.iter().all(|v| v.is_finite()) {

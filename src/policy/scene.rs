@@ -5,11 +5,8 @@
 //!
 //! [`PolicyConfig::scene_slots`]: super::PolicyConfig::scene_slots
 
-use super::dataset::Norm;
-use super::net::ActionScaling;
-
-/// Numbers per object the network reads: the box's centre (x, y, z), then its size.
-pub const OBJECT_GEOMETRY: usize = 6;
+use super::config::{ActionScaling, OBJECT_GEOMETRY, PolicyConfig};
+use super::norm::Norm;
 
 /// The scale of box sizes for the network, metres.
 const SIZE_SCALE_M: f32 = 0.1;
@@ -25,7 +22,7 @@ pub struct SceneObject {
     pub size: [f32; 3],
 }
 
-/// Reads the `[Nodes]` of a scene graph's text (DESIGN.md §3): one object per node line. A
+/// Reads the `[Nodes]` of a scene graph's text (docs/architecture.md §3): one object per node line. A
 /// line without a position is an error (the text was written without positions, and the
 /// policy has nothing to locate); one without box ranges gets a zero size.
 pub fn scene_objects(text: &str) -> Result<Vec<SceneObject>, String> {
@@ -103,7 +100,7 @@ fn name_words(name: &str) -> Vec<String> {
 /// seen in training still points at the object it names, so the scene slots can pick the
 /// objects of a task in words they were never trained on.
 pub fn mentions(task: &str, names: &[&str]) -> Vec<[f32; MENTION_FEATURES]> {
-    TaskMentions::new(task, names).features(false)
+    TaskMentions::new(task, names).features()
 }
 
 /// The task with the words that name its objects left out ([`mentions`]: each object's own
@@ -133,12 +130,8 @@ impl TaskMentions {
         TaskMentions { words, runs, own }
     }
 
-    /// The mention features of every object ([`mentions`]); with `whole_own` an object's own
-    /// run counts as its whole name (share 1: `the line` for a scene's one line), see
-    /// [`PolicyConfig::partial_names`].
-    ///
-    /// [`PolicyConfig::partial_names`]: super::PolicyConfig::partial_names
-    pub fn features(&self, whole_own: bool) -> Vec<[f32; MENTION_FEATURES]> {
+    /// The mention features of every object ([`mentions`]).
+    pub fn features(&self) -> Vec<[f32; MENTION_FEATURES]> {
         let (runs, own) = (&self.runs, &self.own);
         let mut starts: Vec<usize> = (0..runs.len()).filter(|&k| own[k]).filter_map(|k| runs[k].map(|r| r.0)).collect();
         starts.sort_unstable();
@@ -149,9 +142,6 @@ impl TaskMentions {
                 let Some((start, _, share)) = runs[k] else { return f };
                 f[0] = share;
                 if own[k] {
-                    if whole_own {
-                        f[0] = 1.0;
-                    }
                     f[1] = 1.0;
                     let order = starts.iter().position(|&s| s == start).unwrap_or(0);
                     f[2 + order.min(3)] = 1.0;
@@ -267,6 +257,24 @@ pub const HANDLED: usize = 4;
 /// How far an object must move in the table plane to be what a push handled, metres.
 pub const MOVED_M: f32 = 0.03;
 
+impl PolicyConfig {
+    /// What a task's vector is made from in a scene whose objects have these names: the task
+    /// as written, or without the names ([`PolicyConfig::task_without_names`], with a scene
+    /// attention; each replaced by [`PolicyConfig::task_name_placeholder`] when set).
+    pub fn task_text(&self, task: &str, names: &[&str]) -> String {
+        if self.rewrites_tasks() {
+            TaskMentions::new(task, names).names_as(self.task_name_placeholder.as_deref())
+        } else {
+            task.to_string()
+        }
+    }
+
+    /// Whether [`PolicyConfig::task_text`] can differ from the task as written.
+    pub fn rewrites_tasks(&self) -> bool {
+        self.task_without_names && self.scene_slots > 0
+    }
+}
+
 /// The scenes of a batch as the network takes them: every distinct object name once (its text
 /// is encoded once), and per sample and object slot the name's index, the normalised geometry
 /// and whether the slot holds an object (samples with fewer objects are padded).
@@ -298,16 +306,6 @@ pub struct SceneBatch {
     ///
     /// [`PolicyConfig::scene_faces`]: super::PolicyConfig::scene_faces
     pub half_size: Vec<f32>,
-    /// [B·objects·2]: half the box's size along x and y, scaled as the tool's standardised
-    /// position is, for the distances to the sides ([`PolicyConfig::scene_face_distances`]).
-    ///
-    /// [`PolicyConfig::scene_face_distances`]: super::PolicyConfig::scene_face_distances
-    pub half_size_tool: Vec<f32>,
-    /// [B] or empty: 1 where a sample's attention reads the mention features alone (a training
-    /// augmentation, [`TrainConfig::scene_key_dropout`]); empty: none does.
-    ///
-    /// [`TrainConfig::scene_key_dropout`]: super::TrainConfig::scene_key_dropout
-    pub keys_off: Vec<f32>,
 }
 
 impl SceneBatch {
@@ -332,8 +330,6 @@ impl SceneBatch {
                         b.present.push(1.0);
                         b.anchor.extend(o.centre.iter().zip(&action).map(|(v, (offset, scale))| (v - offset) / scale));
                         b.half_size.extend(o.size.iter().zip(&action).take(2).map(|(v, (_, scale))| 0.5 * v / scale));
-                        b.half_size_tool
-                            .extend(o.size.iter().zip(&affine).take(2).map(|(v, (_, scale))| 0.5 * v / scale));
                     }
                     None => {
                         b.index.push(0);
@@ -341,7 +337,6 @@ impl SceneBatch {
                         b.present.push(0.0);
                         b.anchor.extend([0.0; 3]);
                         b.half_size.extend([0.0; 2]);
-                        b.half_size_tool.extend([0.0; 2]);
                     }
                 }
             }
@@ -440,10 +435,6 @@ mod tests {
         assert_eq!((d[0][1], d[1][0], d[1][1]), (1.0, 0.5, 0.0), "the drawer, not its handle");
         let blocks = mentions("stack all the red blocks", &["red block 1", "red block 2", "green block 1"]);
         assert_eq!((blocks[0][2], blocks[1][2], blocks[2][1]), (1.0, 1.0, 0.0), "both red blocks, first");
-        let whole = TaskMentions::new("move the turbo airplane toy towards the line", &airplane).features(true);
-        assert_eq!((whole[2][0], whole[4][0]), (1.0, 1.0), "the line is the scene's one line");
-        let whole = TaskMentions::new("Move the green block into the green bin", &names).features(true);
-        assert_eq!((whole[0], whole[1][0]), (m[0], 0.5), "a whole name is unchanged, a part of another's too");
         assert_eq!(without_names("Move the green block into the green bin", &names), "move the into the");
         assert_eq!(without_names("push the block towards rear", &airplane), "push the towards rear");
         assert_eq!(without_names("open the drawer", &airplane), "open the");
@@ -462,22 +453,12 @@ mod tests {
     }
 
     #[test]
-    fn the_task_text_leaves_out_names_and_articles_as_configured() {
-        use super::super::PolicyConfig;
+    fn the_task_text_leaves_out_names_as_configured() {
         let airplane = ["turbo airplane toy", "red block", "blue line"];
         let task = "push the block towards rear";
         let words = PolicyConfig { scene_slots: 4, task_without_names: true, ..PolicyConfig::default() };
-        let both = PolicyConfig { task_without_articles: true, ..words.clone() };
         assert_eq!(words.task_text(task, &airplane), "push the towards rear");
-        assert_eq!(both.task_text(task, &airplane), "push towards rear");
-        assert_eq!(
-            both.task_text("push the bowl towards the rear", &["bowl"]),
-            "push towards rear",
-            "the trained task"
-        );
-        let articles = PolicyConfig { task_without_articles: true, ..PolicyConfig::default() };
-        assert_eq!(articles.task_text("Move a red block to the rear", &airplane), "move red block to rear");
-        assert!(!PolicyConfig::default().rewrites_tasks() && both.rewrites_tasks() && articles.rewrites_tasks());
+        assert!(!PolicyConfig::default().rewrites_tasks() && words.rewrites_tasks());
         assert_eq!(PolicyConfig::default().task_text(task, &airplane), task, "as written");
         let placeholder = PolicyConfig { task_name_placeholder: Some("object".into()), ..words.clone() };
         assert_eq!(placeholder.task_text(task, &airplane), "push the object towards rear");

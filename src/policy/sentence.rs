@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use tch::{Device, Kind, Tensor};
 
-use super::PolicyError;
+use super::error::PolicyError;
 
 /// The fields of a BERT `config.json` the forward pass needs.
 #[derive(Clone, Debug, Deserialize)]

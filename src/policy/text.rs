@@ -11,7 +11,7 @@ use std::sync::Mutex;
 use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
-use super::PolicyError;
+use super::error::PolicyError;
 use super::sentence::SentenceEncoder;
 
 /// Which encoder turns the task's words into its vector; saved in the checkpoint's config.

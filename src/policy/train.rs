@@ -2,85 +2,19 @@
 //! position and rotation chunk, BCE on the gripper; a validation loss per epoch; a checkpoint
 //! per epoch, from which a killed run resumes.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use tch::nn::OptimizerConfig;
 use tch::{Tensor, nn};
 
-use super::PolicyError;
 use super::checkpoint::Policy;
-use super::dataset::{Batch, Dataset, Norm, sample_batch};
-use super::net::{ACTION, ActionFrame, PROPRIO, PolicyConfig, RegressionLoss};
-use super::scene::OBJECT_GEOMETRY;
-
-/// The settings of a training run.
-#[derive(Clone, Debug)]
-pub struct TrainConfig {
-    /// Passes over the training samples.
-    pub epochs: usize,
-    /// Samples per step.
-    pub batch: usize,
-    /// Peak learning rate.
-    pub lr: f64,
-    /// AdamW weight decay.
-    pub weight_decay: f64,
-    /// Seed of the sampling and of the initial weights.
-    pub seed: u64,
-    /// Start from these weights (fine-tuning).
-    pub init: Option<PathBuf>,
-    /// Steps per epoch (default: training samples / batch).
-    pub steps_per_epoch: Option<usize>,
-    /// Fraction of each task's episodes held out for the validation loss.
-    pub val_fraction: f64,
-    /// Where the network trains.
-    pub device: tch::Device,
-    /// Keep an exponential moving average of the weights with this decay per step and save it
-    /// as the checkpoint's weights (the raw ones go to `train_weights.safetensors` to resume).
-    pub ema: Option<f64>,
-    /// With a scorer, the last this many epochs' checkpoints are scored and the best is kept
-    /// in `OUT/best/`.
-    pub select_last: usize,
-    /// Fraction of training samples drawn from the steps before a gripper close (0: uniform).
-    pub grasp_focus: f64,
-    /// Probability that a training sample's proprioception is replaced by the mean pose (its
-    /// normalised zero), so the network cannot lean on where the tool is alone (0: never).
-    pub proprio_dropout: f64,
-    /// Standard deviation of a Gaussian offset added to each training sample's tool position
-    /// (the same for every step of its history, so its velocity is intact), metres: the
-    /// demonstrations' tool is always on its way to the true object, so without it the network
-    /// can continue the path it sees instead of finding the object (0: none).
-    pub proprio_noise_m: f64,
-    /// Half-width of a uniform shift in the table plane, metres, applied per training sample
-    /// to everything the network reads or predicts as a position — the tool's history, the
-    /// sensed objects' centres and the target positions — but not to the images: the same
-    /// demonstration then happens at other places, and only predictions made from the sensed
-    /// objects (the scene anchors) stay right (0: none; needs a scene attention and absolute
-    /// actions).
-    pub scene_shift_m: f64,
-    /// Weight of the grounding loss: the scene attention's first slot is taught to attend to the
-    /// object the demonstration grasps, its second to the one it lets go over (both found
-    /// from the recorded gripper changes and the sensed boxes), so each slot means the same in
-    /// every task (0: none; needs a scene attention with slots).
-    pub scene_ground_weight: f64,
-    /// How many slots the grounding loss teaches: 2 (the first grasp and where it lets go) or
-    /// up to 4 (also the second grasp and its release, for tasks that move two objects).
-    pub scene_ground_slots: usize,
-    /// The grounding loss also teaches every taught slot that a demonstration gives no object
-    /// (a push's release, a one-object task's second grasp and its release) to attend
-    /// "nothing", so that slot reads zero instead of whatever object an untaught attention
-    /// happens to pick, which the head would otherwise learn to tell scenes and tasks apart by
-    /// (`false`: such slots are left untaught).
-    pub scene_ground_nothing: bool,
-    /// Probability that a training sample's scene attention reads the mention features alone
-    /// (its query·key term, learned from the objects' names, left out): the names a skill
-    /// was trained with then cannot stand in for the words that name the task's objects, so
-    /// the mentions must ground every slot they can (0: never; needs the mentions).
-    pub scene_key_dropout: f64,
-    /// The sentence encoder's directory, for a policy whose `text_encoder` is one.
-    pub text_model: Option<PathBuf>,
-}
+use super::config::{PROPRIO, PolicyConfig, RegressionLoss};
+use super::dataset::{Dataset, sample_batch};
+use super::error::PolicyError;
+use super::norm::Norm;
+use super::train_config::TrainConfig;
 
 /// Where `train` keeps the checkpoint chosen by the scorer, under its output directory.
 pub const BEST_DIR: &str = "best";
@@ -134,66 +68,6 @@ impl Ema {
     }
 }
 
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            epochs: 20,
-            batch: 64,
-            lr: 1e-3,
-            weight_decay: 1e-4,
-            seed: 0,
-            init: None,
-            steps_per_epoch: None,
-            val_fraction: 0.1,
-            device: tch::Device::Cpu,
-            ema: None,
-            select_last: 5,
-            grasp_focus: 0.0,
-            proprio_dropout: 0.0,
-            proprio_noise_m: 0.0,
-            scene_shift_m: 0.0,
-            scene_ground_weight: 0.0,
-            scene_ground_slots: 2,
-            scene_ground_nothing: false,
-            scene_key_dropout: 0.0,
-            text_model: None,
-        }
-    }
-}
-
-impl TrainConfig {
-    /// Refuses settings that cannot train, naming the flag.
-    pub fn validate(&self) -> Result<(), PolicyError> {
-        if self.epochs == 0 || self.batch == 0 {
-            Err(PolicyError::Config("--epochs and --batch must be at least 1".into()))
-        } else if !(0.0..0.5).contains(&self.val_fraction) {
-            Err(PolicyError::Config("--val-fraction must be in [0, 0.5)".into()))
-        } else if !(self.lr.is_finite() && self.lr > 0.0) {
-            Err(PolicyError::Config("--lr must be positive".into()))
-        } else if !(0.0..1.0).contains(&self.proprio_dropout) {
-            Err(PolicyError::Config("--proprio-dropout must be in [0, 1)".into()))
-        } else if !(0.0..=0.5).contains(&self.proprio_noise_m) {
-            Err(PolicyError::Config("--proprio-noise must be in [0, 0.5] metres".into()))
-        } else if !(self.scene_ground_weight.is_finite() && self.scene_ground_weight >= 0.0) {
-            Err(PolicyError::Config("--scene-ground must be 0 or more".into()))
-        } else if !(1..=super::HANDLED).contains(&self.scene_ground_slots) {
-            Err(PolicyError::Config(format!("--scene-ground-slots must be in [1, {}]", super::HANDLED)))
-        } else if self.scene_ground_nothing && self.scene_ground_weight == 0.0 {
-            Err(PolicyError::Config("--scene-ground-nothing needs --scene-ground above 0".into()))
-        } else if !(0.0..1.0).contains(&self.scene_key_dropout) {
-            Err(PolicyError::Config("--scene-key-dropout must be in [0, 1)".into()))
-        } else if !(0.0..=0.5).contains(&self.scene_shift_m) {
-            Err(PolicyError::Config("--scene-shift must be in [0, 0.5] metres".into()))
-        } else if !(0.0..=1.0).contains(&self.grasp_focus) {
-            Err(PolicyError::Config("--grasp-focus must be in [0, 1]".into()))
-        } else if self.ema.is_some_and(|d| !(0.0..1.0).contains(&d)) {
-            Err(PolicyError::Config("--ema must be in [0, 1)".into()))
-        } else {
-            Ok(())
-        }
-    }
-}
-
 /// Where a training run is, for progress bars.
 #[derive(Clone, Debug)]
 pub struct TrainProgress {
@@ -211,14 +85,10 @@ pub struct TrainProgress {
     pub val_loss: Option<f64>,
 }
 
-/// The loss of a prediction [B, rows, 10] against its target: the chunk's, plus each
-/// auxiliary row's ([`PolicyConfig::auxiliary_weights`]) times its weight.
+/// The loss of a predicted chunk [B, chunk, 10] against its target: the regression loss of the
+/// 9 action values plus the gripper's logistic loss.
 pub fn loss(pred: &Tensor, target: &Tensor, config: &PolicyConfig) -> Tensor {
-    let chunk = config.chunk;
-    let actions = row_loss(&pred.narrow(1, 0, chunk), &target.narrow(1, 0, chunk), config.regression_loss);
-    config.auxiliary_weights().into_iter().zip(chunk..).fold(actions, |sum, (w, row)| {
-        sum + w * row_loss(&pred.narrow(1, row, 1), &target.narrow(1, row, 1), config.regression_loss)
-    })
+    row_loss(pred, target, config.regression_loss)
 }
 
 /// The regression loss of rows of 10-D actions plus the gripper's logistic loss.
@@ -274,33 +144,28 @@ pub fn train(
     on_progress: &dyn Fn(&TrainProgress),
     mut scorer: Option<&mut EpochScorer<'_>>,
 ) -> Result<Policy, PolicyError> {
-    if cfg.scene_shift_m > 0.0 && (config.scene_slots == 0 || config.action_frame != ActionFrame::Absolute) {
-        return Err(PolicyError::Config(
-            "--scene-shift needs --scene-slots above 0 and --action-frame absolute (it moves the sensed objects and the target positions together)".into(),
-        ));
-    }
-    if cfg.scene_ground_weight > 0.0 && config.scene_slots == 0 {
-        return Err(PolicyError::Config("--scene-ground needs --scene-slots above 0".into()));
-    }
+    config.validate()?;
+    cfg.validate(&config)?;
     tch::manual_seed(cfg.seed as i64);
     let vocab = super::text::vocabulary(&[data.tasks.clone(), data.scene_names()].concat());
     let dev = cfg.device;
     let mut policy = Policy::fresh_on(config.clone(), vocab, data.norm.clone(), data.tasks.clone(), dev);
+    policy.train = cfg.clone();
     let mut start_epoch = 0;
     if out.join("train_state.json").exists() {
         let old = Policy::load_on(out, dev)?;
-        if old.tasks != data.tasks || old.net.config != config {
+        if let Some((field, was, now)) = super::checkpoint::first_difference(&old, &policy) {
             return Err(PolicyError::Checkpoint(format!(
-                "{}: holds a run on other tasks or another configuration; use another --out",
+                "{}: holds a run with {field} = {was}, this one asks {now}; resume with the same settings or use another --out",
                 out.display()
             )));
         }
-        if old.state.epochs != cfg.epochs {
+        if old.tasks != data.tasks {
             return Err(PolicyError::Checkpoint(format!(
-                "{}: holds a run of {} epochs, this one asks {}",
+                "{}: holds a run on other tasks ({} against {} now); use another --out",
                 out.display(),
-                old.state.epochs,
-                cfg.epochs
+                old.tasks.len(),
+                data.tasks.len()
             )));
         }
         tracing::info!("resuming {} after epoch {}", out.display(), old.state.epoch);
@@ -360,35 +225,20 @@ pub fn train(
         for k in 0..per_epoch {
             let step = epoch * per_epoch + k;
             opt.set_lr(cfg.lr * 0.5 * (1.0 + (std::f64::consts::PI * step as f64 / total as f64).cos()));
-            let Some(mut b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true, cfg.grasp_focus) else {
+            let Some(b) = sample_batch(data, &config, &mut rng, cfg.batch, false, true) else {
                 break;
             };
-            if cfg.scene_shift_m > 0.0 {
-                shift_scene(&mut rng, &mut b, &config, &data.norm, cfg.scene_shift_m);
-            }
-            if cfg.scene_key_dropout > 0.0 {
-                b.scene.keys_off =
-                    (0..b.scene.len()).map(|_| f32::from(rng.random::<f64>() < cfg.scene_key_dropout)).collect();
-            }
             let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
-            let proprio = if cfg.proprio_dropout > 0.0 {
-                let keep: Vec<f32> =
-                    (0..b.tasks.len()).map(|_| f32::from(rng.random::<f64>() >= cfg.proprio_dropout)).collect();
-                &b.proprio * Tensor::from_slice(&keep).view([-1, 1])
+            let proprio = if cfg.proprio_noise_m > 0.0 {
+                &b.proprio + position_noise(&mut rng, b.tasks.len(), &config, &data.norm, cfg.proprio_noise_m)
             } else {
                 b.proprio.shallow_clone()
-            };
-            let proprio = if cfg.proprio_noise_m > 0.0 {
-                &proprio + position_noise(&mut rng, b.tasks.len(), &config, &data.norm, cfg.proprio_noise_m)
-            } else {
-                proprio
             };
             let l = loss(
                 &policy.net.forward(
                     &b.images.to_device(dev),
                     &Tensor::cat(&[proprio, b.releases.shallow_clone()], 1).to_device(dev),
                     &tasks,
-                    Some(&b.shifts.to_device(dev)),
                     Some(&b.scene),
                 ),
                 &b.target.to_device(dev),
@@ -431,7 +281,7 @@ pub fn train(
         }
         let mut vrng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.seed ^ 0xA5A5);
         let val = (0..4)
-            .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false, 0.0))
+            .filter_map(|_| sample_batch(data, &config, &mut vrng, cfg.batch, true, false))
             .map(|b| {
                 let tasks: Vec<&str> = b.tasks.iter().map(String::as_str).collect();
                 tch::no_grad(|| {
@@ -440,7 +290,6 @@ pub fn train(
                             &b.images.to_device(dev),
                             &Tensor::cat(&[&b.proprio, &b.releases], 1).to_device(dev),
                             &tasks,
-                            None,
                             Some(&b.scene),
                         ),
                         &b.target.to_device(dev),
@@ -496,45 +345,6 @@ fn position_noise(rng: &mut impl Rng, batch: usize, config: &PolicyConfig, norm:
     Tensor::from_slice(&v).view([batch as i64, width as i64])
 }
 
-/// Moves each sample of `b` by its own uniform shift in the table plane (half-width `m`
-/// metres): the tool's history, the sensed objects' centres and anchors, and the target
-/// positions of every row (absolute actions), each in its own normalised units.
-fn shift_scene(rng: &mut impl Rng, b: &mut Batch, config: &PolicyConfig, norm: &Norm, m: f64) {
-    let n = b.tasks.len();
-    let shifts: Vec<[f32; 2]> = (0..n).map(|_| [0, 1].map(|_| rng.random_range(-m..=m) as f32)).collect();
-    let (h, rows) = (config.history as usize, config.output_rows() as usize);
-    let width = h * PROPRIO as usize;
-    let mut p = vec![0f32; n * width];
-    let mut t = vec![0f32; n * rows * ACTION as usize];
-    let scale: Vec<f32> = (0..2).map(|j| norm.action_affine(j, config.action_scaling).1).collect();
-    for (i, d) in shifts.iter().enumerate() {
-        for j in 0..2 {
-            let std = norm.proprio_std.get(j).copied().unwrap_or(1.0).max(1e-6);
-            for step in 0..h {
-                p[i * width + step * PROPRIO as usize + j] = d[j] / std;
-            }
-            for r in 0..rows {
-                t[(i * rows + r) * ACTION as usize + j] = d[j] / scale[j];
-            }
-        }
-    }
-    b.proprio = &b.proprio + Tensor::from_slice(&p).view([n as i64, width as i64]);
-    b.target = &b.target + Tensor::from_slice(&t).view([n as i64, rows as i64, ACTION]);
-    let objects = b.scene.objects;
-    for (i, d) in shifts.iter().enumerate() {
-        for o in 0..objects {
-            let k = i * objects + o;
-            if b.scene.present.get(k).is_some_and(|v| *v > 0.0) {
-                for j in 0..2 {
-                    let std = norm.proprio_std.get(j).copied().unwrap_or(1.0).max(1e-6);
-                    b.scene.geometry[k * OBJECT_GEOMETRY + j] += d[j] / std;
-                    b.scene.anchor[k * 3 + j] += d[j] / scale[j];
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -555,49 +365,5 @@ mod tests {
         let mean = xs.iter().sum::<f64>() / 4000.0;
         let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 4000.0).sqrt();
         assert!(mean.abs() < 0.002 && (sd - 0.02).abs() < 0.002, "mean {mean}, sd {sd}");
-    }
-
-    #[test]
-    fn a_scene_shift_moves_the_tool_the_objects_and_the_targets_alike() {
-        use crate::policy::scene::{SceneBatch, SceneObject};
-        let config = PolicyConfig { history: 2, scene_slots: 1, keyframe_weight: 1.0, ..PolicyConfig::default() };
-        let norm = Norm::identity();
-        let n = 64;
-        let block = SceneObject { name: "red block".into(), centre: [0.4, -0.1, 0.02], size: [0.04; 3] };
-        let scenes: Vec<&[SceneObject]> = (0..n).map(|_| std::slice::from_ref(&block)).collect();
-        let rows = config.output_rows();
-        let mut b = Batch {
-            images: Tensor::zeros([n as i64, 8, 4, 4], (tch::Kind::Float, tch::Device::Cpu)),
-            proprio: Tensor::zeros([n as i64, 20], (tch::Kind::Float, tch::Device::Cpu)),
-            releases: Tensor::zeros([n as i64, 0], (tch::Kind::Float, tch::Device::Cpu)),
-            target: Tensor::zeros([n as i64, rows, ACTION], (tch::Kind::Float, tch::Device::Cpu)),
-            tasks: vec!["push".into(); n],
-            shifts: Tensor::zeros([n as i64, 2], (tch::Kind::Float, tch::Device::Cpu)),
-            scene: SceneBatch::new(&scenes, &norm, config.action_scaling),
-        };
-        let before = b.scene.clone();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        shift_scene(&mut rng, &mut b, &config, &norm, 0.03);
-        let p: Vec<f32> = b.proprio.flatten(0, -1).try_into().unwrap_or_default();
-        let t: Vec<f32> = b.target.flatten(0, -1).try_into().unwrap_or_default();
-        let mut spread = 0f32;
-        for i in 0..n {
-            let d = [p[i * 20], p[i * 20 + 1]];
-            assert!(d.iter().all(|v| v.abs() <= 0.03), "{d:?}");
-            spread = spread.max(d[0].abs());
-            assert_eq!(&p[i * 20 + 10..i * 20 + 12], &d, "both history steps move alike");
-            assert!(p[i * 20 + 2..i * 20 + 10].iter().all(|v| *v == 0.0), "height, rotation and gap stay");
-            for r in 0..rows as usize {
-                let row = &t[(i * rows as usize + r) * 10..][..10];
-                assert_eq!(&row[..2], &d, "row {r} moves with the tool");
-                assert!(row[2..].iter().all(|v| *v == 0.0));
-            }
-            for (j, dj) in d.iter().enumerate() {
-                assert!((b.scene.geometry[i * 6 + j] - before.geometry[i * 6 + j] - dj).abs() < 1e-6);
-                assert!((b.scene.anchor[i * 3 + j] - before.anchor[i * 3 + j] - dj).abs() < 1e-6);
-            }
-            assert_eq!(b.scene.geometry[i * 6 + 2..i * 6 + 6], before.geometry[i * 6 + 2..i * 6 + 6]);
-        }
-        assert!(spread > 0.02, "the shifts span their range: {spread}");
     }
 }

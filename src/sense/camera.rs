@@ -133,6 +133,16 @@ impl Camera {
 
 impl Camera {
     /// The paper's two cameras at a square policy resolution, each seeing as wide a field as at
+    /// The cameras collection records for the policy: the front and top pair, and the wrist
+    /// camera with `wrist`, all `size` pixels square.
+    pub fn recorded(size: usize, wrist: bool) -> Vec<Camera> {
+        let mut cameras = Camera::policy_pair(size);
+        if wrist {
+            cameras.push(Camera::wrist(size));
+        }
+        cameras
+    }
+
     /// 4:3 (the vertical field of view is widened to the 4:3 horizontal one).
     pub fn policy_pair(size: usize) -> Vec<Camera> {
         let widen = |mut c: Camera| {

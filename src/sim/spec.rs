@@ -1,7 +1,7 @@
 //! Scene files: what `scenes/*.json` hold, parsed with the path of every bad field.
 //!
 //! A spec is plain data; [`crate::sim::World::load`] inserts it. Field defaults and meanings are
-//! documented in the README ("Scene files").
+//! documented in docs/scenes.md ("Scene files").
 
 use std::path::{Path, PathBuf};
 

@@ -1,5 +1,5 @@
 //! Success predicates over the simulator's ground truth before and after a task. Positions
-//! are object centres; directions use the world frame of DESIGN.md §3 (+x front, +y right).
+//! are object centres; directions use the world frame of docs/architecture.md §3 (+x front, +y right).
 
 use serde::{Deserialize, Serialize};
 

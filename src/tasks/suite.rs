@@ -63,6 +63,19 @@ struct ProposedTasks {
 }
 
 impl Suite {
+    /// [`Suite::from_file`] for scoring rollouts by ground truth: every task must have a
+    /// `success` predicate (refused by file and field otherwise).
+    pub fn scored_from_file(path: &Path) -> Result<Suite, TaskError> {
+        let suite = Suite::from_file(path)?;
+        match suite.tasks.iter().position(|t| t.success.is_none()) {
+            Some(i) => Err(TaskError::Suite {
+                path: path.to_path_buf(),
+                message: format!("field `tasks[{i}].success`: task '{}' has no success predicate", suite.tasks[i].task),
+            }),
+            None => Ok(suite),
+        }
+    }
+
     /// Reads a suite file (or a `bbsea propose` task file), loading every scene it names.
     pub fn from_file(path: &Path) -> Result<Suite, TaskError> {
         let err = |message: String| TaskError::Suite { path: path.to_path_buf(), message };
