@@ -15,18 +15,7 @@ use bbsea::eval::{EvalConfig, EvalController, run_suite};
 use bbsea::policy::{DataSelection, Dataset, Observation, Policy, PolicyConfig, TrainConfig, train};
 use bbsea::tasks::Suite;
 
-use crate::util::{bbsea, repo};
-
-/// A one-task suite (Table 3's "push the red block towards the right") written to `dir`.
-fn one_task_suite(dir: &Path) -> std::path::PathBuf {
-    let full: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
-    let mut t = full["tasks"][5].clone();
-    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
-    let path = dir.join("one.json");
-    std::fs::write(&path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
-    path
-}
+use crate::util::{bbsea, one_task_suite, repo};
 
 fn collect_demos(suite: &Path, out: &Path, demos: usize) {
     let suite = Suite::from_file(suite).unwrap();

@@ -2,26 +2,13 @@
 //! the file says and saves it beside the weights, a changed setting on resume is refused, a bad
 //! field is named with its file and path, and `bbsea inspect` prints how a checkpoint was made.
 
-use std::path::Path;
-
 use bbsea::policy::{Policy, PolicyConfig, TrainConfig};
 use bbsea::recipe::{Recipe, SHIPPED};
 
-use crate::util::{bbsea, repo};
+use crate::util::{bbsea, one_task_suite, repo};
 
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A one-task suite (Table 3's push to the right) in `dir`.
-fn one_task_suite(dir: &Path) -> std::path::PathBuf {
-    let full: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
-    let mut t = full["tasks"][5].clone();
-    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
-    let path = dir.join("one.json");
-    std::fs::write(&path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
-    path
 }
 
 #[test]

@@ -29,3 +29,14 @@ pub fn scene(json: &str) -> SceneSpec {
 pub fn world(json: &str) -> World {
     World::load(&scene(json), 0).unwrap_or_else(|e| panic!("test scene does not load: {e}"))
 }
+
+/// A one-task suite (Table 3's "push the red block towards the right") written to `dir`.
+pub fn one_task_suite(dir: &Path) -> PathBuf {
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let mut t = full["tasks"][5].clone();
+    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
+    let path = dir.join("one.json");
+    std::fs::write(&path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
+    path
+}
