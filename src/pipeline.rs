@@ -36,8 +36,11 @@ pub struct PipelineConfig {
     pub train: TrainConfig,
     /// Evaluation settings.
     pub eval: EvalConfig,
-    /// The ground-truth suite the policy is evaluated on; none skips the evaluation.
+    /// The ground-truth suite the policy is evaluated on; none: a sample of the proposed tasks
+    /// that have a ground-truth predicate ([`proposed_sample`], `eval_proposed` of them).
     pub suite: Option<Suite>,
+    /// How many proposed tasks with a predicate are evaluated when no suite is given (0: none).
+    pub eval_proposed: usize,
     /// Rollouts per suite task that score each of the last epochs' checkpoints on validation
     /// seeds; the best is evaluated (0: the last epoch's).
     pub select_episodes: usize,
@@ -70,6 +73,7 @@ impl PipelineConfig {
             train: recipe.train.clone(),
             eval: EvalConfig { episodes: recipe.eval.episodes, ..EvalConfig::default() },
             suite: None,
+            eval_proposed: recipe.eval.proposed_tasks,
             select_episodes: recipe.select.episodes,
         }
     }
@@ -88,6 +92,14 @@ pub enum Event<'a> {
         proposal: &'a Proposal,
         /// Per accepted task, its calls or the reason it has no plan.
         plans: &'a [(String, Result<Vec<String>, String>)],
+    },
+    /// No suite was given: these proposed tasks, `of` them with a ground-truth predicate, choose
+    /// the checkpoint and are evaluated.
+    Sampled {
+        /// The sample.
+        sample: &'a Suite,
+        /// Proposed tasks with a predicate.
+        of: usize,
     },
     /// Collection is under way.
     Collecting(&'a Progress),
@@ -153,6 +165,13 @@ pub fn run_pipeline(
     }
     on(Event::Proposed { proposal: &proposal, plans: &plans });
     let suite = proposed_suite(&cfg.scene, &proposal, &graph.to_text(crate::graph::Detail::Full));
+    let truth = match &cfg.suite {
+        Some(given) => Some(given.clone()),
+        None => proposed_sample(&suite, cfg.eval_proposed),
+    };
+    if let (None, Some(sample)) = (&cfg.suite, &truth) {
+        on(Event::Sampled { sample, of: suite.tasks.iter().filter(|t| t.success.is_some()).count() });
+    }
     let ccfg = CollectConfig { out: cfg.out.join("demos"), seed_base: cfg.seed, ..cfg.collect.clone() };
     let collect = run_collect(&suite, judge, &ccfg, &|p| on(Event::Collecting(p)))?;
     on(Event::Collected(&collect));
@@ -160,17 +179,17 @@ pub fn run_pipeline(
     let data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
     let dir = cfg.out.join("policy");
     let mut score = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
-        let suite = cfg.suite.as_ref().ok_or("no suite")?;
+        let suite = truth.as_ref().ok_or("no suite")?;
         Ok(policy_success(p, suite, cfg.select_episodes, VALIDATION_SEED_BASE, judge)?)
     };
     let scorer: Option<&mut EpochScorer<'_>> =
-        if cfg.suite.is_some() && cfg.select_episodes > 0 { Some(&mut score) } else { None };
+        if truth.is_some() && cfg.select_episodes > 0 { Some(&mut score) } else { None };
     let mut policy = train(&data, pcfg, &cfg.train, &dir, &|p| on(Event::Training(p)), scorer)?;
     if policy.state.best_epoch.is_some() {
         policy = Policy::load_on(&dir.join(BEST_DIR), cfg.train.device)?;
     }
     on(Event::Trained(&policy));
-    let Some(suite) = &cfg.suite else { return Ok(PipelineReport { collect, eval: None }) };
+    let Some(suite) = &truth else { return Ok(PipelineReport { collect, eval: None }) };
     let controllers = [
         EvalController::Policy {
             policies: std::slice::from_ref(&policy),
@@ -201,6 +220,19 @@ pub fn proposal_text(proposal: &Proposal, plans: &[(String, Result<Vec<String>, 
     s
 }
 
+/// `n` of the proposed tasks that have a ground-truth predicate, spread evenly over the
+/// proposal's order (all of them when there are `n` or fewer; `None` when there is none or
+/// `n` is 0): the main job's evaluation on a scene without a suite of its own.
+pub fn proposed_sample(proposed: &Suite, n: usize) -> Option<Suite> {
+    let judged: Vec<&SuiteTask> = proposed.tasks.iter().filter(|t| t.success.is_some()).collect();
+    if judged.is_empty() || n == 0 {
+        return None;
+    }
+    let k = n.min(judged.len());
+    let tasks = (0..k).map(|i| judged[i * judged.len() / k].clone()).collect();
+    Some(Suite { name: format!("{} (proposed tasks with a predicate)", proposed.name), tasks })
+}
+
 /// The proposed tasks as a suite on the scene, each with the predicate the scripted brain's task
 /// reader gives it on the sensed graph `graph_text` (none where it cannot tell), so collection
 /// checks the judge against ground truth.
@@ -220,4 +252,29 @@ fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> S
         })
         .collect();
     Suite { name: scene.name.clone(), tasks }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tasks::Predicate;
+
+    #[test]
+    fn the_proposed_sample_spreads_over_the_tasks_with_a_predicate() {
+        let task = |i: usize, judged: bool| SuiteTask {
+            task: format!("task {i}"),
+            scene: SceneRef::Inline(Box::new(SceneSpec::builtin_default().unwrap())),
+            success: judged.then(|| Predicate::Inside { object: "red block".into(), container: "bowl".into() }),
+            paper: Default::default(),
+            paraphrase_of: None,
+        };
+        let proposed = Suite { name: "mine".into(), tasks: (0..20).map(|i| task(i, i % 2 == 0)).collect() };
+        let sample = proposed_sample(&proposed, 4).unwrap();
+        let names: Vec<&str> = sample.tasks.iter().map(|t| t.task.as_str()).collect();
+        assert_eq!(names, ["task 0", "task 4", "task 10", "task 14"], "spread over the judged tasks, in order");
+        assert_eq!(proposed_sample(&proposed, 50).unwrap().tasks.len(), 10, "all of them when fewer");
+        assert!(proposed_sample(&proposed, 0).is_none());
+        let unjudged = Suite { name: "none".into(), tasks: (0..3).map(|i| task(i, false)).collect() };
+        assert!(proposed_sample(&unjudged, 8).is_none(), "nothing to evaluate without a predicate");
+    }
 }

@@ -80,6 +80,10 @@ impl CollectSettings {
 pub struct EvalSettings {
     /// Episodes per task.
     pub episodes: usize,
+    /// `bbsea run` on a scene without a suite of its own: how many of the proposed tasks that
+    /// have a ground-truth predicate choose the checkpoint and are evaluated (spread evenly
+    /// over the proposal).
+    pub proposed_tasks: usize,
 }
 
 /// What is wrong with a recipe, naming its file (or built-in name) and the field.

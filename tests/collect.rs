@@ -325,3 +325,50 @@ fn a_run_that_cannot_reach_its_brain_prints_the_whole_chain_of_causes() {
     );
     assert_eq!(line, chain, "the chain, outermost first");
 }
+
+/// The collection array of `deploy/` (Slurm, Kubernetes): `deploy/collect-shard.sh` run once per
+/// index as separate processes at once, each into its own folder, gives together the same
+/// episodes, byte for byte, as one machine collecting the whole suite; training reads the
+/// folders as one collection.
+#[test]
+fn the_deploy_array_run_as_separate_processes_merges_to_one_machines_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite = table3_subset(tmp.path(), &[0, 5, 7]);
+    let suite = suite.to_str().unwrap();
+    let small = ["--demos-per-task", "2", "--max-attempts", "3"];
+    let one = bbsea(
+        tmp.path(),
+        &[&["collect", "--recipe", "table3", "--tasks", suite, "--out", "one"][..], &small[..]].concat(),
+    );
+    assert!(one.status.success(), "{}", String::from_utf8_lossy(&one.stderr));
+    let script = repo().join("deploy/collect-shard.sh");
+    let shards: Vec<std::process::Child> = (0..3)
+        .map(|i| {
+            std::process::Command::new("bash")
+                .arg(&script)
+                .args([&i.to_string(), "3", "array", suite])
+                .args(small)
+                .env("BBSEA", crate::util::bbsea_bin())
+                .current_dir(tmp.path())
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for mut s in shards {
+        assert!(s.wait().unwrap().success());
+    }
+    let mut merged: Vec<(PathBuf, Vec<u8>)> =
+        (0..3).flat_map(|i| episodes(&tmp.path().join(format!("array/shard-{i}")))).collect();
+    merged.sort();
+    let reference = episodes(&tmp.path().join("one"));
+    assert!(reference.len() >= 5, "{} episodes", reference.len());
+    assert!(merged == reference, "the array's shards together differ from one machine's run");
+    let cfg = bbsea::policy::PolicyConfig::default();
+    let dirs: Vec<PathBuf> = (0..3).map(|i| tmp.path().join(format!("array/shard-{i}"))).collect();
+    let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
+    let sel = bbsea::policy::DataSelection::default();
+    let data = bbsea::policy::Dataset::load_all(&dirs, &cfg, &sel, 0.0).unwrap();
+    let whole = bbsea::policy::Dataset::load(&tmp.path().join("one"), &cfg, &sel, 0.0).unwrap();
+    assert_eq!((data.demos.len(), data.train_samples()), (whole.demos.len(), whole.train_samples()));
+}

@@ -149,3 +149,46 @@ fn the_readme_is_short_and_nothing_points_outside_the_repository() {
     }
     assert!(outside.is_empty(), "these point outside the repository: {outside:?}");
 }
+
+/// Every relative link of the README and `docs/` leads to a file of the repository.
+#[test]
+fn every_relative_link_in_the_docs_resolves() {
+    let mut files = vec![repo().join("README.md")];
+    let mut stack = vec![repo().join("docs")];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "md") {
+                files.push(p);
+            }
+        }
+    }
+    let mut broken = Vec::new();
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let mut fenced = false;
+        for line in text.lines() {
+            if line.starts_with("```") {
+                fenced = !fenced;
+            }
+            if fenced {
+                continue;
+            }
+            for part in line.split("](").skip(1) {
+                let target = part.split([')', ' ']).next().unwrap_or("");
+                let path = target.split('#').next().unwrap_or("");
+                if path.is_empty() || path.starts_with("http") || path.starts_with("mailto:") {
+                    continue;
+                }
+                let resolved = f.parent().unwrap().join(path);
+                let inside = resolved.canonicalize().is_ok_and(|r| r.starts_with(repo().canonicalize().unwrap()));
+                if !inside {
+                    broken.push(format!("{} -> {target}", f.strip_prefix(repo()).unwrap().display()));
+                }
+            }
+        }
+    }
+    assert!(files.len() > 10 && broken.is_empty(), "{broken:?}");
+}

@@ -86,6 +86,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
             brain.backend_name(),
             proposal_text(proposal, plans, a.show)
         ),
+        Event::Sampled { sample, of } => outln_lossy!(
+            "== no suite for this scene: the checkpoint is chosen and evaluated on {} of the {of} proposed tasks that have a ground-truth predicate (spread over the proposal)",
+            sample.tasks.len()
+        ),
         Event::Collecting(p) => bars.collect(p),
         Event::Collected(r) => {
             bars.finish();
@@ -101,14 +105,14 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     bars.finish();
     match &report.eval {
         Some(e) => out!("{}", e.to_markdown()),
-        None => outln!("== no ground-truth suite for this scene: run `bbsea eval --policy {}/policy`", a.out.display()),
+        None => outln!("== no proposed task has a ground-truth predicate: nothing to evaluate"),
     }
     match crate::report::build_report(&a.out).and_then(|r| r.write(&a.out)) {
         Ok(page) => outln!("== the run report: {}", page.display()),
         Err(e) => tracing::warn!("the run report was not written: {}", crate::error_chain(&e)),
     }
     outln!(
-        "== done in {:.1} s; {} holds the demos, the policy, eval.md and report.html",
+        "== done in {:.1} s; {} holds the demos, the policy, eval.md (when evaluated) and report.html",
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );
