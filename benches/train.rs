@@ -1,10 +1,11 @@
 //! Policy benchmarks: training throughput (samples/s: sampling with augmentation, forward,
 //! backward, AdamW step) with two and with three (wrist) 64×64 RGB-D views at batch 64 on
 //! synthetic episodes (and, with three views, with the full-frame crop, with FiLM, and the chosen
-//! networks with the sensed scene's attention over eight synthetic objects), and the
-//! wall time of one closed-loop episode (100 control steps, the cameras rendered each time the
-//! policy looks) on the Table 3 scene. `cargo bench --bench train` (release;
-//! OMP_WAIT_POLICY=PASSIVE).
+//! networks with the sensed scene's attention over eight synthetic objects, and the main job's
+//! recipe as shipped — MiniLM word pieces, learned grounding, four wordings a task — when
+//! `BBSEA_TEXT_MODEL` names the encoder), and the wall time of one closed-loop episode (100
+//! control steps, the cameras rendered each time the policy looks) on the Table 3 scene.
+//! `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
 
 use std::time::Instant;
 
@@ -13,7 +14,7 @@ use tch::Tensor;
 use tch::nn::OptimizerConfig;
 
 use bbsea::act::ArmModel;
-use bbsea::policy::text::WordOrder;
+use bbsea::policy::text::{TextEncoderKind, WordOrder};
 use bbsea::policy::{Dataset, Demo, Instruction, Norm, Policy, PolicyConfig, SceneObject, loss, rollout, sample_batch};
 use bbsea::sim::{SceneSpec, World};
 
@@ -34,6 +35,13 @@ fn main() {
     let scene = PolicyConfig { scene_slots: 4, scene_anchor: true, ..PolicyConfig::default() };
     bench(&["front", "top", "wrist"], scene);
     bench(&["front", "top", "wrist"], PolicyConfig { scene_slots: 4, scene_anchor: true, ..main_job });
+    match std::env::var_os("BBSEA_TEXT_MODEL") {
+        Some(_) => {
+            let main = bbsea::recipe::Recipe::load("main", &[]).expect("the shipped main recipe");
+            bench(&["front", "top", "wrist"], main.policy);
+        }
+        None => println!("the main recipe (minilm_tokens): skipped, BBSEA_TEXT_MODEL is not set"),
+    }
 }
 
 /// Eight synthetic sensed objects, the size of Table 3's scene graph.
@@ -77,9 +85,21 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
         .collect();
     let train = (0..8).map(|t| (0..40).filter(|i| i % 8 == t).collect()).collect();
     let norm = Norm::identity();
-    let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80 };
+    let tokens = cfg.text_encoder == TextEncoderKind::MinilmTokens;
+    let wordings: Vec<Vec<String>> = (0..8)
+        .map(|i| match tokens {
+            true => (0..4).map(|k| format!("wording {k} of pushing block {i} to the right")).collect(),
+            false => Vec::new(),
+        })
+        .collect();
+    let data = Dataset { tasks: tasks.clone(), demos, train, val: vec![], norm: norm.clone(), max_steps: 80, wordings };
     let vocab = bbsea::policy::text::vocabulary(&[tasks.clone(), data.scene_names()].concat());
     let mut policy = Policy::fresh(cfg.clone(), vocab, norm, tasks);
+    if tokens {
+        let texts = [data.all_wordings(), data.scene_names()].concat();
+        let model = std::env::var_os("BBSEA_TEXT_MODEL").map(std::path::PathBuf::from);
+        policy.prepare_tasks(&texts.iter().map(String::as_str).collect::<Vec<_>>(), model.as_deref()).expect("encoder");
+    }
     let mut opt = tch::nn::AdamW::default().build(&policy.vs, 1e-3).expect("optimiser");
     let batch = 64;
     let mut step = |policy: &mut Policy| {
@@ -98,10 +118,11 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
     }
     let s = t.elapsed().as_secs_f64();
     println!(
-        "training, batch {batch}, chunk {}, crop {}, film {}, words {:?}, scene slots {} (anchored {}), 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
+        "training, batch {batch}, chunk {}, crop {}, film {}, text {:?} {:?}, scene slots {} (anchored {}), 64x64 RGB-D views {cameras:?}: {:.0} samples/s ({:.1} ms a step)",
         cfg.chunk,
         cfg.crop,
         cfg.film,
+        cfg.text_encoder,
         cfg.word_order,
         cfg.scene_slots,
         cfg.scene_anchor,

@@ -90,12 +90,15 @@ paraphrases() {
 }
 
 # Collects N demonstrations a task of SUITE into DIR (3N attempts at most) with the current
-# recipe's noise and cameras (its first two words: `--recipe FILE`).
+# recipe's noise and cameras (its first two words: `--recipe FILE`), and rewords its tasks.
 collect() {
   local suite=$1 dir=$2 n=$3
   local noise_flag=()
   [[ -n $noise ]] && noise_flag=(--noise "$noise")
   $b collect "${recipe[@]:0:2}" --tasks "$suite" --demos-per-task "$n" --max-attempts $((n * 3)) "${noise_flag[@]}" --out "$dir"
+  # The tasks' rewordings, for a recipe that trains on them (train.rewordings): offline, the
+  # scripted brain answers with a real model's recorded ones (rewordings/*.json).
+  [[ -f $dir/rewordings.json ]] || $b paraphrase --data "$dir"
 }
 
 if [[ $which == 3 || $which == all ]]; then
@@ -112,6 +115,11 @@ if [[ $which == 3 || $which == all ]]; then
   fi
   $b eval --policy "$policy3" --primitives --tasks suites/table3.json --episodes "$episodes3" \
     --out "$out/table3/eval"
+  # The same policy on the tasks in other people's words (written by hand before training), on
+  # the first 20 of the same evaluation seeds.
+  for s in table3-paraphrases table3-paraphrases-test; do
+    $b eval --policy "$policy3" --tasks "suites/$s.json" --episodes 20 --out "$out/table3/$s"
+  done
 fi
 
 if [[ $which == 4 || $which == all ]]; then

@@ -1,12 +1,15 @@
 //! The main job (`bbsea run`): sense a scene, propose tasks, decompose them, collect
 //! demonstrations of every proposed task, distil them into a policy, and evaluate it beside the
-//! data-collection policy on a ground-truth suite of the scene. Every stage resumes in its
-//! output directory. The caller sees each stage through [`Event`]s and prints them.
+//! data-collection policy on a ground-truth suite of the scene; with `train.rewordings`, the
+//! brain rewords the collected tasks before training. Every stage resumes in its output
+//! directory. The caller sees each stage through [`Event`]s and prints them.
 
 use std::path::PathBuf;
 
+use crate::brain::paraphrase::{REWORDINGS_PER_TASK, graph_object_names, reword_all};
 use crate::brain::{BrainError, Proposal};
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
+use crate::data::{REWORDINGS_FILE, RewordingsFile};
 use crate::eval::{
     EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, VALIDATION_SEED_BASE, policy_success, run_suite,
 };
@@ -105,6 +108,8 @@ pub enum Event<'a> {
     Collecting(&'a Progress),
     /// Collection finished.
     Collected(&'a Report),
+    /// The brain reworded the collected tasks (with `train.rewordings`).
+    Reworded(&'a RewordingsFile),
     /// Training is under way.
     Training(&'a TrainProgress),
     /// Training finished.
@@ -137,6 +142,12 @@ pub enum PipelineError {
     /// Collection stopped.
     #[error("demonstration collection")]
     Collect(#[from] CollectError),
+    /// The brain gave no rewordings.
+    #[error("task paraphrase")]
+    Paraphrase(#[source] BrainError),
+    /// The rewordings could not be written or read back.
+    #[error("task paraphrase")]
+    Rewordings(#[from] crate::data::DataError),
     /// Training stopped.
     #[error("training")]
     Policy(#[from] PolicyError),
@@ -176,7 +187,23 @@ pub fn run_pipeline(
     let collect = run_collect(&suite, judge, &ccfg, &|p| on(Event::Collecting(p)))?;
     on(Event::Collected(&collect));
     let pcfg = cfg.policy.clone();
-    let data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
+    let mut data = Dataset::load(&ccfg.out, &pcfg, &Default::default(), cfg.train.val_fraction)?;
+    if cfg.train.rewordings {
+        let path = ccfg.out.join(REWORDINGS_FILE);
+        let objects = graph_object_names(&graph.to_text(crate::graph::Detail::Full));
+        let asked: Vec<(String, Vec<String>)> = data.tasks.iter().map(|t| (t.clone(), objects.clone())).collect();
+        let file = match RewordingsFile::read(&path) {
+            Ok(f) if f.tasks.iter().map(|t| &t.task).eq(data.tasks.iter()) => f,
+            _ => {
+                let f = judge.rt.block_on(reword_all(judge.brain, &asked, REWORDINGS_PER_TASK, &|_, _| {}));
+                let f = f.map_err(PipelineError::Paraphrase)?;
+                f.write(&path)?;
+                f
+            }
+        };
+        on(Event::Reworded(&file));
+        data.set_wordings(&file.kept());
+    }
     let dir = cfg.out.join("policy");
     let mut score = |p: &Policy| -> Result<f64, Box<dyn std::error::Error + Send + Sync>> {
         let suite = truth.as_ref().ok_or("no suite")?;

@@ -577,3 +577,58 @@ fn the_brain_analysis_of_the_local_model_replays_offline_to_the_same_table() {
     let recorded = std::fs::read_to_string(repo().join("tests/fixtures/cassettes/qwen-analysis.expected.md")).unwrap();
     assert_eq!(table, recorded, "the README's text-against-JSON table, reproduced offline");
 }
+
+/// The paraphrase stage over real HTTP in text: the construction, the list read back, the
+/// meaning check; then record and replay give the same rewordings without the server.
+#[tokio::test]
+async fn the_paraphrase_stage_asks_reads_checks_records_and_replays() {
+    let answer = "Here are some:\nrewordings:\n - put the red cube on the dish\n - 2. place the green block on the plate\n - set the red block down on top of the plate.\n";
+    let server = FakeLlm::start(vec![Reply::Answer(answer.into())]).await;
+    let dir = tempfile::tempdir().unwrap();
+    let objects: Vec<String> = ["red block", "green block", "bowl", "plate"].map(String::from).to_vec();
+    let task = "move the red block onto the plate";
+    let rec = brain(Backend::Record(client(&server.url, 0, 5.0, None), Cassette::open(dir.path(), true).unwrap()));
+    let r = rec.paraphrase(task, &objects, 3).await.unwrap();
+    assert_eq!(r.kept, ["put the red cube on the dish", "set the red block down on top of the plate"]);
+    assert_eq!(r.dropped.len(), 1);
+    assert!(r.dropped[0].why.contains("colours"), "{:?}", r.dropped);
+    let body: serde_json::Value = serde_json::from_str(&server.bodies.lock().unwrap()[0]).unwrap();
+    let prompt = body["messages"][0]["content"].as_str().unwrap();
+    let tail = "task description: move the red block onto the plate\nobjects: red block, green block, bowl, plate\nnumber of rewordings: 3\nrewordings:";
+    assert!(prompt.ends_with(tail), "{prompt}");
+    drop(server);
+    let rep = brain(Backend::Replay(Cassette::open(dir.path(), false).unwrap()));
+    assert_eq!(rep.paraphrase(task, &objects, 3).await.unwrap(), r);
+    let miss = rep.paraphrase(task, &objects, 4).await.expect_err("not recorded").to_string();
+    assert!(miss.starts_with("paraphrase:"), "names the stage: {miss}");
+}
+
+/// The offline brain's rewordings are a real model's, recorded for every task the main job
+/// proposes: the scripted backend answers each with the recorded answer, the check keeps what
+/// the file says it kept, and at least 24 wordings of the hand-written test suite are held out
+/// (not among the kept rewordings).
+#[tokio::test]
+async fn the_scripted_brain_rewords_every_main_job_task_as_the_real_model_did() {
+    use bbsea::brain::paraphrase::graph_object_names;
+    let file = bbsea::data::RewordingsFile::read(&repo().join("rewordings/default.json")).unwrap();
+    assert!(file.brain.starts_with("record qwen2.5-coder-1.5b") && file.command.is_some(), "{}", file.brain);
+    let scripted = Brain::new(Backend::Scripted, BrainConfig::default());
+    let g = default_graph();
+    let objects = graph_object_names(&g.to_text(bbsea::graph::Detail::Full));
+    assert!(objects.contains(&"bowl".to_string()), "{objects:?}");
+    let proposed = scripted.propose(&g).await.unwrap().tasks.tasks;
+    assert_eq!(proposed.len(), file.tasks.len());
+    let test = bbsea::tasks::Suite::from_file(&repo().join("suites/default-paraphrases-test.json")).unwrap();
+    let kept: Vec<String> = file.tasks.iter().flat_map(|t| &t.kept).map(|k| k.to_lowercase()).collect();
+    let held_out = test.tasks.iter().filter(|t| !kept.contains(&t.task.to_lowercase())).count();
+    assert!(held_out >= 24, "{held_out} of {} test wordings held out", test.tasks.len());
+    for task in &proposed {
+        let recorded = file.tasks.iter().find(|t| &t.task == task).expect("every proposed task is recorded");
+        let r = scripted.paraphrase(task, &objects, file.k).await.unwrap();
+        assert_eq!((&r.kept, &r.dropped), (&recorded.kept, &recorded.dropped), "{task}");
+    }
+    let none = file.tasks.iter().filter(|t| t.kept.is_empty()).count();
+    assert!(none <= 8, "{none} of {} tasks without a kept rewording", file.tasks.len());
+    let unknown = scripted.paraphrase("juggle the teapot", &objects, 8).await.unwrap();
+    assert!(unknown.kept.is_empty() && unknown.raw.is_empty(), "no recording, no rewordings: {unknown:?}");
+}

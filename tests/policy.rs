@@ -17,6 +17,14 @@ use bbsea::tasks::Suite;
 
 use crate::util::{bbsea, one_task_suite, repo};
 
+/// `bbsea paraphrase --data DIR` offline: the tasks' rewordings a real model gave, from the
+/// recordings shipped in `rewordings/` (what the shipped recipes train on).
+fn reword(demos: &Path) {
+    let o = bbsea(demos.parent().unwrap(), &["paraphrase", "--data", demos.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(demos.join("rewordings.json").exists());
+}
+
 fn collect_demos(suite: &Path, out: &Path, demos: usize) {
     let suite = Suite::from_file(suite).unwrap();
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
@@ -373,6 +381,7 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
     let suite = one_task_suite(dir);
     let demos = dir.join("demos");
     collect_demos(&suite, &demos, 1);
+    reword(&demos);
     let ckpt = dir.join("ckpt");
     assert!(
         bbsea(
@@ -399,7 +408,7 @@ fn bad_data_checkpoints_and_suites_fail_with_clear_errors() {
     cfg["policy"]["hidden"] = serde_json::json!(128);
     let other = dir.join("other");
     std::fs::create_dir_all(&other).unwrap();
-    for f in ["model.safetensors", "norm.json", "vocab.json", "tasks.json", "train_state.json"] {
+    for f in ["model.safetensors", "norm.json", "vocab.json", "tasks.json", "train_state.json", "sentences.json"] {
         std::fs::copy(ckpt.join(f), other.join(f)).unwrap();
     }
     std::fs::write(other.join("train_config.json"), cfg.to_string()).unwrap();
@@ -492,6 +501,7 @@ fn a_killed_training_resumes_from_its_last_epoch() {
     let suite = one_task_suite(tmp.path());
     let demos = tmp.path().join("demos");
     collect_demos(&suite, &demos, 2);
+    reword(&demos);
     let ckpt = tmp.path().join("ckpt");
     let args = [
         "train",
@@ -828,4 +838,68 @@ fn walk_mcap(dir: &Path) -> Vec<std::path::PathBuf> {
     }
     out.sort();
     out
+}
+
+/// Instruction augmentation end to end: `bbsea paraphrase` asks a model over real HTTP for
+/// rewordings of a collection's task, the meaning check drops the one that turned the push
+/// around, training samples every kept wording (the original among them; validation reads the
+/// original only) and the checkpoint reads them without the sentence encoder's files.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn training_samples_the_rewordings_a_model_gave_over_http() {
+    use bbsea::policy::sample_batch;
+    use bbsea::policy::text::TextEncoderKind;
+    use rand::SeedableRng;
+    let answer = r#"{"rewordings": ["shove the red cube to the right", "push the red block to the left", "nudge the red block rightwards"]}"#;
+    let server = crate::fake_llm::FakeLlm::start(vec![crate::fake_llm::Reply::Answer(answer.into())]).await;
+    let (tmp, mut data) = tokio::task::spawn_blocking(one_demonstration).await.unwrap();
+    let demos = tmp.path().join("demos");
+    let err = data.read_wordings(&[&demos]).unwrap_err().to_string();
+    assert!(err.contains("rewordings.json") && err.contains("bbsea paraphrase"), "{err}");
+    let args: Vec<String> = ["paraphrase", "--data", &demos.to_string_lossy(), "--llm", "openai", "--llm-url"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([server.url.clone(), "--model".into(), "m".into(), "--llm-format".into(), "json".into()])
+        .collect();
+    let dir = tmp.path().to_path_buf();
+    let out = tokio::task::spawn_blocking(move || bbsea(&dir, &args.iter().map(String::as_str).collect::<Vec<_>>()))
+        .await
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("2 rewordings kept, 1 dropped"), "{stdout}");
+    let sent: serde_json::Value = serde_json::from_str(&server.bodies.lock().unwrap()[0]).unwrap();
+    let prompt = sent["messages"][0]["content"].as_str().unwrap();
+    assert!(prompt.contains("task description: push the red block towards the right") && prompt.contains("red block"));
+    assert!(prompt.contains("number of rewordings: 8") && prompt.ends_with("answer:"), "{prompt}");
+    let file = bbsea::data::RewordingsFile::read(&demos.join("rewordings.json")).unwrap();
+    assert_eq!(file.tasks[0].kept, ["shove the red cube to the right", "nudge the red block rightwards"]);
+    assert!(file.tasks[0].dropped[0].why.contains("directions"), "{:?}", file.tasks[0].dropped);
+    assert!(file.brain.contains("openai m (json)") && file.command.is_some(), "{file:?}");
+    assert_eq!(data.read_wordings(&[&demos]).unwrap(), 1);
+    let task = data.tasks[0].clone();
+    let pc = PolicyConfig { text_encoder: TextEncoderKind::MinilmTokens, ..PolicyConfig::default() };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let drawn: std::collections::BTreeSet<String> =
+        (0..20).flat_map(|_| sample_batch(&data, &pc, &mut rng, 4, false, true).unwrap().tasks).collect();
+    assert_eq!(drawn.len(), 3, "the original and both kept rewordings: {drawn:?}");
+    data.val = data.train[0].clone();
+    let val = sample_batch(&data, &pc, &mut rng, 8, true, false).unwrap().tasks;
+    assert!(val.iter().all(|t| *t == task), "{val:?}");
+    let cfg = TrainConfig {
+        epochs: 1,
+        steps_per_epoch: Some(3),
+        rewordings: true,
+        text_model: Some(crate::text::text_model()),
+        ..TrainConfig::default()
+    };
+    let ckpt = tmp.path().join("ckpt");
+    let trained = tokio::task::spawn_blocking(move || train(&data, pc, &cfg, &ckpt, &|_| {}, None).map(|p| (p, data)));
+    let (trained, data) = trained.await.unwrap().unwrap();
+    let mut loaded = Policy::load(&tmp.path().join("ckpt")).unwrap();
+    loaded.text_model = None;
+    let d = &data.demos[0];
+    let obs = Observation { images: &d.frame(2), history: &[d.tcp[1], d.tcp[2]], scene: &[], releases: 0 };
+    let rewording = "nudge the red block rightwards";
+    loaded.prepare_tasks(&[rewording], None).expect("a trained wording is in the checkpoint");
+    assert_eq!(trained.act(rewording, &obs), loaded.act(rewording, &obs));
 }

@@ -7,6 +7,10 @@ use bbsea::recipe::{Recipe, SHIPPED};
 
 use crate::util::{bbsea, one_task_suite, repo};
 
+fn stdout(o: &std::process::Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 fn stderr(o: &std::process::Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -81,6 +85,10 @@ fn train_by_recipe_saves_its_config_refuses_a_changed_resume_and_inspect_prints_
     let o =
         bbsea(tmp.path(), &["collect", "--recipe", "table3", "--tasks", suite, "--demos-per-task", "1", "--out", "d"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let o = bbsea(tmp.path(), &["train", "--recipe", "table3", "--data", "d", "--out", "p0", "--epochs", "1"]);
+    assert!(!o.status.success() && stderr(&o).contains("bbsea paraphrase --data"), "{}", stderr(&o));
+    let o = bbsea(tmp.path(), &["paraphrase", "--data", "d"]);
+    assert!(o.status.success() && stdout(&o).contains("rewordings kept"), "{}", stderr(&o));
     let recipe = repo().join("recipes/table3.json");
     let args = ["train", "--recipe", recipe.to_str().unwrap(), "--data", "d", "--out", "p", "--steps-per-epoch", "2"];
     let o = bbsea(tmp.path(), &[&args[..], &["--epochs", "1"]].concat());

@@ -8,6 +8,7 @@ mod brain;
 mod collect;
 mod corpus;
 mod fuzz;
+mod grounding;
 mod layout;
 mod policy;
 mod primitives;

@@ -1,11 +1,13 @@
 //! The brain: proposes tasks that fit a scene graph, decomposes a task into primitive calls, and
 //! judges success from the scene graphs before and after — each a prompt of the paper and a
-//! parser, over one of four backends (`scripted`, `openai`, `record`, `replay`).
+//! parser, over one of four backends (`scripted`, `openai`, `record`, `replay`) — and rewords a
+//! task for instruction augmentation ([`Brain::paraphrase`], bbsea's own fourth stage).
 //!
 //! Knows no rapier type; it reads scene graphs. Async stays here: `commands/` owns the runtime.
 //! Identical requests within one [`Brain`] are answered once.
 
 pub mod llm;
+pub mod paraphrase;
 pub mod parse;
 pub mod primitive;
 pub mod prompts;
@@ -21,6 +23,7 @@ use serde::{Deserialize, Serialize};
 pub use llm::openai::{ApiKey, OpenAiClient, OpenAiConfig};
 pub use llm::replay::Cassette;
 pub use llm::{ChatRequest, LlmError, LlmFormat, SchemaShape, Stage};
+pub use paraphrase::Rewordings;
 pub use parse::{Answer, Plan, PlanError, Step, TaskList, Verdict};
 pub use primitive::PrimitiveCall;
 pub use prompts::Prompts;
@@ -330,11 +333,23 @@ impl Brain {
     }
 }
 
+impl Brain {
+    /// Asks for `k` rewordings of a task that keep its meaning, the scene's objects given by
+    /// name, and checks each ([`paraphrase::meaning_check`]). The scripted backend answers from
+    /// the rewordings a real model gave, recorded in `rewordings/` ([`scripted::recorded_rewordings`]).
+    pub async fn paraphrase(&self, task: &str, objects: &[String], k: usize) -> Result<Rewordings, BrainError> {
+        let prompt = self.prompts.paraphrase_prompt(task, objects, k);
+        let raw = self.ask(Stage::Paraphrase, prompt, schema::rewordings).await?;
+        Ok(paraphrase::check_all(task, parse::parse_rewordings(&raw), objects, raw))
+    }
+}
+
 /// The name a stage's answer schema is sent under.
 fn stage_schema_name(stage: Stage) -> &'static str {
     match stage {
         Stage::Propose => "proposal",
         Stage::Decompose => "decomposition",
         Stage::Judge => "verdict",
+        Stage::Paraphrase => "rewordings",
     }
 }

@@ -1,7 +1,9 @@
 //! The paper's three base prompts (appendix E, verbatim in `prompts/`) and the prompt
 //! construction of its listing "Prompt construction", exactly; and their JSON versions
 //! (`prompts/json/`: the same content, the examples' answers written as JSON objects, and an
-//! instruction to answer with one), whose construction ends in `answer:` instead.
+//! instruction to answer with one), whose construction ends in `answer:` instead. A fourth,
+//! bbsea's own, asks for rewordings of a task (`task_paraphrase.txt`, instruction
+//! augmentation), built the same way.
 
 use std::path::Path;
 
@@ -17,12 +19,17 @@ pub struct Prompts {
     pub decomposition: String,
     /// Success inference.
     pub inference: String,
+    /// Rewordings of a task (not the paper's: bbsea's instruction augmentation).
+    pub paraphrase: String,
     /// What the prompts ask the model to write.
     pub format: LlmFormat,
 }
 
 /// File names of the base prompts inside a prompts directory.
 pub const PROMPT_FILES: [&str; 3] = ["task_proposal.txt", "task_decomposition.txt", "success_inference.txt"];
+/// File name of the rewording prompt inside a prompts directory (optional there: the built-in
+/// one is used when the directory has none).
+pub const PARAPHRASE_FILE: &str = "task_paraphrase.txt";
 
 /// A base prompt as the construction expects it: the file without its final newline.
 fn base(text: &str) -> String {
@@ -35,6 +42,7 @@ impl Default for Prompts {
             proposal: base(include_str!("../../prompts/task_proposal.txt")),
             decomposition: base(include_str!("../../prompts/task_decomposition.txt")),
             inference: base(include_str!("../../prompts/success_inference.txt")),
+            paraphrase: base(include_str!("../../prompts/task_paraphrase.txt")),
             format: LlmFormat::Text,
         }
     }
@@ -49,12 +57,14 @@ impl Prompts {
                 proposal: base(include_str!("../../prompts/json/task_proposal.txt")),
                 decomposition: base(include_str!("../../prompts/json/task_decomposition.txt")),
                 inference: base(include_str!("../../prompts/json/success_inference.txt")),
+                paraphrase: base(include_str!("../../prompts/json/task_paraphrase.txt")),
                 format,
             },
         }
     }
 
-    /// Reads the three files from `dir` (all three must be there), prompts of `format`.
+    /// Reads the three files from `dir` (all three must be there), prompts of `format`, and
+    /// [`PARAPHRASE_FILE`] when it is there (else the built-in one of `format`).
     pub fn from_dir(dir: &Path, format: LlmFormat) -> Result<Prompts, BrainError> {
         let read = |f: &str| {
             let p = dir.join(f);
@@ -66,6 +76,10 @@ impl Prompts {
             proposal: read(PROMPT_FILES[0])?,
             decomposition: read(PROMPT_FILES[1])?,
             inference: read(PROMPT_FILES[2])?,
+            paraphrase: match dir.join(PARAPHRASE_FILE).exists() {
+                true => read(PARAPHRASE_FILE)?,
+                false => Prompts::builtin(format).paraphrase,
+            },
             format,
         })
     }
@@ -95,5 +109,17 @@ impl Prompts {
         let list: String = graph_texts.iter().map(|g| format!("  ----------\n{g}")).collect();
         let tail = self.tail("success metric: ");
         format!("{}\n```\ntask description: {}\nscene graph list:\n{}{tail}", self.inference, task, list)
+    }
+
+    /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'objects: ' + names + '\n' +
+    /// 'number of rewordings: ' + k + '\n' + 'rewordings:'`, the objects the graph's nodes, by
+    /// name, comma-separated.
+    pub fn paraphrase_prompt(&self, task: &str, objects: &[String], k: usize) -> String {
+        let tail = self.tail("rewordings:");
+        format!(
+            "{}\n```\ntask description: {task}\nobjects: {}\nnumber of rewordings: {k}\n{tail}",
+            self.paraphrase,
+            objects.join(", ")
+        )
     }
 }

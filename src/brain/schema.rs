@@ -93,6 +93,11 @@ pub fn verdict() -> String {
     ])
 }
 
+/// The rewordings: `{"rewordings": [string]}`.
+pub fn rewordings() -> String {
+    object(&[("rewordings", array(&string()))])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,6 +19,7 @@ mod graph;
 mod inspect;
 mod judge;
 mod llm_args;
+mod paraphrase;
 mod progress;
 mod propose;
 mod render;
@@ -61,6 +62,8 @@ pub enum Command {
     Decompose(decompose::DecomposeArgs),
     /// Sense a scene before and one after, and print the brain's verdict on a task.
     Judge(judge::JudgeArgs),
+    /// Ask the brain for rewordings of a collection's tasks (instruction augmentation).
+    Paraphrase(paraphrase::ParaphraseArgs),
     /// Attempt each task of a suite and keep the successes as MCAP demonstrations.
     Collect(collect::CollectArgs),
     /// Summarise demonstration files (episodes, tasks, frames, size).
@@ -91,6 +94,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Propose(a) => propose::run(&a),
         Command::Decompose(a) => decompose::run(&a),
         Command::Judge(a) => judge::run(&a),
+        Command::Paraphrase(a) => paraphrase::run(&a),
         Command::Collect(a) => collect::run(&a),
         Command::Inspect(a) => inspect::run(&a),
         Command::Train(a) => train::run(&a),

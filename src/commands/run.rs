@@ -52,6 +52,9 @@ pub struct RunArgs {
     /// Evaluation episodes per task (`eval.episodes`).
     #[arg(long)]
     episodes: Option<usize>,
+    /// The sentence encoder's directory, for a recipe that reads tasks with it.
+    #[arg(long, env = "BBSEA_TEXT_MODEL", value_name = "DIR")]
+    text_model: Option<PathBuf>,
     #[command(flatten)]
     llm: super::llm_args::LlmArgs,
 }
@@ -61,26 +64,21 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let spec = crate::sim::SceneSpec::from_file_or_default(a.scene.as_deref())?;
     let mut sets = a.set.clone();
-    let flags = [
-        ("collect.demos_per_task", a.demos_per_task.map(|v| v.to_string())),
-        ("collect.max_attempts", a.max_attempts.map(|v| v.to_string())),
-        ("train.epochs", a.epochs.map(|v| v.to_string())),
-        ("train.steps_per_epoch", a.steps_per_epoch.map(|v| v.to_string())),
-        ("eval.episodes", a.episodes.map(|v| v.to_string())),
-    ];
-    sets.extend(flags.into_iter().filter_map(|(k, v)| Some(format!("{k}={}", v?))));
+    let n = |v: Option<usize>| v.map(|v| v.to_string());
+    let flags = [("collect.demos_per_task", n(a.demos_per_task)), ("train.epochs", n(a.epochs))];
+    let more = [("train.steps_per_epoch", n(a.steps_per_epoch)), ("eval.episodes", n(a.episodes))];
+    let attempts = ("collect.max_attempts", a.max_attempts.map(|v| v.to_string()));
+    sets.extend(flags.into_iter().chain(more).chain([attempts]).filter_map(|(k, v)| Some(format!("{k}={}", v?))));
     let recipe = crate::recipe::Recipe::load(&a.recipe, &sets)?;
     let mut cfg = PipelineConfig::new(spec.clone(), a.out.clone(), &recipe);
-    (cfg.seed, cfg.collect.jobs) = (a.seed, a.jobs);
+    (cfg.seed, cfg.collect.jobs, cfg.train.text_model) = (a.seed, a.jobs, a.text_model.clone());
     cfg.suite = if a.scene.is_none() { Some(Suite::from_json_with_scene(DEFAULT_SUITE, &spec)?) } else { None };
     let brain = a.llm.brain()?;
     let rt = super::llm_args::runtime()?;
     outln!("== scene '{}', seed {}: {} objects", spec.name, a.seed, spec.objects.len());
     let bars = super::progress::StageBars::default();
     let report = run_pipeline(&cfg, Judge { brain: &brain, rt: rt.handle() }, &|e| match e {
-        Event::Sensed { graph_text } => {
-            outln_lossy!("== scene graph (sensed by the front and top cameras)\n{graph_text}")
-        }
+        Event::Sensed { graph_text } => outln_lossy!("== scene graph (front and top cameras)\n{graph_text}"),
         Event::Proposed { proposal, plans } => out_lossy!(
             "== tasks proposed by the {} brain\n{}",
             brain.backend_name(),
@@ -94,6 +92,10 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         Event::Collected(r) => {
             bars.finish();
             out_lossy!("{}", r.table());
+        }
+        Event::Reworded(f) => {
+            let ((kept, dropped), n) = (f.counts(), f.tasks.len());
+            outln_lossy!("== {n} tasks reworded ({}): {kept} kept, {dropped} dropped by the meaning check", f.brain)
         }
         Event::Training(p) => bars.train(p),
         Event::Trained(p) => {
@@ -111,10 +113,7 @@ pub fn run(a: &RunArgs) -> anyhow::Result<ExitCode> {
         Ok(page) => outln!("== the run report: {}", page.display()),
         Err(e) => tracing::warn!("the run report was not written: {}", crate::error_chain(&e)),
     }
-    outln!(
-        "== done in {:.1} s; {} holds the demos, the policy, eval.md (when evaluated) and report.html",
-        t0.elapsed().as_secs_f64(),
-        a.out.display()
-    );
+    let (s, out) = (t0.elapsed().as_secs_f64(), a.out.display());
+    outln!("== done in {s:.1} s; {out} holds the demos, the policy, eval.md (when evaluated) and report.html");
     Ok(ExitCode::SUCCESS)
 }

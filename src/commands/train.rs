@@ -68,11 +68,10 @@ pub struct TrainArgs {
 
 /// Runs `bbsea train`.
 pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
-    let mut sets = a.set.clone();
     let n = |v: Option<usize>| v.map(|v| v.to_string());
     let flags = [("seed", a.seed.map(|v| v.to_string())), ("epochs", n(a.epochs))];
     let flags = flags.into_iter().chain([("steps_per_epoch", n(a.steps_per_epoch)), ("batch", n(a.batch))]);
-    sets.extend(flags.filter_map(|(k, v)| Some(format!("train.{k}={}", v?))));
+    let sets = [a.set.clone(), flags.filter_map(|(k, v)| Some(format!("train.{k}={}", v?))).collect()].concat();
     let recipe = Recipe::load(&a.recipe, &sets)?;
     let cfg = crate::policy::TrainConfig {
         init: a.init.clone(),
@@ -80,10 +79,8 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
         text_model: a.text_model.clone(),
         ..recipe.train.clone()
     };
-    let select_episodes = a.select_episodes.unwrap_or(match recipe.select.episodes {
-        0 => 5,
-        n => n,
-    });
+    let select_episodes =
+        a.select_episodes.unwrap_or(if recipe.select.episodes == 0 { 5 } else { recipe.select.episodes });
     let sel = DataSelection {
         tasks_limit: a.tasks_limit,
         demos_per_task: a.demos_per_task,
@@ -93,8 +90,11 @@ pub fn run(a: &TrainArgs) -> anyhow::Result<ExitCode> {
     let suite = a.select.as_ref().map(|p| Suite::scored_from_file(p)).transpose()?;
     anyhow::ensure!(select_episodes >= 1, "--select-episodes must be at least 1");
     let (t0, dirs) = (std::time::Instant::now(), a.data.iter().map(PathBuf::as_path).collect::<Vec<&Path>>());
-    let data = Dataset::load_all(&dirs, &recipe.policy, &sel, cfg.val_fraction)?;
+    let mut data = Dataset::load_all(&dirs, &recipe.policy, &sel, cfg.val_fraction)?;
     outln!("{} read in {:.1} s", data.summary(), t0.elapsed().as_secs_f64());
+    if cfg.rewordings {
+        outln!("{} of {} tasks read with their rewordings", data.read_wordings(&dirs)?, data.tasks.len());
+    }
     // The scored rollouts count ground truth only; the rule-based judge answers beside it.
     let (brain, rt) = (Brain::new(Backend::Scripted, BrainConfig::default()), super::llm_args::runtime()?);
     let judge = Judge { brain: &brain, rt: rt.handle() };

@@ -36,4 +36,12 @@ pub enum DataError {
         /// What is missing or wrong.
         reason: String,
     },
+    /// A rewordings file that does not read.
+    #[error("{path}: {reason}")]
+    Rewordings {
+        /// The file.
+        path: PathBuf,
+        /// What is missing or wrong.
+        reason: String,
+    },
 }

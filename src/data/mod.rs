@@ -9,16 +9,20 @@
 //! Chunks are zstd-compressed. A file is written as `<name>.partial` and renamed when finished,
 //! so a file with the final name is complete.
 //!
+//! Beside the episodes, a collection's rewordings of its tasks ([`RewordingsFile`]).
+//!
 //! Must not depend on tch.
 
 mod episode;
 mod error;
 mod reader;
+mod rewordings;
 mod writer;
 
 pub use episode::{CameraImage, EpisodeMeta, SCHEMA_VERSION, Step, action_from_pose, pose_from_action};
 pub use error::DataError;
 pub use reader::{EpisodeSummary, read_episode, summarize};
+pub use rewordings::{Dropped, REWORDINGS_FILE, Rewordings, RewordingsFile, collection_rewordings};
 pub use writer::{EpisodeWriter, partial_path};
 
 /// A whole episode in memory: its metadata and its steps at the control rate.

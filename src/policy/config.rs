@@ -60,10 +60,13 @@ pub struct PolicyConfig {
     /// 1 a 22×22 one (finer localisation, about 3× the encoder's work).
     pub conv2_stride: i64,
     /// How the task's word embeddings are combined, for the `words` encoder: `bag` (their mean)
-    /// or `gru` (read in order, so "the red block onto the blue block" differs from its swap).
+    /// or `gru` (read in order, so "the red block onto the blue block" differs from its swap);
+    /// for `minilm_tokens`, `bag` pools the word pieces by a learned attention and `gru` reads
+    /// them in order.
     pub word_order: WordOrder,
-    /// The task encoder: `words` (learned word embeddings) or `minilm` (the frozen pretrained
-    /// all-MiniLM-L6-v2 sentence encoder, installed by `scripts/text-model.sh`).
+    /// The task encoder: `words` (learned word embeddings), `minilm` (the frozen pretrained
+    /// all-MiniLM-L6-v2 sentence encoder, installed by `scripts/text-model.sh`) or
+    /// `minilm_tokens` (its word-piece states, with grounding learned over them).
     pub text_encoder: TextEncoderKind,
     /// Channels of each camera encoder's first two convolutions; the third has one per keypoint.
     pub encoder_channels: [i64; 2],

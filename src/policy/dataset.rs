@@ -253,6 +253,9 @@ pub struct Dataset {
     pub norm: Norm,
     /// The longest episode, steps.
     pub max_steps: usize,
+    /// Per task, its rewordings (the original not among them): a training sample reads one of
+    /// the task's wordings, the original included, each as likely (empty: the original only).
+    pub wordings: Vec<Vec<String>>,
 }
 
 fn episode_files(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), PolicyError> {
@@ -450,6 +453,7 @@ impl Dataset {
             (0..9).map(|k| rows_a.iter().map(|r| r[k]).fold(f32::NEG_INFINITY, f32::max)).collect();
         let max_steps = demos.iter().map(|d| d.tcp.len()).max().unwrap_or(0);
         Ok(Dataset {
+            wordings: vec![Vec::new(); tasks.len()],
             tasks,
             demos,
             train,
@@ -457,6 +461,30 @@ impl Dataset {
             norm: Norm { proprio_mean: pm, proprio_std: ps, action_mean: am, action_std: as_, action_min, action_max },
             max_steps,
         })
+    }
+
+    /// Gives each task its rewordings from `by_task` (a task without any keeps its original
+    /// only); returns how many tasks got some.
+    pub fn set_wordings(&mut self, by_task: &std::collections::BTreeMap<String, Vec<String>>) -> usize {
+        for (t, w) in self.tasks.iter().zip(self.wordings.iter_mut()) {
+            *w = by_task.get(t).cloned().unwrap_or_default();
+            w.retain(|x| x != t);
+            w.sort();
+            w.dedup();
+        }
+        self.wordings.iter().filter(|w| !w.is_empty()).count()
+    }
+
+    /// [`Dataset::set_wordings`] from the collections in `dirs` (each `DIR/rewordings.json`,
+    /// an error naming a directory without one); returns how many tasks got some.
+    pub fn read_wordings(&mut self, dirs: &[&Path]) -> Result<usize, PolicyError> {
+        let by_task = crate::data::collection_rewordings(dirs).map_err(|e| PolicyError::Data(e.to_string()))?;
+        Ok(self.set_wordings(&by_task))
+    }
+
+    /// Every wording of every task, the originals first.
+    pub fn all_wordings(&self) -> Vec<String> {
+        self.tasks.iter().cloned().chain(self.wordings.iter().flatten().cloned()).collect()
     }
 
     /// Bytes the compressed frames of every episode take in memory.
@@ -590,7 +618,9 @@ pub fn sample_batch(
             }
             target.push(if a[9] > 0.5 { 1.0 } else { 0.0 });
         }
-        tasks.push(d.tasks[demo.task].clone());
+        let other = &d.wordings[demo.task];
+        let k = if augment && !other.is_empty() { rng.random_range(0..=other.len()) } else { 0 };
+        tasks.push(if k == 0 { d.tasks[demo.task].clone() } else { other[k - 1].clone() });
         scenes.push(&demo.scene);
         handled.push(demo.handled);
         gains.push(if augment { rng.random_range(0.8f32..1.2) } else { 1.0 });

@@ -12,6 +12,7 @@ mod checkpoint;
 mod config;
 mod dataset;
 mod error;
+mod grounding;
 mod net;
 mod norm;
 mod openloop;

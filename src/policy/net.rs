@@ -7,8 +7,9 @@ use tch::nn::{self, Module};
 use tch::{Kind, Tensor};
 
 use super::config::{ACTION, FACE_ANCHORS, OBJECT_GEOMETRY, PROPRIO, PolicyConfig};
+use super::grounding::TokenGrounding;
 use super::scene::{HANDLED, MENTION_FEATURES, SceneBatch, TaskMentions};
-use super::text::{SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag};
+use super::text::{MINILM_DIM, SentenceText, TaskText, TextEncoder, TextEncoderKind, WordBag};
 
 /// A task-conditioned scale and shift per channel (FiLM), starting as the identity.
 #[derive(Debug)]
@@ -107,6 +108,9 @@ struct SceneAttention {
     exclusion: bool,
     /// [`PolicyConfig::scene_faces`].
     faces: bool,
+    /// With [`TextEncoderKind::MinilmTokens`]: the objects are scored from the task's word
+    /// pieces and the names' ([`TokenGrounding`]) instead of by the task vector's query.
+    grounding: Option<TokenGrounding>,
 }
 
 impl SceneAttention {
@@ -123,17 +127,21 @@ impl SceneAttention {
             slots,
             exclusion: config.scene_exclusion,
             faces: config.scene_faces,
+            grounding: (config.text_encoder == TextEncoderKind::MinilmTokens)
+                .then(|| TokenGrounding::new(&p / "ground", slots, text_dim)),
         }
     }
 
     /// For the tasks `tasks` and their vectors `task` [B, text_dim], the encoded names
-    /// [U, text_dim] of `scene` and its slots: the attended geometry [B, slots·6], the weights
+    /// [U, text_dim] of `scene` (with a grounding: their mean word pieces [U, 384], and the
+    /// tasks' `pieces` and mask) and its slots: the attended geometry [B, slots·6], the weights
     /// [B, slots, 1 + objects] and the attended anchors [B, slots·anchors per slot, 3].
     fn forward(
         &self,
         read: Option<&[TaskMentions]>,
         task: &Tensor,
         names: Option<&Tensor>,
+        pieces: Option<(&Tensor, &Tensor)>,
         scene: &SceneBatch,
     ) -> Attended {
         let b = task.size()[0];
@@ -155,7 +163,11 @@ impl SceneAttention {
                 named.push(weights.matmul(&of_objects.transpose(1, 2)));
             }
             let index = Tensor::from_slice(&scene.index).to_device(dev);
-            keys.push(names.apply(&self.key).index_select(0, &index).view([b, n, SCENE_KEY]));
+            if self.grounding.is_some() {
+                keys.push(names.index_select(0, &index).view([b, n, MINILM_DIM]));
+            } else {
+                keys.push(names.apply(&self.key).index_select(0, &index).view([b, n, SCENE_KEY]));
+            }
             geometry.push(Tensor::from_slice(&scene.geometry).to_device(dev).view([b, n, OBJECT_GEOMETRY as i64]));
             present.push(Tensor::from_slice(&scene.present).to_device(dev).view([b, n]));
             anchors.push(Tensor::from_slice(&scene.anchor).to_device(dev).view([b, n, 3]));
@@ -163,9 +175,17 @@ impl SceneAttention {
                 halves.push(Tensor::from_slice(&scene.half_size).to_device(dev).view([b, n, 2]));
             }
         }
-        let keys = Tensor::cat(&keys, 1);
         let present = Tensor::cat(&present, 1).unsqueeze(1);
-        let logits = q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt();
+        let logits = match (&self.grounding, pieces) {
+            (Some(g), Some((pieces, mask))) => {
+                let objects = (keys.len() > 1).then(|| (&keys[1], &geometry[1]));
+                g.scores(task, pieces, mask, objects)
+            }
+            _ => {
+                let keys = Tensor::cat(&keys, 1);
+                q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt()
+            }
+        };
         let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
         let logits = logits.masked_fill(&present.eq(0.0), -1e9);
         let weights = if self.exclusion { excluding(&logits) } else { logits.softmax(-1, Kind::Float) };
@@ -331,6 +351,9 @@ impl PolicyNet {
                 TaskText::Words(Box::new(WordBag::new(root / "text", vocab, config.text_dim, config.word_order)))
             }
             TextEncoderKind::Minilm => TaskText::Sentence(Box::new(SentenceText::new(root / "text", config.text_dim))),
+            TextEncoderKind::MinilmTokens => {
+                TaskText::Sentence(Box::new(SentenceText::tokens(root / "text", config.text_dim, config.word_order)))
+            }
         };
         let seen = config.cameras.len() as i64 * config.camera_features() + config.scene_features() + config.text_dim;
         let scene = (config.scene_slots > 0).then(|| SceneAttention::new(root / "scene", &config));
@@ -410,8 +433,21 @@ impl PolicyNet {
             let empty = SceneBatch::default();
             let scene = scene.unwrap_or(&empty);
             let names: Vec<&str> = scene.names.iter().map(String::as_str).collect();
-            let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
-            attention.forward(read.as_deref(), &task, encoded.as_ref(), scene)
+            match &self.text {
+                TaskText::Sentence(s) if s.is_tokens() => {
+                    let encoded = (!names.is_empty()).then(|| s.mean_pieces(&names));
+                    let texts: Vec<&str> = match &bare {
+                        Some(b) => b.iter().map(String::as_str).collect(),
+                        None => tasks.to_vec(),
+                    };
+                    let (pieces, mask) = s.pieces(&texts);
+                    attention.forward(read.as_deref(), &task, encoded.as_ref(), Some((&pieces, &mask)), scene)
+                }
+                _ => {
+                    let encoded = (!names.is_empty()).then(|| self.text.encode(&names));
+                    attention.forward(read.as_deref(), &task, encoded.as_ref(), None, scene)
+                }
+            }
         });
         (task, attended)
     }
@@ -623,7 +659,7 @@ mod tests {
         };
         let task = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
         let names = Tensor::randn([1, config.text_dim], (Kind::Float, Device::Cpu));
-        let a = attention.forward(None, &task, Some(&names), &scene);
+        let a = attention.forward(None, &task, Some(&names), None, &scene);
         assert_eq!(a.anchors.size(), [1, 2 * FACE_ANCHORS, 3]);
         let anchors: Vec<f32> = Vec::try_from(a.anchors.view([-1])).unwrap();
         for k in 0..2 {

@@ -187,7 +187,38 @@ impl SentenceEncoder {
         Ok(Tensor::cat(&parts, 0))
     }
 
+    /// Each sentence's last hidden states over its word pieces, `[CLS]` and `[SEP]` left out,
+    /// each row L2-normalised: one [pieces, dim] tensor per sentence (at least one row: an empty
+    /// sentence gives `[CLS]`'s), on the CPU.
+    pub fn embed_tokens(&self, sentences: &[&str]) -> Result<Vec<Tensor>, PolicyError> {
+        let mut out = Vec::with_capacity(sentences.len());
+        for chunk in sentences.chunks(BATCH) {
+            let (x, lens) = self.hidden_states(chunk)?;
+            for (i, &n) in lens.iter().enumerate() {
+                let row = x.get(i as i64);
+                let t = if n > 2 { row.narrow(0, 1, n as i64 - 2) } else { row.narrow(0, 0, 1) };
+                let norm = t.norm_scalaropt_dim(2.0, [1i64].as_slice(), true).clamp_min(1e-12);
+                out.push(t / norm);
+            }
+        }
+        Ok(out)
+    }
+
     fn embed_batch(&self, sentences: &[&str]) -> Result<Tensor, PolicyError> {
+        let (x, lens) = self.hidden_states(sentences)?;
+        let l = x.size()[1];
+        let mask: Vec<f32> =
+            lens.iter().flat_map(|&n| (0..l as usize).map(move |k| if k < n { 1.0 } else { 0.0 })).collect();
+        let m3 = Tensor::from_slice(&mask).view([lens.len() as i64, l, 1]);
+        let summed = (x * &m3).sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
+        let mean = summed / m3.sum_dim_intlist([1i64].as_slice(), false, Kind::Float).clamp_min(1.0);
+        let norm = mean.norm_scalaropt_dim(2.0, [1i64].as_slice(), true).clamp_min(1e-12);
+        Ok(mean / norm)
+    }
+
+    /// The last hidden states [N, longest, dim] of a batch of sentences and each one's number
+    /// of word pieces.
+    fn hidden_states(&self, sentences: &[&str]) -> Result<(Tensor, Vec<usize>), PolicyError> {
         let ids: Vec<Vec<u32>> = sentences.iter().map(|s| self.token_ids(s)).collect::<Result<_, _>>()?;
         let len = ids.iter().map(Vec::len).max().unwrap_or(0).max(1);
         let vocab = self.w("embeddings.word_embeddings.weight").size()[0];
@@ -207,7 +238,7 @@ impl SentenceEncoder {
             }
         }
         let (b, l) = (ids.len() as i64, len as i64);
-        Ok(tch::no_grad(|| {
+        let x = tch::no_grad(|| {
             let idx = Tensor::from_slice(&flat).view([b, l]);
             let m = Tensor::from_slice(&mask).view([b, l]);
             let pos = Tensor::arange(l, (Kind::Int64, Device::Cpu));
@@ -233,11 +264,8 @@ impl SentenceEncoder {
                 let out = self.dense(&inner, &format!("{p}.output.dense")) + &x;
                 x = self.layer_norm(&out, &format!("{p}.output.LayerNorm"));
             }
-            let m3 = m.unsqueeze(-1);
-            let summed = (x * &m3).sum_dim_intlist([1i64].as_slice(), false, Kind::Float);
-            let mean = summed / m3.sum_dim_intlist([1i64].as_slice(), false, Kind::Float).clamp_min(1.0);
-            let norm = mean.norm_scalaropt_dim(2.0, [1i64].as_slice(), true).clamp_min(1e-12);
-            mean / norm
-        }))
+            x
+        });
+        Ok((x, ids.iter().map(Vec::len).collect()))
     }
 }

@@ -23,6 +23,11 @@ pub enum TextEncoderKind {
     Words,
     /// The frozen pretrained all-MiniLM-L6-v2 sentence encoder, projected by a learned layer.
     Minilm,
+    /// The same frozen encoder's word-piece states (one per token, in context): the task vector
+    /// pools them by learned attention, and the scene slots attend over them to find the words
+    /// that name their objects, which they match to the sensed objects' names in the encoder's
+    /// own space (`grounding.rs`), so a synonym finds the object its name means.
+    MinilmTokens,
 }
 
 /// The size of all-MiniLM-L6-v2's sentence vectors.
@@ -140,6 +145,12 @@ pub struct SentenceText {
     proj: nn::Linear,
     cache: Mutex<BTreeMap<String, Vec<f32>>>,
     encoder: Mutex<Option<SentenceEncoder>>,
+    /// With [`TextEncoderKind::MinilmTokens`]: the cache holds each string's word-piece states
+    /// (pieces × [`MINILM_DIM`] values), and the task vector pools them with these weights.
+    pool: Option<nn::Linear>,
+    /// With [`TextEncoderKind::MinilmTokens`] and [`WordOrder::Gru`]: a GRU reads the projected
+    /// pieces in order instead, and its state after the last piece is the task vector.
+    gru: Option<nn::GRU>,
 }
 
 impl SentenceText {
@@ -149,7 +160,27 @@ impl SentenceText {
             proj: nn::linear(&path / "proj", MINILM_DIM, dim, Default::default()),
             cache: Mutex::new(BTreeMap::new()),
             encoder: Mutex::new(None),
+            pool: None,
+            gru: None,
         }
+    }
+
+    /// The word-piece form ([`TextEncoderKind::MinilmTokens`]): the task vector is the
+    /// projection of its pieces' states pooled by a learned attention ([`WordOrder::Bag`]), or
+    /// a GRU's state after reading the projected pieces in order ([`WordOrder::Gru`]).
+    pub fn tokens(path: nn::Path, dim: i64, order: WordOrder) -> SentenceText {
+        let gru = (order == WordOrder::Gru)
+            .then(|| nn::gru(&path / "gru", dim, dim, nn::RNNConfig { batch_first: true, ..Default::default() }));
+        SentenceText {
+            pool: Some(nn::linear(&path / "pool", MINILM_DIM, 1, Default::default())),
+            gru,
+            ..SentenceText::new(path, dim)
+        }
+    }
+
+    /// Whether it caches word-piece states rather than sentence vectors.
+    pub fn is_tokens(&self) -> bool {
+        self.pool.is_some()
     }
 
     fn cache(&self) -> std::sync::MutexGuard<'_, BTreeMap<String, Vec<f32>>> {
@@ -163,10 +194,15 @@ impl SentenceText {
 
     /// Adds sentence vectors (from a checkpoint); each must have the encoder's size.
     pub fn insert_cached(&self, vectors: BTreeMap<String, Vec<f32>>) -> Result<(), PolicyError> {
-        if let Some((task, v)) = vectors.iter().find(|(_, v)| v.len() as i64 != MINILM_DIM) {
+        let fits = |n: usize| match self.is_tokens() {
+            true => n > 0 && n as i64 % MINILM_DIM == 0,
+            false => n as i64 == MINILM_DIM,
+        };
+        if let Some((task, v)) = vectors.iter().find(|(_, v)| !fits(v.len())) {
             return Err(PolicyError::Checkpoint(format!(
-                "the cached vector of '{task}' has {} values, not {MINILM_DIM}",
-                v.len()
+                "the cached vector of '{task}' has {} values, not {}{MINILM_DIM}",
+                v.len(),
+                if self.is_tokens() { "a multiple of " } else { "" }
             )));
         }
         self.cache().extend(vectors);
@@ -212,13 +248,63 @@ impl SentenceText {
             *slot = Some(e);
         }
         let Some(encoder) = slot.as_ref() else { return Ok(()) };
-        let vectors = encoder.embed(&missing)?;
+        let rows: Vec<Tensor> = match self.is_tokens() {
+            true => encoder.embed_tokens(&missing)?,
+            false => {
+                let vectors = encoder.embed(&missing)?;
+                (0..missing.len() as i64).map(|i| vectors.get(i)).collect()
+            }
+        };
         let mut cache = self.cache();
-        for (i, task) in missing.iter().enumerate() {
-            let row: Vec<f32> = Vec::try_from(vectors.get(i as i64)).map_err(PolicyError::Torch)?;
+        for (task, t) in missing.iter().zip(rows) {
+            let row: Vec<f32> = Vec::try_from(t.contiguous().view([-1])).map_err(PolicyError::Torch)?;
             cache.insert((*task).to_string(), row);
         }
         Ok(())
+    }
+
+    /// The word-piece states of strings, padded: [B, longest, [`MINILM_DIM`]] and the mask
+    /// [B, longest] (1 on a piece), on the projection's device. A string not prepared gets one
+    /// zero piece, and an error is logged. In the sentence form each string is one piece.
+    pub fn pieces(&self, texts: &[&str]) -> (Tensor, Tensor) {
+        let cache = self.cache();
+        let d = MINILM_DIM as usize;
+        let rows: Vec<&[f32]> = texts
+            .iter()
+            .map(|t| match cache.get(*t) {
+                Some(v) => v.as_slice(),
+                None => {
+                    tracing::error!("no sentence vector for '{t}' (not prepared): the zero vector is used");
+                    &[]
+                }
+            })
+            .collect();
+        let len = rows.iter().map(|r| r.len() / d).max().unwrap_or(0).max(1);
+        let mut flat = vec![0.0f32; texts.len() * len * d];
+        let mut mask = vec![0.0f32; texts.len() * len];
+        for (b, r) in rows.iter().enumerate() {
+            flat[b * len * d..b * len * d + r.len()].copy_from_slice(r);
+            for k in 0..r.len() / d {
+                mask[b * len + k] = 1.0;
+            }
+        }
+        let dev = self.proj.ws.device();
+        let b = texts.len() as i64;
+        (
+            Tensor::from_slice(&flat).view([b, len as i64, MINILM_DIM]).to_device(dev),
+            Tensor::from_slice(&mask).view([b, len as i64]).to_device(dev),
+        )
+    }
+
+    /// Each string's pieces pooled by their mean, unit length: [B, [`MINILM_DIM`]] (in the
+    /// sentence form, its sentence vector).
+    pub fn mean_pieces(&self, texts: &[&str]) -> Tensor {
+        let (x, m) = self.pieces(texts);
+        let m3 = m.unsqueeze(-1);
+        let mean = (x * &m3).sum_dim_intlist([1i64].as_slice(), false, Kind::Float)
+            / m3.sum_dim_intlist([1i64].as_slice(), false, Kind::Float).clamp_min(1.0);
+        let norm = mean.norm_scalaropt_dim(2.0, [1i64].as_slice(), true).clamp_min(1e-12);
+        mean / norm
     }
 }
 
@@ -230,6 +316,20 @@ impl TextEncoder for SentenceText {
     /// Tasks not prepared (see [`SentenceText::prepare`]) get the zero sentence vector, and an
     /// error is logged: the policy's callers prepare every task first.
     fn encode(&self, tasks: &[&str]) -> Tensor {
+        if let Some(gru) = &self.gru {
+            use tch::nn::RNN;
+            let (x, m) = self.pieces(tasks);
+            let (out, _) = gru.seq(&self.proj.forward(&x));
+            let (b, dim) = (tasks.len() as i64, self.dim());
+            let last = (m.sum_dim_intlist([1i64].as_slice(), false, Kind::Int64) - 1).clamp_min(0);
+            return out.gather(1, &last.view([b, 1, 1]).expand([b, 1, dim], false), false).squeeze_dim(1);
+        }
+        if let Some(pool) = &self.pool {
+            let (x, m) = self.pieces(tasks);
+            let logits = x.apply(pool).squeeze_dim(-1).masked_fill(&m.eq(0.0), -1e9);
+            let w = logits.softmax(-1, Kind::Float).unsqueeze(-1);
+            return self.proj.forward(&(x * w).sum_dim_intlist([1i64].as_slice(), false, Kind::Float));
+        }
         let cache = self.cache();
         let mut flat = Vec::with_capacity(tasks.len() * MINILM_DIM as usize);
         for t in tasks {

@@ -190,7 +190,8 @@ pub fn train(
     }
     let names = data.scene_names();
     let bare = data.task_texts(&policy.net.config);
-    let tasks: Vec<&str> = data.tasks.iter().chain(&names).chain(&bare).map(String::as_str).collect();
+    let wordings = data.all_wordings();
+    let tasks: Vec<&str> = wordings.iter().chain(&names).chain(&bare).map(String::as_str).collect();
     policy.prepare_tasks(&tasks, cfg.text_model.as_deref())?;
     policy.state.epochs = cfg.epochs;
     policy.state.max_steps = policy.state.max_steps.max(data.max_steps);

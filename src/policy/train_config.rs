@@ -55,6 +55,11 @@ pub struct TrainConfig {
     /// "nothing", so that slot reads zero instead of whatever object an untaught attention
     /// happens to pick (needs `scene_ground_weight` above 0).
     pub scene_ground_nothing: bool,
+    /// Train on the collection's rewordings of its tasks (`DATA/rewordings.json`, the brain's
+    /// paraphrase stage): each sample reads one wording of its task, the original or one of
+    /// its kept rewordings, each as likely (false: the original only).
+    #[serde(default)]
+    pub rewordings: bool,
     /// Start from these weights (fine-tuning; not a recipe setting).
     #[serde(skip)]
     pub init: Option<PathBuf>,
@@ -89,6 +94,7 @@ impl Default for TrainConfig {
             scene_ground_weight: 0.0,
             scene_ground_slots: 2,
             scene_ground_nothing: false,
+            rewordings: false,
             text_model: None,
         }
     }

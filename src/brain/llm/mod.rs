@@ -19,6 +19,8 @@ pub enum Stage {
     Decompose,
     /// Success inference.
     Judge,
+    /// Rewordings of a task (instruction augmentation).
+    Paraphrase,
 }
 
 impl Stage {
@@ -28,6 +30,7 @@ impl Stage {
             Stage::Propose => "propose",
             Stage::Decompose => "decompose",
             Stage::Judge => "judge",
+            Stage::Paraphrase => "paraphrase",
         }
     }
 }

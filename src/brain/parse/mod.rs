@@ -5,6 +5,7 @@
 mod calls;
 mod json;
 mod plan;
+mod rewordings;
 mod tasks;
 mod text;
 mod verdict;
@@ -14,6 +15,7 @@ use serde::{Deserialize, Serialize};
 pub use calls::parse_calls;
 pub use json::{parse_plan_json, parse_tasks_json, parse_verdict_json};
 pub use plan::parse_plan;
+pub use rewordings::parse_rewordings;
 pub use tasks::{parse_tasks, task_rejection};
 pub use verdict::parse_verdict;
 

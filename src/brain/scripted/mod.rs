@@ -4,7 +4,9 @@
 //! and says so in its answers.
 //!
 //! Limitations: it understands the phrases it proposes and the task lists of the paper's
-//! tables (see [`intent`]); any other task it declares infeasible, and judges "not sure".
+//! tables (see [`intent`]); any other task it declares infeasible, and judges "not sure". It
+//! writes no rewordings of its own: asked for some, it answers what a real model answered for
+//! the same task, recorded in `rewordings/` ([`recorded_rewordings`]), or none.
 
 pub mod arrange;
 pub mod intent;
@@ -27,6 +29,37 @@ fn task_of(prompt: &str) -> String {
     let Some(i) = prompt.rfind("task description: ") else { return String::new() };
     let rest = &prompt[i + "task description: ".len()..];
     rest.lines().next().unwrap_or("").trim().to_string()
+}
+
+/// The recorded rewordings shipped in `rewordings/` (built into the binary): what a real model
+/// answered for the main job's proposed tasks and the shipped suites' tasks.
+const RECORDED: [&str; 2] =
+    [include_str!("../../../rewordings/default.json"), include_str!("../../../rewordings/table3.json")];
+
+/// A real model's recorded answer to the paraphrase request for `task` among `objects`, if
+/// one is shipped (a recording of the same task among other objects, if not).
+pub fn recorded_rewordings(task: &str, objects: &[String]) -> Option<String> {
+    static FILES: std::sync::OnceLock<Vec<crate::data::RewordingsFile>> = std::sync::OnceLock::new();
+    let files = FILES.get_or_init(|| {
+        RECORDED
+            .iter()
+            .filter_map(|text| {
+                crate::data::RewordingsFile::parse(text)
+                    .map_err(|e| tracing::error!("a shipped rewordings file does not read: {e}"))
+                    .ok()
+            })
+            .collect()
+    });
+    let same = |t: &&crate::data::Rewordings| t.task == task;
+    let all = || files.iter().flat_map(|f| &f.tasks);
+    all().filter(same).find(|t| t.objects == objects).or_else(|| all().find(same)).map(|t| t.raw.clone())
+}
+
+/// The object names of a paraphrase prompt's `objects:` line.
+fn objects_of(prompt: &str) -> Vec<String> {
+    let Some(i) = prompt.rfind("\nobjects: ") else { return Vec::new() };
+    let line = prompt[i + "\nobjects: ".len()..].lines().next().unwrap_or("");
+    line.split(", ").map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect()
 }
 
 /// Answers a request as the scripted baseline.
@@ -63,6 +96,7 @@ pub fn answer(req: &ChatRequest) -> String {
                 ),
             }
         }
+        Stage::Paraphrase => recorded_rewordings(&task_of(prompt), &objects_of(prompt)).unwrap_or_default(),
         Stage::Judge => {
             let task = task_of(prompt);
             let list = between(prompt, "scene graph list:\n", "success metric: ").unwrap_or("");
