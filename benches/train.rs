@@ -4,7 +4,9 @@
 //! networks with the sensed scene's attention over eight synthetic objects, and the main job's
 //! recipe as shipped — MiniLM word pieces, learned grounding, four wordings a task — when
 //! `BBSEA_TEXT_MODEL` names the encoder), and the wall time of one closed-loop episode (100
-//! control steps, the cameras rendered each time the policy looks) on the Table 3 scene.
+//! control steps, the cameras rendered each time the policy looks) on the Table 3 scene; and
+//! what the closed loop over the scene costs (`policy.scene_refresh`: the scene graph sensed
+//! again before every chunk) against the same episode reading the scene once.
 //! `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
 
 use std::time::Instant;
@@ -41,6 +43,57 @@ fn main() {
             bench(&["front", "top", "wrist"], main.policy);
         }
         None => println!("the main recipe (minilm_tokens): skipped, BBSEA_TEXT_MODEL is not set"),
+    }
+    closed_loop_cost();
+}
+
+/// One closed-loop episode of the anchored scene network on the Table 3 scene, reading the
+/// sensed scene once and re-sensing it before every chunk (execute 1 and 16), 3 seeds each.
+fn closed_loop_cost() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let spec = SceneSpec::from_file(&root.join("scenes/table3.json")).expect("scene");
+    let cameras = bbsea::sense::Camera::pair(320, 240);
+    let task = "push the red block towards the right";
+    for execute in [16, 1] {
+        let mut walls = [0.0f64; 2];
+        for (k, refresh) in [false, true].into_iter().enumerate() {
+            let cfg = PolicyConfig {
+                cameras: vec!["front".into(), "top".into(), "wrist".into()],
+                scene_slots: 4,
+                scene_anchor: true,
+                execute,
+                scene_refresh: refresh,
+                ..PolicyConfig::default()
+            };
+            for seed in 0..3 {
+                let mut w = World::load(&spec, seed).expect("world");
+                w.run_for(0.5);
+                let scene = bbsea::eval::rescan(&w, &cameras).expect("scene");
+                let names: Vec<String> = scene.iter().map(|o| o.name.clone()).collect();
+                let vocab = bbsea::policy::text::vocabulary(&[vec![task.to_string()], names].concat());
+                let policy = Policy::fresh(cfg.clone(), vocab, Norm::identity(), vec![task.to_string()]);
+                let arm = ArmModel::from_urdf(w.urdf()).expect("arm");
+                let sense = |w: &World| bbsea::eval::rescan(w, &cameras);
+                let t = Instant::now();
+                rollout(
+                    &mut w,
+                    &mut (),
+                    &arm,
+                    std::slice::from_ref(&policy),
+                    Instruction { task, scene: &scene, rescan: Some(&sense) },
+                    100,
+                    &Default::default(),
+                )
+                .expect("rollout");
+                walls[k] += t.elapsed().as_secs_f64() / 3.0;
+            }
+        }
+        println!(
+            "closed loop over the scene, execute {execute}: an episode of 100 control steps in {:.2} s reading the scene once, {:.2} s re-sensing it before every chunk ({:.2}x)",
+            walls[0],
+            walls[1],
+            walls[1] / walls[0]
+        );
     }
 }
 
@@ -143,7 +196,7 @@ fn bench(cameras: &[&str], base: PolicyConfig) {
             &mut (),
             &arm,
             std::slice::from_ref(&policy),
-            Instruction { task: "push the block number 1 towards the right", scene: &[] },
+            Instruction { task: "push the block number 1 towards the right", scene: &[], rescan: None },
             100,
             &Default::default(),
         )

@@ -61,6 +61,7 @@ impl PipelineConfig {
             ..CollectConfig::default()
         };
         collect.episode.target_noise_rad = recipe.collect.noise_rad;
+        collect.episode.scene_every = recipe.collect.scene_every;
         let mut cameras = policy.cameras.clone();
         if recipe.collect.wrist && !cameras.iter().any(|c| c == "wrist") {
             cameras.push("wrist".into());

@@ -61,6 +61,10 @@ pub struct CollectSettings {
     pub noise_rad: f64,
     /// Also record the wrist camera.
     pub wrist: bool,
+    /// Record the scene track, a sensed graph every this many recorded steps (0: none), for a
+    /// policy that re-reads the scene as it acts (`policy.scene_refresh`).
+    #[serde(default)]
+    pub scene_every: usize,
 }
 
 impl CollectSettings {
@@ -69,7 +73,13 @@ impl CollectSettings {
     pub fn of(name_or_path: Option<&str>) -> Result<CollectSettings, RecipeError> {
         match name_or_path {
             Some(r) => Ok(Recipe::load(r, &[])?.collect),
-            None => Ok(CollectSettings { demos_per_task: 10, max_attempts: 50, noise_rad: 0.0, wrist: false }),
+            None => Ok(CollectSettings {
+                demos_per_task: 10,
+                max_attempts: 50,
+                noise_rad: 0.0,
+                wrist: false,
+                scene_every: 0,
+            }),
         }
     }
 }

@@ -158,7 +158,12 @@ fn killed_collect_resumes_without_losing_or_duplicating_and_names_the_truncated_
         .spawn()
         .unwrap();
     let t0 = std::time::Instant::now();
-    while episodes(&out).iter().filter(|(p, _)| p.extension().is_some_and(|e| e == "mcap")).count() < 2 {
+    // Two finished attempts: their files written and their lines in the ledger (a kill between
+    // the two leaves a file the ledger does not list, which the resume runs again).
+    let ledger_lines = || std::fs::read_to_string(out.join("attempts.jsonl")).map_or(0, |t| t.lines().count());
+    while episodes(&out).iter().filter(|(p, _)| p.extension().is_some_and(|e| e == "mcap")).count() < 2
+        || ledger_lines() < 2
+    {
         assert!(t0.elapsed().as_secs() < 60, "no episode written");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }

@@ -69,7 +69,13 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
     let loaded = Policy::load(&ckpt).unwrap();
-    let ecfg = EvalConfig { episodes: 4, seed_base: 0, record: Some(tmp.path().join("rollouts")), depth_noise: None };
+    let ecfg = EvalConfig {
+        episodes: 4,
+        seed_base: 0,
+        record: Some(tmp.path().join("rollouts")),
+        depth_noise: None,
+        ..EvalConfig::default()
+    };
     let controllers = [EvalController::Policy {
         policies: std::slice::from_ref(&loaded),
         max_steps: data.max_steps + 10,
@@ -105,14 +111,20 @@ fn overfit_on_one_task_then_the_rollouts_from_its_seeds_succeed() {
     let opts = bbsea::policy::RolloutOptions { ensemble: Some(0.1), ..Default::default() };
     let controllers =
         [EvalController::Policy { policies: std::slice::from_ref(&loaded), max_steps: 20, options: opts }];
-    let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None, depth_noise: None };
+    let ecfg = EvalConfig { episodes: 1, seed_base: 0, record: None, depth_noise: None, ..EvalConfig::default() };
     let r = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
         .unwrap();
     assert_eq!(r.results[0].tasks[0].episodes[0].steps, 20);
     // A seed ensemble of the policy with itself averages equal chunks: the same joint angles,
     // step for step, as the policy alone; a policy of another chunk is refused by name.
     let twins = [Policy::load(&ckpt).unwrap(), Policy::load(&ckpt).unwrap()];
-    let ecfg = EvalConfig { episodes: 2, seed_base: 0, record: Some(tmp.path().join("twins")), depth_noise: None };
+    let ecfg = EvalConfig {
+        episodes: 2,
+        seed_base: 0,
+        record: Some(tmp.path().join("twins")),
+        depth_noise: None,
+        ..EvalConfig::default()
+    };
     let controllers =
         [EvalController::Policy { policies: &twins, max_steps: data.max_steps + 10, options: Default::default() }];
     let t = run_suite(&suite, &controllers, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &ecfg, &|_| {})
@@ -708,7 +720,7 @@ fn the_first_close_is_recorded_over_the_object_and_its_slope_tells_following_fro
     let suite = Suite::from_file(&path).unwrap();
     let brain = Brain::new(Backend::Scripted, BrainConfig::default());
     let rt = tokio::runtime::Runtime::new().unwrap();
-    let ecfg = EvalConfig { episodes: 2, seed_base: 0, record: None, depth_noise: None };
+    let ecfg = EvalConfig { episodes: 2, seed_base: 0, record: None, depth_noise: None, ..EvalConfig::default() };
     let report = run_suite(
         &suite,
         &[EvalController::Primitives],
@@ -902,4 +914,93 @@ async fn training_samples_the_rewordings_a_model_gave_over_http() {
     let rewording = "nudge the red block rightwards";
     loaded.prepare_tasks(&[rewording], None).expect("a trained wording is in the checkpoint");
     assert_eq!(trained.act(rewording, &obs), loaded.act(rewording, &obs));
+}
+
+/// The closed loop over the scene: a collection with `scene_every` records the scene track, a
+/// `scene_refresh` policy trains on each step's latest sensing (and refuses a collection
+/// without one, naming the file), and its rollouts sense the scene again before every chunk
+/// while a policy without it never does.
+#[test]
+fn a_scene_track_is_recorded_trained_on_and_re_sensed_before_every_chunk() {
+    let tmp = tempfile::tempdir().unwrap();
+    let suite_path = one_task_suite(tmp.path());
+    let suite = Suite::from_file(&suite_path).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = bbsea::collect::Judge { brain: &brain, rt: rt.handle() };
+    let (plain, tracked) = (tmp.path().join("plain"), tmp.path().join("tracked"));
+    for (out, every) in [(&plain, 0), (&tracked, 4)] {
+        let mut cfg =
+            CollectConfig { out: out.clone(), demos_per_task: 1, max_attempts: 3, ..CollectConfig::default() };
+        cfg.episode.scene_every = every;
+        run_collect(&suite, judge, &cfg, &|_| {}).unwrap();
+    }
+    let file = walk_mcap(&tracked).remove(0);
+    let e = bbsea::data::read_episode(&file).unwrap();
+    let steps: Vec<usize> = e.meta.scene_track.iter().map(|s| s.step).collect();
+    assert_eq!(steps, (0..e.steps.len()).step_by(4).collect::<Vec<_>>(), "every 4 recorded steps from the first");
+    let plain_meta = bbsea::data::read_episode(&walk_mcap(&plain).remove(0)).unwrap().meta;
+    assert!(plain_meta.scene_track.is_empty());
+    assert_eq!(plain_meta.graphs, e.meta.graphs, "tracking changes nothing else");
+    let pc = PolicyConfig { scene_slots: 2, scene_anchor: true, scene_refresh: true, ..PolicyConfig::default() };
+    let err = Dataset::load(&plain, &pc, &DataSelection::default(), 0.0).err().expect("no track, refused").to_string();
+    assert!(err.contains("scene track") && err.contains(".mcap"), "{err}");
+    let data = Dataset::load(&tracked, &pc, &DataSelection::default(), 0.0).unwrap();
+    let d = &data.demos[0];
+    assert_eq!(d.track.len(), steps.len());
+    let last = d.len() - 1;
+    let block = |s: &[bbsea::policy::SceneObject]| s.iter().find(|o| o.name == "red block").map(|o| o.centre);
+    assert_eq!(block(d.scene_at(0)), block(&d.scene), "at the start, the scene before the task");
+    let (start, end) = (block(d.scene_at(0)).unwrap(), block(d.scene_at(last)).unwrap());
+    assert!(
+        (end[1] - start[1]).abs() > 0.03 || (end[0] - start[0]).abs() > 0.03,
+        "the pushed block moves along the track"
+    );
+    let h = d.handled_at(last)[0].expect("the handled block is found at the end");
+    assert_eq!(d.scene_at(last)[h].name, "red block");
+    let task = data.tasks[0].clone();
+    let trained = train(
+        &data,
+        pc,
+        &TrainConfig { epochs: 1, steps_per_epoch: Some(2), ..TrainConfig::default() },
+        &tmp.path().join("ckpt"),
+        &|_| {},
+        None,
+    )
+    .unwrap();
+    let static_policy = Policy::fresh(
+        PolicyConfig { scene_slots: 2, scene_anchor: true, ..PolicyConfig::default() },
+        bbsea::policy::text::vocabulary(std::slice::from_ref(&task)),
+        data.norm.clone(),
+        vec![task.clone()],
+    );
+    for (policy, wanted) in [(&trained, 100usize.div_ceil(16) - 1), (&static_policy, 0)] {
+        let spec = suite.tasks[0].spec().unwrap();
+        let mut w = bbsea::collect::reset_settled(spec, 5, 0.5).unwrap();
+        let cameras = bbsea::sense::Camera::pair(320, 240);
+        let scene = bbsea::eval::rescan(&w, &cameras).unwrap();
+        let calls = std::cell::Cell::new(0);
+        let sense = |w: &bbsea::sim::World| {
+            calls.set(calls.get() + 1);
+            bbsea::eval::rescan(w, &cameras)
+        };
+        let arm = bbsea::act::ArmModel::from_urdf(w.urdf()).unwrap();
+        let instruction = bbsea::policy::Instruction { task: &task, scene: &scene, rescan: Some(&sense) };
+        bbsea::policy::rollout(
+            &mut w,
+            &mut (),
+            &arm,
+            std::slice::from_ref(policy),
+            instruction,
+            100,
+            &Default::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            calls.get(),
+            wanted,
+            "re-sensed before every chunk but the first, refresh {}",
+            policy.net.config.scene_refresh
+        );
+    }
 }

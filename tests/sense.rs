@@ -297,3 +297,22 @@ fn graph_and_render_run_on_every_shipped_scene() {
         }
     }
 }
+
+#[test]
+fn a_noisy_sensing_adds_no_object_to_a_table_with_one_block() {
+    // A scene holds at least one object: the nearest to an empty table is a lone block, and
+    // the noise (dropped pixels, edge jitter, grazing angles on the table) must add nothing.
+    let mut w =
+        world(r#"{ "name": "lone", "objects": [ { "kind": "block", "color": "red", "position": [0.45, 0.1] } ] }"#);
+    w.run_for(0.5);
+    for seed in 0..4 {
+        let noise = bbsea::sense::DepthNoise { seed, ..bbsea::sense::DepthNoise::realsense_d435() };
+        let cameras = Camera::with_depth_noise(&Camera::pair(320, 240), Some(&noise));
+        let (frames, obs) = observe(&w.snapshot(), &cameras, w.segments());
+        let missing = frames.iter().map(|f| f.depth.iter().filter(|d| **d == 0.0).count()).sum::<usize>();
+        assert!(missing > 0, "seed {seed}: the noise drops pixels");
+        let g = build_graph(&obs);
+        let names: Vec<&str> = g.nodes.iter().map(|n| n.name.as_str()).collect();
+        assert_eq!(names, ["red block"], "seed {seed}: {}", g.to_text(Detail::Full));
+    }
+}

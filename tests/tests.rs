@@ -10,6 +10,7 @@ mod corpus;
 mod fuzz;
 mod grounding;
 mod layout;
+mod perturb;
 mod policy;
 mod primitives;
 mod recipes;

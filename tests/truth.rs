@@ -233,7 +233,7 @@ fn a_do_nothing_episode_succeeds_on_no_task_of_any_shipped_suite() {
     let brain = scripted();
     let rt = tokio::runtime::Runtime::new().unwrap();
     let judge = Judge { brain: &brain, rt: rt.handle() };
-    let cfg = EvalConfig { episodes: 3, seed_base: 0, record: None, depth_noise: None };
+    let cfg = EvalConfig { episodes: 3, seed_base: 0, record: None, depth_noise: None, ..EvalConfig::default() };
     let (mut checked, mut given_away) = (0, Vec::new());
     for entry in std::fs::read_dir(repo().join("suites")).unwrap() {
         let path = entry.unwrap().path();
@@ -543,7 +543,7 @@ fn failed_episodes_say_why() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let judge = Judge { brain: &brain, rt: rt.handle() };
     let suite = Suite::from_file(&repo().join("suites/table3.json")).unwrap();
-    let cfg = EvalConfig { episodes: 1, seed_base: 0, record: None, depth_noise: None };
+    let cfg = EvalConfig { episodes: 1, seed_base: 0, record: None, depth_noise: None, ..EvalConfig::default() };
     let report = run_suite(&suite, &[EvalController::Idle { max_steps: 10 }], judge, &cfg, &|_| {}).unwrap();
     let kind = |task: &str| {
         let t = report.results[0].tasks.iter().find(|t| t.task == task).unwrap();

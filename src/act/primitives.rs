@@ -40,7 +40,7 @@ const TRANSIT_Z: f64 = 0.28;
 const FAST: f64 = 0.35;
 const SLOW: f64 = 0.12;
 /// A finger gap below this after closing means the fingers hold nothing, metres.
-pub const EMPTY_GRIP_M: f64 = 0.004;
+pub const EMPTY_GRIP_M: f64 = crate::sim::EMPTY_GRIP_M;
 /// Obstacle boxes are inflated by this for transit planning, metres.
 const PLAN_MARGIN_M: f64 = 0.015;
 /// Transits first rise this far straight up, out of the contact they may end in, metres.

@@ -6,13 +6,13 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::recorder::Recorder;
+use super::recorder::{Recorder, SceneTracking};
 use crate::act::{ActError, ArmModel};
 use crate::brain::{Answer, Brain, BrainError};
 use crate::data::{DataError, EpisodeMeta, EpisodeWriter, SCHEMA_VERSION, Step};
 use crate::graph::{SceneGraph, build_graph};
 use crate::sense::{Camera, observe};
-use crate::sim::{GroundTruth, SceneSpec, SimError, StepObserver, TargetNoise, World};
+use crate::sim::{GroundTruth, PerturbKind, Perturbation, SceneSpec, SimError, StepObserver, TargetNoise, World};
 use crate::tasks::{SuiteTask, TaskError};
 
 /// Seconds a freshly reset scene settles before it is sensed, and the scene after a controller.
@@ -34,6 +34,12 @@ pub struct EpisodeConfig {
     /// Noise on the arm's set-points while the controller acts (DART), stationary standard
     /// deviation per joint, radians (0: none). The recorded actions stay the clean set-points.
     pub target_noise_rad: f64,
+    /// A perturbation of the task's first object while the controller acts (evaluation only;
+    /// see [`crate::sim::PerturbKind`]), drawn from the episode's seed.
+    pub perturb: Option<PerturbKind>,
+    /// Record the scene track: the graph the sensing cameras see every this many recorded
+    /// steps (0: none), for policies that re-read the scene as they act.
+    pub scene_every: usize,
 }
 
 /// Correlation time of the set-point noise, seconds.
@@ -48,6 +54,8 @@ impl Default for EpisodeConfig {
             control_hz: 10.0,
             settle_s: SETTLE_S,
             target_noise_rad: 0.0,
+            perturb: None,
+            scene_every: 0,
         }
     }
 }
@@ -189,6 +197,11 @@ impl Body<'_> {
     pub fn sense(&self) -> SceneGraph {
         sense_graph(self.world, self.sense_cameras)
     }
+
+    /// The cameras the brain senses with.
+    pub fn sense_cameras(&self) -> &[Camera] {
+        self.sense_cameras
+    }
 }
 
 /// What a controller did.
@@ -297,7 +310,8 @@ pub struct EpisodeResult {
     pub unreachable: usize,
     /// What the gripper did.
     pub grip: GripTrace,
-    /// The ground truth after the reset and settle, before the controller acted.
+    /// The ground truth after the reset and settle, before the controller acted (an object a
+    /// perturbation displaced, where it left it).
     pub truth_before: GroundTruth,
     /// The ground truth at the end (after the final settle; the same as before when nothing ran).
     pub truth_after: GroundTruth,
@@ -346,6 +360,8 @@ pub fn run_episode(
         control_hz: cfg.control_hz,
         cameras: cfg.record_cameras.clone(),
         truth_success: None,
+        perturbations: Vec::new(),
+        scene_track: Vec::new(),
     };
     meta.plan = match controller.plan(&task.task, &first)? {
         Ok(lines) => lines,
@@ -367,8 +383,12 @@ pub fn run_episode(
             });
         }
     };
-    let mut recorder =
-        cfg.record.then(|| Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz));
+    let tracking =
+        (cfg.scene_every > 0).then(|| SceneTracking { cameras: cfg.sense_cameras.clone(), every: cfg.scene_every });
+    let mut recorder = cfg.record.then(|| {
+        Recorder::new(&world, arm.clone(), cfg.record_cameras.clone(), cfg.control_hz)
+            .with_tracking(&world, tracking.clone())
+    });
     let mut idle = ();
     let mut watch = GripWatch { inner: observer_of(&mut recorder, &mut idle), trace: GripTrace::default() };
     let mut body =
@@ -381,13 +401,26 @@ pub fn run_episode(
             seed,
         }));
     }
+    if let Some(kind) = cfg.perturb {
+        meta.plan.extend(arm_perturbation(body.world, task, kind, seed, attempt));
+    }
     let acted = controller.act(&task.task, &mut body);
     body.world.set_target_noise(None);
+    body.world.disarm_perturbation();
     let acted = acted?;
     let grip = watch.trace;
     world.run_for_observed(cfg.settle_s, observer_of(&mut recorder, &mut idle));
+    meta.scene_track = recorder.as_ref().map(|r| r.scene_track().to_vec()).unwrap_or_default();
     let steps = recorder.map(Recorder::into_steps).unwrap_or_default();
     meta.plan.extend(acted.notes);
+    meta.perturbations = world.perturbations().to_vec();
+    meta.plan.extend(meta.perturbations.iter().map(|e| e.describe()));
+    // A displaced object is judged from where the perturbation left it, not from where it rested.
+    let truth_before = meta
+        .perturbations
+        .iter()
+        .filter(|e| e.kind == PerturbKind::Displace)
+        .fold(truth_before, |t, e| t.with_object_moved(&e.object, [e.to[0] - e.from[0], e.to[1] - e.from[1], 0.0]));
     let truth_after = world.ground_truth();
     if let Some(p) = &task.success {
         meta.truth_success = Some(p.holds(&truth_before, &truth_after)?);
@@ -422,6 +455,16 @@ pub fn run_episode(
         Answer::NotSure => Some(Failure::new(FailureKind::JudgeNotSure, verdict.reasoning)),
     };
     Ok(EpisodeResult { meta, failure, steps, control_steps, unreachable, grip, truth_before, truth_after })
+}
+
+/// Arms `kind` on the task's first object, from the episode's seed and attempt; a line for the
+/// plan when it cannot be armed (no object to act on, or one that is not free).
+fn arm_perturbation(world: &mut World, task: &SuiteTask, kind: PerturbKind, seed: u64, attempt: u64) -> Option<String> {
+    let Some(object) = task.success.as_ref().and_then(|p| p.first_object()) else {
+        return Some(format!("perturbation: {} not armed: the task names no object", kind.name()));
+    };
+    let p = Perturbation { kind, object: object.to_string(), seed: seed.wrapping_mul(0xA24B_AED4_963E_E407) ^ attempt };
+    world.arm_perturbation(&p).err().map(|e| format!("perturbation: {} not armed: {e}", kind.name()))
 }
 
 fn observer_of<'a>(recorder: &'a mut Option<Recorder>, idle: &'a mut ()) -> &'a mut dyn StepObserver {

@@ -22,6 +22,9 @@ struct RunIdentity {
     record_cameras: Vec<String>,
     #[serde(default)]
     target_noise_rad: f64,
+    /// Recorded steps between two sensings of the scene track (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    scene_every: usize,
     /// The controller when it is not the primitives alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     controller: Option<String>,
@@ -54,6 +57,7 @@ pub(super) fn check_or_write(
             .map(|c| format!("{} {}x{}", c.name, c.width, c.height))
             .collect(),
         target_noise_rad: cfg.episode.target_noise_rad,
+        scene_every: cfg.episode.scene_every,
         controller,
     };
     match std::fs::read_to_string(id_path) {
@@ -88,4 +92,8 @@ pub(super) fn check_or_write(
         Err(e) => return Err(io(e)),
     }
     Ok(())
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }

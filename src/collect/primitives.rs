@@ -1,9 +1,11 @@
 //! The data-collection policy as a controller: the brain decomposes the task from the first
-//! graph, and the primitives execute the plan call by call, sensing after each.
+//! graph, and the primitives execute the plan call by call, sensing after each. With retries,
+//! an attempt that a primitive failed or the judge turned down is planned again from the scene
+//! as the cameras see it then, and executed again.
 
 use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind};
 use crate::act::primitives::{execute, execute_continuing};
-use crate::brain::{Brain, Plan, PlanError};
+use crate::brain::{Answer, Brain, Plan, PlanError};
 use crate::graph::SceneGraph;
 
 /// The brain's plan executed by the primitives.
@@ -11,12 +13,21 @@ pub struct Primitives<'a> {
     brain: &'a Brain,
     rt: &'a tokio::runtime::Handle,
     plan: Option<Plan>,
+    retries: usize,
 }
 
 impl<'a> Primitives<'a> {
-    /// A controller asking `brain` for its plans, on `rt`.
+    /// A controller asking `brain` for its plans, on `rt`, without retries.
     pub fn new(brain: &'a Brain, rt: &'a tokio::runtime::Handle) -> Primitives<'a> {
-        Primitives { brain, rt, plan: None }
+        Primitives { brain, rt, plan: None, retries: 0 }
+    }
+
+    /// The same controller trying again up to `retries` times: after a primitive fails, or
+    /// when the judge does not say yes to the scene so far, it senses, asks the brain for a new
+    /// plan from what it sees and executes that.
+    pub fn with_retries(mut self, retries: usize) -> Primitives<'a> {
+        self.retries = retries;
+        self
     }
 }
 
@@ -34,25 +45,52 @@ impl Controller for Primitives<'_> {
                 return Ok(Err(Failure::new(kind, e.to_string())));
             }
         };
-        let lines = plan
-            .steps
-            .iter()
-            .map(|s| {
-                format!(
-                    "{} | [{}]",
-                    s.description,
-                    s.calls.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; ")
-                )
-            })
-            .collect();
+        let lines = plan_lines(&plan);
         self.plan = Some(plan);
         Ok(Ok(lines))
     }
 
-    fn act(&mut self, _task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
+    fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let first = body.first.clone();
-        Ok(self.act_from(body, first))
+        let mut acted = self.act_from(body, first.clone());
+        for k in 1..=self.retries {
+            let now = body.sense();
+            let why = match &acted.failure {
+                Some(f) => f.detail.clone(),
+                None => {
+                    let verdict = self.rt.block_on(self.brain.judge(task, &[first.clone(), now.clone()]))?;
+                    if verdict.answer == Answer::Yes {
+                        break;
+                    }
+                    format!("the judge said {}", verdict.answer.word())
+                }
+            };
+            let decomposition = self.rt.block_on(self.brain.decompose(task, &now))?;
+            let plan = match decomposition.plan {
+                Ok(p) => p,
+                Err(e) => {
+                    acted.notes.push(format!("retry {k}: no new plan ({e})"));
+                    break;
+                }
+            };
+            acted.notes.push(format!("retry {k} ({why}): {}", plan_lines(&plan).join(" / ")));
+            self.plan = Some(plan);
+            let again = self.act_from(body, now);
+            acted.graphs.extend(again.graphs);
+            acted.failure = again.failure;
+        }
+        Ok(acted)
     }
+}
+
+/// A plan as the metadata keeps it: one line per subtask, `description | [calls]`.
+fn plan_lines(plan: &Plan) -> Vec<String> {
+    plan.steps
+        .iter()
+        .map(|s| {
+            format!("{} | [{}]", s.description, s.calls.iter().map(|c| c.to_string()).collect::<Vec<_>>().join("; "))
+        })
+        .collect()
 }
 
 impl Primitives<'_> {

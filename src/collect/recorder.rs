@@ -1,8 +1,11 @@
 //! The demonstration recorder: a step hook that, at the control rate, renders the policy
-//! cameras and keeps the joint state, the tool pose and the controller's set-point.
+//! cameras and keeps the joint state, the tool pose and the controller's set-point; and, when
+//! asked, every few control steps the scene graph as the sensing cameras see it (the scene
+//! track a closed-loop policy trains on).
 
 use crate::act::ArmModel;
-use crate::data::{CameraImage, Step, action_from_pose};
+use crate::data::{CameraImage, Step, TrackedScene, action_from_pose};
+use crate::graph::Detail;
 use crate::sense::{Camera, render};
 use crate::sim::{GripperCommand, PHYSICS_DT, StepObserver, World};
 
@@ -13,15 +16,56 @@ pub struct Recorder {
     every: u64,
     start_step: u64,
     ticks: Vec<(Step, [f64; 10])>,
+    track: Option<SceneTracking>,
+    tracked: Vec<TrackedScene>,
+}
+
+/// Which cameras sense the scene track, and every how many control steps.
+#[derive(Clone, Debug)]
+pub struct SceneTracking {
+    /// The sensing cameras (the brain's).
+    pub cameras: Vec<Camera>,
+    /// Control steps between two sensings (≥ 1).
+    pub every: usize,
 }
 
 impl Recorder {
     /// A recorder starting now (the world's current step is t = 0), at `control_hz`.
     pub fn new(world: &World, arm: ArmModel, cameras: Vec<Camera>, control_hz: f64) -> Recorder {
         let every = (1.0 / (control_hz * PHYSICS_DT)).round().max(1.0) as u64;
-        let mut r = Recorder { arm, cameras, every, start_step: world.steps(), ticks: Vec::new() };
+        let mut r = Recorder {
+            arm,
+            cameras,
+            every,
+            start_step: world.steps(),
+            ticks: Vec::new(),
+            track: None,
+            tracked: Vec::new(),
+        };
         r.record(world);
         r
+    }
+
+    /// The same recorder also sensing the scene track (from the step it starts on).
+    pub fn with_tracking(mut self, world: &World, tracking: Option<SceneTracking>) -> Recorder {
+        self.track = tracking.filter(|t| t.every > 0);
+        self.tracked.clear();
+        self.sense(world);
+        self
+    }
+
+    fn sense(&mut self, world: &World) {
+        let Some(t) = &self.track else { return };
+        let k = self.ticks.len().saturating_sub(1);
+        if k.is_multiple_of(t.every) {
+            let graph = super::episode::sense_graph(world, &t.cameras);
+            self.tracked.push(TrackedScene { step: k, graph: graph.to_text(Detail::Full) });
+        }
+    }
+
+    /// The scene track sensed so far (empty without tracking).
+    pub fn scene_track(&self) -> &[TrackedScene] {
+        &self.tracked
     }
 
     fn record(&mut self, world: &World) {
@@ -74,12 +118,15 @@ impl StepObserver for Recorder {
     fn after_step(&mut self, world: &World) {
         if (world.steps() - self.start_step).is_multiple_of(self.every) {
             self.record(world);
+            self.sense(world);
         }
     }
 
     fn restart(&mut self, world: &World) {
         self.ticks.clear();
+        self.tracked.clear();
         self.start_step = world.steps();
         self.record(world);
+        self.sense(world);
     }
 }

@@ -93,6 +93,7 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
             record_cameras: Camera::recorded(a.image_size, a.wrist || recipe.wrist),
             control_hz: a.control_hz,
             target_noise_rad: a.noise.unwrap_or(recipe.noise_rad),
+            scene_every: recipe.scene_every,
             ..EpisodeConfig::default()
         },
     };

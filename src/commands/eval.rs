@@ -9,7 +9,6 @@ use clap::Args;
 use crate::collect::Judge;
 use crate::eval::{EvalConfig, EvalController, run_suite, zero_shot_check};
 use crate::policy::{DeviceChoice, Policy, RolloutOptions, check_ensemble};
-use crate::sense::DepthNoise;
 use crate::tasks::Suite;
 
 /// Arguments of `bbsea eval`.
@@ -62,9 +61,8 @@ pub struct EvalArgs {
     /// The sentence encoder's directory, for tasks the policy was not trained on (default: its checkpoint's).
     #[arg(long, env = "BBSEA_TEXT_MODEL", value_name = "DIR")]
     pub text_model: Option<PathBuf>,
-    /// Depth noise on the sensing cameras: `realsense` or a JSON file (docs/sensing.md).
-    #[arg(long, value_name = "MODEL")]
-    pub depth_noise: Option<String>,
+    #[command(flatten)]
+    pub disturb: super::disturb::DisturbArgs,
     /// Where `eval.json` and `eval.md` go.
     #[arg(long, default_value = "eval")]
     pub out: PathBuf,
@@ -78,10 +76,12 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
         !a.policy.is_empty() || a.primitives || !a.baseline.is_empty(),
         "give --policy CKPT, --primitives or --baseline (or several)"
     );
-    let depth_noise = a.depth_noise.as_deref().map(DepthNoise::load).transpose().context("--depth-noise")?;
-    let record = a.record.then(|| a.out.join("rollouts"));
-    let cfg = EvalConfig { episodes: a.episodes, seed_base: a.seed_base, record, depth_noise };
-    cfg.validate()?;
+    let cfg = a.disturb.apply(EvalConfig {
+        episodes: a.episodes,
+        seed_base: a.seed_base,
+        record: a.record.then(|| a.out.join("rollouts")),
+        ..EvalConfig::default()
+    })?;
     let suite = Suite::from_file(&a.tasks)?;
     let suite = if a.own_words { suite.in_own_words(&a.tasks).context("--own-words")? } else { suite };
     let device = a.device.device()?;

@@ -12,6 +12,7 @@ mod analyze_feasibility;
 mod audit;
 mod collect;
 mod decompose;
+mod disturb;
 mod doctor;
 mod eval;
 pub mod exit;

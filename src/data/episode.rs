@@ -38,6 +38,23 @@ pub struct EpisodeMeta {
     pub cameras: Vec<crate::sense::Camera>,
     /// The ground-truth check of the task, when the task file gives one.
     pub truth_success: Option<bool>,
+    /// The perturbations an evaluation fired during the episode (`eval --perturb`), in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub perturbations: Vec<crate::sim::PerturbEvent>,
+    /// The scene graph (full text) sensed every few recorded steps while the controller acted,
+    /// when the collection tracked it (`collect.scene_every` of a recipe): what a closed-loop
+    /// policy reads at each step.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scene_track: Vec<TrackedScene>,
+}
+
+/// One sensing of the scene track.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackedScene {
+    /// The recorded step (index into the steps) it was sensed at.
+    pub step: usize,
+    /// The scene graph's full text.
+    pub graph: String,
 }
 
 /// One camera's image at a step.

@@ -19,7 +19,7 @@ mod reader;
 mod rewordings;
 mod writer;
 
-pub use episode::{CameraImage, EpisodeMeta, SCHEMA_VERSION, Step, action_from_pose, pose_from_action};
+pub use episode::{CameraImage, EpisodeMeta, SCHEMA_VERSION, Step, TrackedScene, action_from_pose, pose_from_action};
 pub use error::DataError;
 pub use reader::{EpisodeSummary, read_episode, summarize};
 pub use rewordings::{Dropped, REWORDINGS_FILE, Rewordings, RewordingsFile, collection_rewordings};

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use foxglove::Encode;
 use foxglove::schemas::{
-    CameraCalibration, FrameTransform, JointState, JointStates, Quaternion, RawImage, Timestamp, Vector3,
+    CameraCalibration, FrameTransform, JointState, JointStates, Log, Quaternion, RawImage, Timestamp, Vector3, log,
 };
 
 use super::episode::{EpisodeMeta, Step};
@@ -241,7 +241,7 @@ impl EpisodeWriter {
             .ok_or_else(|| DataError::Mcap { path: partial.clone(), message: "writer already finished".into() })?;
         // The plan and the verdict also as one message at t = 0, for a Raw Messages panel (a
         // viewer shows metadata nowhere on its timeline).
-        let summary = serde_json::json!({
+        let mut summary = serde_json::json!({
             "task": meta.task,
             "seed": meta.seed,
             "attempt": meta.attempt,
@@ -252,11 +252,40 @@ impl EpisodeWriter {
             "truth_success": meta.truth_success,
             "graphs": meta.graphs,
         });
+        if !meta.perturbations.is_empty() {
+            summary["perturbations"] = serde_json::to_value(&meta.perturbations).unwrap_or_default();
+        }
         let schema = w.add_schema("bbsea.Episode", "jsonschema", EPISODE_SCHEMA.as_bytes()).map_err(mcap_err)?;
         let channel = w.add_channel(schema, "/bbsea/episode", "json", &BTreeMap::new()).map_err(mcap_err)?;
         let header =
             mcap::records::MessageHeader { channel_id: channel, sequence: self.sequence, log_time: 0, publish_time: 0 };
         w.write_to_known_channel(&header, summary.to_string().as_bytes()).map_err(mcap_err)?;
+        if !meta.perturbations.is_empty() {
+            // Each perturbation as a log line at its instant: a Log panel and the timeline show it.
+            let s = Log::get_schema().ok_or(mcap::McapError::UnexpectedEof).map_err(mcap_err)?;
+            let schema = w.add_schema(&s.name, &s.encoding, &s.data).map_err(mcap_err)?;
+            let channel = w.add_channel(schema, "/bbsea/events", "protobuf", &BTreeMap::new()).map_err(mcap_err)?;
+            for (k, e) in meta.perturbations.iter().enumerate() {
+                let msg = Log {
+                    timestamp: Some(ts(e.t_s).1),
+                    level: log::Level::Warning as i32,
+                    message: e.describe(),
+                    name: "bbsea.perturbation".into(),
+                    file: String::new(),
+                    line: 0,
+                };
+                let mut buf = Vec::with_capacity(msg.encoded_len().unwrap_or(128));
+                msg.encode(&mut buf).map_err(|e| DataError::Mcap { path: partial.clone(), message: e.to_string() })?;
+                let (ns, _) = ts(e.t_s);
+                let header = mcap::records::MessageHeader {
+                    channel_id: channel,
+                    sequence: self.sequence + 1 + k as u32,
+                    log_time: ns,
+                    publish_time: ns,
+                };
+                w.write_to_known_channel(&header, &buf).map_err(mcap_err)?;
+            }
+        }
         let mut fields = BTreeMap::new();
         fields.insert("schema_version".to_string(), meta.schema_version.to_string());
         fields.insert("task".to_string(), meta.task.clone());

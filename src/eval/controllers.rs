@@ -6,10 +6,12 @@
 use crate::act::motion::top_down;
 use crate::act::{IkParams, solve_ik};
 use crate::brain::Brain;
+use crate::collect::sense_graph;
 use crate::collect::{Acted, Body, Controller, EpisodeError, Failure, Primitives};
 use crate::graph::{Detail, SceneGraph};
-use crate::policy::{Instruction, Policy, RolloutOptions, SceneObject, rollout, scene_objects};
-use crate::sim::{GripperCommand, PHYSICS_DT};
+use crate::policy::{Instruction, Policy, PolicyError, RolloutOptions, SceneObject, rollout, scene_objects};
+use crate::sense::Camera;
+use crate::sim::{GripperCommand, PHYSICS_DT, World};
 
 /// The distilled policy, closed-loop for at most `max_steps` control steps.
 pub struct PolicyController<'a> {
@@ -30,6 +32,12 @@ pub fn policy_scene(graph: &SceneGraph) -> Result<Vec<SceneObject>, EpisodeError
         what: "distilled policy: reading the sensed scene".into(),
         source: e.into(),
     })
+}
+
+/// The objects of the scene as `cameras` see it now, for a policy that re-reads the scene.
+pub fn rescan(world: &World, cameras: &[Camera]) -> Result<Vec<SceneObject>, PolicyError> {
+    let graph = sense_graph(world, cameras);
+    scene_objects(&graph.to_text(Detail::Full)).map_err(|e| PolicyError::Data(format!("the re-sensed scene: {e}")))
 }
 
 /// The policy's scene slots for a task and its sensed scene, one line per slot naming its most
@@ -69,7 +77,9 @@ impl Controller for PolicyController<'_> {
     }
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
-        let instruction = Instruction { task, scene: &self.scene };
+        let cameras = body.sense_cameras().to_vec();
+        let rescan = move |w: &World| rescan(w, &cameras);
+        let instruction = Instruction { task, scene: &self.scene, rescan: Some(&rescan) };
         let r = rollout(body.world, body.observer, body.arm, self.policies, instruction, self.max_steps, &self.options)
             .map_err(|e| EpisodeError::Controller { what: "distilled policy".into(), source: Box::new(e) })?;
         Ok(Acted {
@@ -134,7 +144,9 @@ impl Controller for Relabel<'_> {
     }
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
-        let instruction = Instruction { task, scene: &self.scene };
+        let cameras = body.sense_cameras().to_vec();
+        let rescan = move |w: &World| rescan(w, &cameras);
+        let instruction = Instruction { task, scene: &self.scene, rescan: Some(&rescan) };
         let r = rollout(
             body.world,
             body.observer,

@@ -14,7 +14,7 @@ mod run;
 pub use audit::{Audit, Confusion, TaskAudit, audit};
 pub use brain_analysis::{AnswerSample, BrainAnalysis, BrainAnalysisConfig, BrainFigures, StageFigures, analyze_brain};
 pub use controllers::{
-    Idle, PolicyController, RandomBaseline, Relabel, RelabelExpert, attended_objects, collect_dagger,
+    Idle, PolicyController, RandomBaseline, Relabel, RelabelExpert, attended_objects, collect_dagger, rescan,
 };
 pub use diversity::{
     Diversity, METHOD as DIVERSITY_METHOD, SENTENCE_METHOD, TaskText, diversity, diversity_of, hull_area, kmeans,

@@ -29,6 +29,8 @@ pub struct EpisodeOutcome {
     /// For a task that needs a grasp: where the gripper first closed beside where the task's
     /// first object was (ground truth before the episode); none when it never closed.
     pub first_close: Option<CloseAt>,
+    /// Whether a perturbation fired in it (`eval --perturb`).
+    pub perturbed: bool,
     /// Wall time, seconds.
     pub wall_s: f64,
 }
@@ -163,6 +165,10 @@ pub struct EvalReport {
     pub episodes: usize,
     /// The first episode's seed.
     pub seed_base: u64,
+    /// The perturbation every episode was armed with, if any (`displace`, `knock`).
+    pub perturb: Option<String>,
+    /// The data-collection policy's retries.
+    pub retries: usize,
     /// One column per controller.
     pub results: Vec<ControllerResults>,
     /// The suite's published figures.
@@ -182,7 +188,15 @@ impl EvalReport {
                 values: suite.tasks.iter().map(|t| t.paper.get(*k).copied()).collect(),
             })
             .collect();
-        EvalReport { suite: suite.name.clone(), episodes: cfg.episodes, seed_base: cfg.seed_base, results, paper }
+        EvalReport {
+            suite: suite.name.clone(),
+            episodes: cfg.episodes,
+            seed_base: cfg.seed_base,
+            perturb: cfg.perturb.map(|k| k.name().to_string()),
+            retries: cfg.retries,
+            results,
+            paper,
+        }
     }
 
     /// The table: one row per task, a success and a judge-agreement column per controller,
@@ -233,6 +247,9 @@ impl EvalReport {
             }
         }
         s.push('\n');
+        if let Some(kind) = &self.perturb {
+            s.push_str(&self.perturbed_table(kind));
+        }
         for c in self.results.iter().filter(|c| c.tasks.iter().any(|t| !t.failures().is_empty())) {
             s.push_str(&format!(
                 "\nWhy the {} failed:\n\n| task | failed episodes by kind |\n|---|---|\n",
@@ -255,6 +272,27 @@ impl EvalReport {
                     ));
                 }
             }
+        }
+        s
+    }
+
+    /// The episodes a perturbation fired in, per controller: how many, and how many of them
+    /// still succeeded (the recovery rate).
+    fn perturbed_table(&self, kind: &str) -> String {
+        let mut s = format!(
+            "\nPerturbation `{kind}` (data-collection retries: {}): the episodes it fired in, and the successes among them:\n\n| controller | perturbed episodes | succeeded when perturbed |\n|---|---:|---:|\n",
+            self.retries
+        );
+        for c in &self.results {
+            let all: Vec<&EpisodeOutcome> = c.tasks.iter().flat_map(|t| &t.episodes).collect();
+            let hit: Vec<&&EpisodeOutcome> = all.iter().filter(|e| e.perturbed).collect();
+            let ok = hit.iter().filter(|e| e.success).count();
+            let rate = if hit.is_empty() {
+                "–".to_string()
+            } else {
+                format!("{:.1} %", 100.0 * ok as f64 / hit.len() as f64)
+            };
+            s.push_str(&format!("| {} | {}/{} | {rate} ({ok}/{}) |\n", c.controller, hit.len(), all.len(), hit.len()));
         }
         s
     }

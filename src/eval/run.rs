@@ -14,6 +14,7 @@ use crate::collect::{
 use crate::policy::Policy;
 use crate::policy::RolloutOptions;
 use crate::sense::{Camera, DepthNoise};
+use crate::sim::PerturbKind;
 use crate::tasks::{Suite, SuiteTask};
 
 /// A null baseline (the `--baseline` flag).
@@ -103,7 +104,7 @@ impl EvalController<'_> {
     }
 
     /// The controller of one episode.
-    fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64) -> Box<dyn Controller + 'a> {
+    fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64, retries: usize) -> Box<dyn Controller + 'a> {
         let control_hz = EpisodeConfig::default().control_hz;
         match self {
             EvalController::Policy { policies, max_steps, options } => Box::new(PolicyController {
@@ -112,7 +113,7 @@ impl EvalController<'_> {
                 options: options.clone(),
                 scene: Vec::new(),
             }),
-            EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt)),
+            EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries)),
             EvalController::Idle { max_steps } => Box::new(Idle { max_steps: *max_steps, control_hz }),
             EvalController::Random { max_steps } => {
                 Box::new(RandomBaseline { max_steps: *max_steps, control_hz, seed })
@@ -134,11 +135,17 @@ pub struct EvalConfig {
     /// The sensing cameras' depth noise (none: exact depth): what the scene graphs, the
     /// primitives' points and the policy's sensed scene are made from.
     pub depth_noise: Option<DepthNoise>,
+    /// A perturbation of each task's first object during every episode, for every controller
+    /// alike (none: the world holds still).
+    pub perturb: Option<PerturbKind>,
+    /// How often the data-collection policy plans again and retries after a failed primitive
+    /// or the judge's no (0: once, as collection runs it).
+    pub retries: usize,
 }
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { episodes: 10, seed_base: 1_000_000, record: None, depth_noise: None }
+        EvalConfig { episodes: 10, seed_base: 1_000_000, record: None, depth_noise: None, perturb: None, retries: 0 }
     }
 }
 
@@ -214,7 +221,7 @@ pub fn policy_success(
         max_steps: policy.horizon(),
         options: RolloutOptions::default(),
     }];
-    let cfg = EvalConfig { episodes, seed_base, record: None, depth_noise: None };
+    let cfg = EvalConfig { episodes, seed_base, ..EvalConfig::default() };
     let report = run_suite(suite, &controllers, judge, &cfg, &|_| {})?;
     Ok(report.results.first().map_or(0.0, |c| c.mean_success()))
 }
@@ -272,6 +279,7 @@ pub fn run_suite(
     for c in controllers {
         let mut ecfg = c.episode_config(cfg.record.is_some());
         ecfg.sense_cameras = Camera::with_depth_noise(&ecfg.sense_cameras, cfg.depth_noise.as_ref());
+        ecfg.perturb = cfg.perturb;
         let mut tasks = Vec::new();
         for (index, task) in suite.tasks.iter().enumerate() {
             let done = results.len() * suite.tasks.len() + index;
@@ -285,7 +293,7 @@ pub fn run_suite(
             for k in 0..cfg.episodes {
                 let seed = cfg.seed_base + k as u64;
                 let t0 = Instant::now();
-                let mut controller = c.controller(judge, seed);
+                let mut controller = c.controller(judge, seed, cfg.retries);
                 let r = run_episode(task, seed, k as u64, controller.as_mut(), judge, &ecfg).map_err(|source| {
                     EvalError::Episode {
                         controller: c.name().into(),
@@ -310,6 +318,7 @@ pub fn run_suite(
                     unreachable: r.unreachable,
                     failure: failure_kind(task, &r),
                     first_close: first_close(task, &r),
+                    perturbed: !r.meta.perturbations.is_empty(),
                     wall_s: t0.elapsed().as_secs_f64(),
                 });
             }

@@ -118,6 +118,12 @@ pub struct PolicyConfig {
     /// The head reads each slot's object without its size, so what a skill does cannot depend
     /// on which kind of object it was trained on (needs `scene_slots`).
     pub scene_without_sizes: bool,
+    /// Closed loop over the scene: the policy re-senses the scene graph before every chunk it
+    /// predicts and its slots read the objects where they are now, not where they were at the
+    /// episode's start; it trains on each step's latest sensing of the demonstration's scene
+    /// track (`collect.scene_every` of its recipe; needs `scene_slots`).
+    #[serde(default)]
+    pub scene_refresh: bool,
 }
 
 /// How regressed action values are scaled before the network sees them as targets.
@@ -174,6 +180,7 @@ impl Default for PolicyConfig {
             scene_relative: false,
             scene_distances: false,
             scene_without_sizes: false,
+            scene_refresh: false,
         }
     }
 }
@@ -192,6 +199,7 @@ impl PolicyConfig {
             ("task_without_names", self.task_without_names),
             ("scene_relative", self.scene_relative),
             ("scene_without_sizes", self.scene_without_sizes),
+            ("scene_refresh", self.scene_refresh),
         ];
         if !(16..=512).contains(&self.image_size) {
             return bad(format!("image_size must be in 16..=512, not {}", self.image_size));

@@ -37,6 +37,9 @@ pub struct Demo {
     pub scene: Vec<SceneObject>,
     /// Which of them it grasps (or pushes) and lets go over ([`handled_objects`]).
     pub handled: [Option<usize>; HANDLED],
+    /// The scene track: the objects sensed at recorded steps while it acted, in step order
+    /// (empty unless read for [`PolicyConfig::scene_refresh`]).
+    pub track: Vec<(usize, Vec<SceneObject>)>,
 }
 
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
@@ -183,6 +186,24 @@ impl Demo {
             actions,
             scene: Vec::new(),
             handled: [None; HANDLED],
+            track: Vec::new(),
+        })
+    }
+
+    /// The objects as last sensed at or before step `t`: the scene track's latest entry, or
+    /// the scene before the task.
+    pub fn scene_at(&self, t: usize) -> &[SceneObject] {
+        let k = self.track.partition_point(|(step, _)| *step <= t);
+        if k == 0 { &self.scene } else { &self.track[k - 1].1 }
+    }
+
+    /// [`Demo::handled`] as indices into [`Demo::scene_at`]`(t)`: each handled object found
+    /// there by its name (none where it is not sensed then).
+    pub fn handled_at(&self, t: usize) -> [Option<usize>; HANDLED] {
+        let now = self.scene_at(t);
+        self.handled.map(|h| {
+            let name = &self.scene.get(h?)?.name;
+            now.iter().position(|o| &o.name == name)
         })
     }
 
@@ -349,8 +370,15 @@ impl Dataset {
         }
         metas.sort_by(|a, b| (a.1.as_str(), a.2).cmp(&(b.1.as_str(), b.2)));
         /// Task, seed, frames, tool poses, actions, and the scene sensed before and after.
-        type Pending =
-            (usize, u64, Vec<Range<usize>>, Vec<[f32; 10]>, Vec<[f32; 10]>, (Vec<SceneObject>, Vec<SceneObject>));
+        type Pending = (
+            usize,
+            u64,
+            Vec<Range<usize>>,
+            Vec<[f32; 10]>,
+            Vec<[f32; 10]>,
+            (Vec<SceneObject>, Vec<SceneObject>),
+            Vec<(usize, Vec<SceneObject>)>,
+        );
         let mut pending: Vec<Pending> = Vec::new();
         let mut store = FrameSink::new(sel.frames_dir.as_deref())?;
         let mut per_task = vec![0usize; tasks.len()];
@@ -392,6 +420,25 @@ impl Dataset {
                 }
                 spans.push(store.push(&bytes)?);
             }
+            let track = if cfg.scene_refresh {
+                if e.meta.scene_track.is_empty() {
+                    return Err(PolicyError::Data(format!(
+                        "{}: no scene track (policy.scene_refresh trains on one: collect with a recipe whose collect.scene_every is above 0)",
+                        path.display()
+                    )));
+                }
+                e.meta
+                    .scene_track
+                    .iter()
+                    .map(|s| {
+                        scene_objects(&s.graph).map(|o| (s.step, o)).map_err(|err| {
+                            PolicyError::Data(format!("{}: scene track step {}: {err}", path.display(), s.step))
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?
+            } else {
+                Vec::new()
+            };
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
             let scene = if cfg.scene_slots > 0 {
@@ -412,14 +459,14 @@ impl Dataset {
             } else {
                 (Vec::new(), Vec::new())
             };
-            pending.push((ti, seed, spans, tcp, actions, scene));
+            pending.push((ti, seed, spans, tcp, actions, scene, track));
             per_task[ti] += 1;
         }
         let store = Arc::new(store.finish()?);
         let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
         let demos: Vec<Demo> = pending
             .into_iter()
-            .map(|(task, seed, spans, tcp, actions, (scene, after))| Demo {
+            .map(|(task, seed, spans, tcp, actions, (scene, after), track)| Demo {
                 handled: handled_objects(&actions, &scene, &after),
                 task,
                 seed,
@@ -429,6 +476,7 @@ impl Dataset {
                 tcp,
                 actions,
                 scene,
+                track,
             })
             .collect();
         // Validation: every k-th episode of a task with enough of them.
@@ -621,8 +669,13 @@ pub fn sample_batch(
         let other = &d.wordings[demo.task];
         let k = if augment && !other.is_empty() { rng.random_range(0..=other.len()) } else { 0 };
         tasks.push(if k == 0 { d.tasks[demo.task].clone() } else { other[k - 1].clone() });
-        scenes.push(&demo.scene);
-        handled.push(demo.handled);
+        if cfg.scene_refresh {
+            scenes.push(demo.scene_at(t));
+            handled.push(demo.handled_at(t));
+        } else {
+            scenes.push(&demo.scene);
+            handled.push(demo.handled);
+        }
         gains.push(if augment { rng.random_range(0.8f32..1.2) } else { 1.0 });
     }
     let b = batch as i64;

@@ -33,7 +33,7 @@ pub use error::PolicyError;
 pub use net::PolicyNet;
 pub use norm::Norm;
 pub use openloop::{GraspForesight, OpenLoopReport, Segment, SegmentErrors, open_loop, segments};
-pub use rollout::{Instruction, RolloutOptions, RolloutResult, check_ensemble, observe_u8, rollout};
+pub use rollout::{Instruction, Rescan, RolloutOptions, RolloutResult, check_ensemble, observe_u8, rollout};
 pub use scene::{
     HANDLED, MENTION_FEATURES, MOVED_M, SceneBatch, SceneObject, handled_objects, mentions, scene_objects,
     without_names,

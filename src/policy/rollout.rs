@@ -53,16 +53,34 @@ pub struct RolloutOptions {
     pub ensemble: Option<f64>,
 }
 
+/// Senses the scene's objects again from the world as it is now.
+pub type Rescan<'a> = dyn Fn(&World) -> Result<Vec<SceneObject>, PolicyError> + 'a;
+
 /// What the policy is asked to do: the task in words and the objects the senses saw at the
 /// episode's start (read by a policy with a scene attention, [`PolicyConfig::scene_slots`]).
 ///
 /// [`PolicyConfig::scene_slots`]: super::PolicyConfig::scene_slots
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy)]
 pub struct Instruction<'a> {
     /// The task.
     pub task: &'a str,
     /// The sensed objects (see [`super::scene_objects`]).
     pub scene: &'a [SceneObject],
+    /// How to sense the objects again, for a policy that re-reads the scene before every
+    /// chunk ([`PolicyConfig::scene_refresh`]; without it such a policy keeps `scene`).
+    ///
+    /// [`PolicyConfig::scene_refresh`]: super::PolicyConfig::scene_refresh
+    pub rescan: Option<&'a Rescan<'a>>,
+}
+
+impl std::fmt::Debug for Instruction<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Instruction")
+            .field("task", &self.task)
+            .field("scene", &self.scene)
+            .field("rescan", &self.rescan.is_some())
+            .finish()
+    }
 }
 
 /// Checks that `policies` can act as one ensemble: at least one, and all with the first's
@@ -122,13 +140,15 @@ pub fn rollout(
     max_steps: usize,
     options: &RolloutOptions,
 ) -> Result<RolloutResult, PolicyError> {
-    let Instruction { task, scene } = instruction;
+    let Instruction { task, scene, rescan } = instruction;
+    let mut scene = scene.to_vec();
     check_ensemble(policies)?;
     for p in policies {
-        p.prepare_instruction(task, scene)?;
+        p.prepare_instruction(task, &scene)?;
     }
     let policy = &policies[0];
     let cfg = &policy.net.config;
+    let rescan = rescan.filter(|_| cfg.scene_refresh);
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;
     let per_step = (1.0 / (cfg.control_hz * PHYSICS_DT)).round().max(1.0) as usize;
@@ -145,8 +165,14 @@ pub fn rollout(
     // The releases executed so far, and whether the last executed command closed the gripper.
     let (mut releases, mut closed) = (0usize, false);
     while out.steps < max_steps {
+        if let Some(sense) = rescan.filter(|_| out.steps > 0) {
+            scene = sense(world)?;
+            for p in policies {
+                p.prepare_instruction(task, &scene)?;
+            }
+        }
         let obs = observe_u8(world, &cameras, cfg.depth_max_m);
-        let o = Observation { images: &obs, history: &history, scene, releases };
+        let o = Observation { images: &obs, history: &history, scene: &scene, releases };
         let chunk = match policies {
             [one] => one.act(task, &o),
             many => mean_chunk(&many.iter().map(|p| p.act(task, &o)).collect::<Vec<_>>()),

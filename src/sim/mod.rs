@@ -13,6 +13,7 @@ mod error;
 mod export;
 mod layout;
 pub mod objects;
+mod perturb;
 mod raycast;
 pub mod robot;
 pub mod spec;
@@ -23,6 +24,10 @@ pub use error::SimError;
 pub use export::{ArmExport, BodyExport, ColliderExport, DriveExport, JointExport, MotorExport, SceneExport};
 pub use layout::Placement;
 pub use objects::PartKind;
+pub use perturb::{
+    APPROACH_RANGE_M, DISPLACE_RANGE_M, EMPTY_GRIP_M, LIFT_RANGE_M, PerturbError, PerturbEvent, PerturbKind,
+    Perturbation,
+};
 pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};
 pub use robot::GripperCommand;
 pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};

@@ -80,6 +80,26 @@ impl GroundTruth {
     pub fn object(&self, name: &str) -> Option<&ObjectTruth> {
         self.objects.iter().find(|o| o.name == name)
     }
+
+    /// The same truth with the first object of this name, its parts and its nodes moved by
+    /// `delta` (metres): the reference a task is judged from when a perturbation displaced the
+    /// object before the controller could act on it.
+    pub fn with_object_moved(&self, name: &str, delta: [f64; 3]) -> GroundTruth {
+        let mut out = self.clone();
+        let shift = |b: &mut Aabb| {
+            for (k, d) in delta.iter().enumerate() {
+                b.min[k] += d;
+                b.max[k] += d;
+            }
+        };
+        let Some(o) = out.objects.iter_mut().find(|o| o.name == name) else { return out };
+        o.pose.translation.vector += nalgebra::Vector3::from(delta);
+        shift(&mut o.aabb);
+        o.parts.iter_mut().for_each(|(_, b)| shift(b));
+        let id = o.id;
+        out.nodes.iter_mut().filter(|n| n.object == id).for_each(|n| shift(&mut n.aabb));
+        out
+    }
 }
 
 impl World {

@@ -116,6 +116,8 @@ pub struct World {
     steps: u64,
     seed: u64,
     noise: Option<NoiseState>,
+    pub(crate) perturb: Option<super::perturb::Armed>,
+    pub(crate) perturb_events: Vec<super::perturb::PerturbEvent>,
 }
 
 /// Noise injected into the arm's joint set-points (DART): the motors track the set-point plus
@@ -301,6 +303,8 @@ impl World {
             steps: 0,
             seed,
             noise: None,
+            perturb: None,
+            perturb_events: Vec::new(),
         })
     }
 
@@ -325,6 +329,9 @@ impl World {
         }
         self.physics.step();
         self.steps += 1;
+        if self.perturb.is_some() {
+            self.watch_perturbation();
+        }
         observer.after_step(self);
         for k in 0..self.catapults.len() {
             let latch = &self.catapults[k];

@@ -1,0 +1,110 @@
+//! Perturbations as an evaluation axis: a displacement fires once, at the step it records, and
+//! moves the object where it says; an episode perturbed twice alike is the same to the byte and
+//! carries the event to its MCAP file; a knock takes the held block out of the fingers, and the
+//! data-collection policy's retry recovers from it.
+
+use bbsea::brain::{Backend, Brain, BrainConfig};
+use bbsea::collect::{EpisodeConfig, FailureKind, Judge, Primitives, run_episode, write_episode};
+use bbsea::sim::{DISPLACE_RANGE_M, PerturbKind, Perturbation, StepObserver, World};
+use bbsea::tasks::{Suite, SuiteTask};
+
+use crate::util::repo;
+
+fn default_task(name: &str) -> SuiteTask {
+    let suite = Suite::from_file(&repo().join("suites/default.json")).expect("suite");
+    suite.tasks.into_iter().find(|t| t.task == name).expect("task")
+}
+
+/// The red block's centre after every physics step.
+struct Track(Vec<[f64; 3]>);
+
+impl StepObserver for Track {
+    fn after_step(&mut self, world: &World) {
+        self.0.push(world.ground_truth().object("red block").expect("red block").aabb.center());
+    }
+}
+
+#[test]
+fn a_displacement_fires_once_at_the_step_it_records_and_moves_the_object_where_it_says() {
+    let task = default_task("move the red block into the bowl");
+    let mut world = bbsea::collect::reset_settled(task.spec().expect("scene"), 3, 0.5).expect("loads");
+    let id = world.ground_truth().object("red block").expect("red block").id;
+    world.arm_perturbation(&Perturbation { kind: PerturbKind::Displace, object: "red block".into(), seed: 7 }).unwrap();
+    let mut track = Track(Vec::new());
+    // The arm stays home, far from the block: only a slide can fire it.
+    world.run_for_observed(0.25, &mut track);
+    assert!(world.perturbations().is_empty(), "nothing moved, nothing fired");
+    world.nudge(id, [0.6, 0.0, 0.0]);
+    world.run_for_observed(1.0, &mut track);
+    world.nudge(id, [0.0, 0.6, 0.0]);
+    world.run_for_observed(1.0, &mut track);
+    let events = world.perturbations();
+    assert_eq!(events.len(), 1, "fires once: {events:?}");
+    let e = &events[0];
+    let k = e.step as usize - 1;
+    let moved = |a: [f64; 3], b: [f64; 3]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    assert!(
+        moved(track.0[k], e.to) < 1e-3,
+        "at its step the block is where the event says: {:?} {:?}",
+        track.0[k],
+        e.to
+    );
+    assert!(moved(track.0[k - 1], e.from) < 0.01, "one step before, where it was: {:?} {:?}", track.0[k - 1], e.from);
+    let d = moved(e.from, e.to);
+    assert!((DISPLACE_RANGE_M[0] - 1e-9..=DISPLACE_RANGE_M[1] + 1e-9).contains(&d), "moved {d:.3} m");
+    assert!((e.to[2] - e.from[2]).abs() < 1e-9, "in the table plane");
+}
+
+#[test]
+fn a_perturbed_episode_replays_byte_for_byte_and_records_its_event() {
+    let task = default_task("move the red block into the bowl");
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { perturb: Some(PerturbKind::Displace), ..EpisodeConfig::default() };
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let mut c = Primitives::new(&brain, rt.handle()).with_retries(1);
+        let r = run_episode(&task, 11, 0, &mut c, judge, &cfg).unwrap();
+        assert_eq!(r.meta.perturbations.len(), 1, "{:?}", r.meta.plan);
+        assert!(r.meta.plan.iter().any(|l| l.starts_with("retry 1")), "the missed grasp is retried: {:?}", r.meta.plan);
+        assert_eq!(r.meta.truth_success, Some(true), "{:?}", r.meta.plan);
+        let path = dir.path().join(format!("{k}.mcap"));
+        write_episode(&path, &cfg.record_cameras, &r.steps, &r.meta).unwrap();
+        files.push(std::fs::read(&path).unwrap());
+    }
+    assert!(files[0] == files[1], "the same episode twice, byte for byte");
+    let events: Vec<mcap::Message> = mcap::MessageStream::new(&files[0])
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|m| m.channel.topic == "/bbsea/events")
+        .collect();
+    assert_eq!(events.len(), 1, "one perturbation on the events channel");
+    assert_eq!(events[0].channel.schema.as_ref().map(|s| s.name.as_str()), Some("foxglove.Log"));
+    assert!(events[0].log_time > 0, "at its instant on the timeline");
+    let meta = bbsea::data::read_episode(&dir.path().join("0.mcap")).unwrap().meta;
+    assert_eq!(meta.perturbations.len(), 1, "the event in the metadata a reader gets back");
+}
+
+#[test]
+fn a_knock_takes_the_held_block_out_and_a_retry_recovers() {
+    let task = default_task("move the red block onto the plate");
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { record: false, perturb: Some(PerturbKind::Knock), ..EpisodeConfig::default() };
+    let once = run_episode(&task, 2, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    let e = once.meta.perturbations.first().expect("the knock fired");
+    assert_eq!(e.kind, PerturbKind::Knock);
+    assert!(e.from[2] > 0.039, "after the lift: {:?}", e.from);
+    assert_eq!(once.failure.as_ref().map(|f| f.kind), Some(FailureKind::GraspSlipped), "{:?}", once.failure);
+    assert_eq!(once.meta.truth_success, Some(false));
+    let again =
+        run_episode(&task, 2, 0, &mut Primitives::new(&brain, rt.handle()).with_retries(1), judge, &cfg).unwrap();
+    assert_eq!(again.meta.perturbations, once.meta.perturbations, "the same knock");
+    assert_eq!(again.meta.truth_success, Some(true), "recovered: {:?}", again.meta.plan);
+    let still = EpisodeConfig { perturb: None, ..cfg };
+    let calm = run_episode(&task, 2, 0, &mut Primitives::new(&brain, rt.handle()), judge, &still).unwrap();
+    assert!(calm.meta.perturbations.is_empty() && calm.meta.truth_success == Some(true), "unperturbed it succeeds");
+}
