@@ -7,7 +7,8 @@
 //! control steps, the cameras rendered each time the policy looks) on the Table 3 scene; and
 //! what the closed loop over the scene costs (`policy.scene_refresh`: the scene graph sensed
 //! again before every chunk) against the same episode reading the scene once.
-//! `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE).
+//! `cargo bench --bench train` (release; OMP_WAIT_POLICY=PASSIVE); `-- closed-loop` runs the
+//! last alone.
 
 use std::time::Instant;
 
@@ -21,6 +22,10 @@ use bbsea::policy::{Dataset, Demo, Instruction, Norm, Policy, PolicyConfig, Scen
 use bbsea::sim::{SceneSpec, World};
 
 fn main() {
+    if std::env::args().any(|a| a == "closed-loop") {
+        closed_loop_cost();
+        return;
+    }
     println!(
         "libtorch threads: {}, OMP_WAIT_POLICY={}",
         tch::get_num_threads(),
