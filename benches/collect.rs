@@ -25,6 +25,7 @@ fn main() {
             shard: Shard::ALL,
             seed_base: 0,
             episode: EpisodeConfig::default(),
+            ..CollectConfig::default()
         };
         let t = Instant::now();
         let report = run_collect(&suite, bbsea::collect::Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {})

@@ -62,6 +62,8 @@ impl PipelineConfig {
         };
         collect.episode.target_noise_rad = recipe.collect.noise_rad;
         collect.episode.scene_every = recipe.collect.scene_every;
+        collect.retries = recipe.collect.retries;
+        collect.perturb_fraction = recipe.collect.perturb_fraction;
         let mut cameras = policy.cameras.clone();
         if recipe.collect.wrist && !cameras.iter().any(|c| c == "wrist") {
             cameras.push("wrist".into());

@@ -65,9 +65,25 @@ pub struct CollectSettings {
     /// policy that re-reads the scene as it acts (`policy.scene_refresh`).
     #[serde(default)]
     pub scene_every: usize,
+    /// The data-collection policy's retries after a failed primitive or the judge's no.
+    #[serde(default)]
+    pub retries: usize,
+    /// The share of attempts perturbed (a displacement or a knock, drawn from the seed), so
+    /// the demonstrations show recoveries; with `retries`.
+    #[serde(default)]
+    pub perturb_fraction: f64,
 }
 
 impl CollectSettings {
+    /// Sets what `cfg` takes from the recipe beyond its sizes, noise and cameras — the scene
+    /// track, the retries, the perturbed share — and checks it.
+    pub fn apply_to(&self, cfg: &mut crate::collect::CollectConfig) -> Result<(), crate::collect::CollectError> {
+        cfg.episode.scene_every = self.scene_every;
+        cfg.retries = self.retries;
+        cfg.perturb_fraction = self.perturb_fraction;
+        cfg.validate()
+    }
+
     /// The collection settings of recipe `name_or_path`, or without one collect's own defaults
     /// (10 demonstrations a task, 50 attempts, no noise, no wrist camera).
     pub fn of(name_or_path: Option<&str>) -> Result<CollectSettings, RecipeError> {
@@ -79,6 +95,8 @@ impl CollectSettings {
                 noise_rad: 0.0,
                 wrist: false,
                 scene_every: 0,
+                retries: 0,
+                perturb_fraction: 0.0,
             }),
         }
     }

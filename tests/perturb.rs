@@ -108,3 +108,38 @@ fn a_knock_takes_the_held_block_out_and_a_retry_recovers() {
     let calm = run_episode(&task, 2, 0, &mut Primitives::new(&brain, rt.handle()), judge, &still).unwrap();
     assert!(calm.meta.perturbations.is_empty() && calm.meta.truth_success == Some(true), "unperturbed it succeeds");
 }
+
+/// A collection that perturbs its attempts and retries keeps demonstrations of the recovery:
+/// the event and the retry in the metadata, and no training chunk across the blind steps
+/// between them.
+#[test]
+fn a_perturbed_collection_keeps_recoveries_and_trains_on_none_of_the_blind_steps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let full = Suite::from_file(&repo().join("suites/default.json")).unwrap();
+    let suite = Suite {
+        tasks: full.tasks.into_iter().filter(|t| t.task == "move the red block into the bowl").collect(),
+        ..full
+    };
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let out = tmp.path().join("demos");
+    let cfg = bbsea::collect::CollectConfig {
+        out: out.clone(),
+        demos_per_task: 3,
+        max_attempts: 6,
+        retries: 1,
+        perturb_fraction: 1.0,
+        ..bbsea::collect::CollectConfig::default()
+    };
+    bbsea::collect::run_collect(&suite, Judge { brain: &brain, rt: rt.handle() }, &cfg, &|_| {}).unwrap();
+    let pc = bbsea::policy::PolicyConfig::default();
+    let data = bbsea::policy::Dataset::load(&out, &pc, &bbsea::policy::DataSelection::default(), 0.0).unwrap();
+    let recovered: Vec<&bbsea::policy::Demo> = data.demos.iter().filter(|d| !d.blind.is_empty()).collect();
+    assert!(!recovered.is_empty(), "a kept demonstration recovers from a perturbation");
+    for d in recovered {
+        let b = d.blind[0].clone();
+        assert!(b.start < b.end && b.end < d.len(), "{b:?} in {} steps", d.len());
+        assert!(!d.trains_at(b.start, 16) && !d.trains_at(b.start.saturating_sub(15), 16), "no chunk across {b:?}");
+        assert!(d.trains_at(b.end, 16), "the retry is trained on");
+    }
+}

@@ -217,6 +217,8 @@ pub struct Acted {
     pub control_steps: usize,
     /// Control targets the controller could not reach (IK failed; the previous one was kept).
     pub unreachable: usize,
+    /// The world's physics step count at the start of each retry (the primitives'), in order.
+    pub retry_steps: Vec<u64>,
 }
 
 /// What the gripper did in an episode, watched at every physics step.
@@ -362,6 +364,7 @@ pub fn run_episode(
         truth_success: None,
         perturbations: Vec::new(),
         scene_track: Vec::new(),
+        retries: Vec::new(),
     };
     meta.plan = match controller.plan(&task.task, &first)? {
         Ok(lines) => lines,
@@ -411,6 +414,9 @@ pub fn run_episode(
     let grip = watch.trace;
     world.run_for_observed(cfg.settle_s, observer_of(&mut recorder, &mut idle));
     meta.scene_track = recorder.as_ref().map(|r| r.scene_track().to_vec()).unwrap_or_default();
+    if let Some(r) = &recorder {
+        meta.retries = acted.retry_steps.iter().map(|&w| r.index_at(w)).collect();
+    }
     let steps = recorder.map(Recorder::into_steps).unwrap_or_default();
     meta.plan.extend(acted.notes);
     meta.perturbations = world.perturbations().to_vec();

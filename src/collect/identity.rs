@@ -25,6 +25,12 @@ struct RunIdentity {
     /// Recorded steps between two sensings of the scene track (0: none).
     #[serde(default, skip_serializing_if = "is_zero")]
     scene_every: usize,
+    /// The data-collection policy's retries.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    retries: usize,
+    /// The share of attempts perturbed.
+    #[serde(default, skip_serializing_if = "is_zero_f")]
+    perturb_fraction: f64,
     /// The controller when it is not the primitives alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     controller: Option<String>,
@@ -58,6 +64,8 @@ pub(super) fn check_or_write(
             .collect(),
         target_noise_rad: cfg.episode.target_noise_rad,
         scene_every: cfg.episode.scene_every,
+        retries: cfg.retries,
+        perturb_fraction: cfg.perturb_fraction,
         controller,
     };
     match std::fs::read_to_string(id_path) {
@@ -96,4 +104,8 @@ pub(super) fn check_or_write(
 
 fn is_zero(n: &usize) -> bool {
     *n == 0
+}
+
+fn is_zero_f(x: &f64) -> bool {
+    *x == 0.0
 }

@@ -127,6 +127,12 @@ pub struct CollectConfig {
     pub seed_base: u64,
     /// Sensing and recording.
     pub episode: EpisodeConfig,
+    /// The data-collection policy's retries after a failed primitive or the judge's no (0: one
+    /// try, as the paper's loop).
+    pub retries: usize,
+    /// The share of attempts perturbed (0–1; which, and whether a displacement or a knock, drawn
+    /// from the attempt's seed), so the kept demonstrations show recoveries.
+    pub perturb_fraction: f64,
 }
 
 impl Default for CollectConfig {
@@ -141,6 +147,8 @@ impl Default for CollectConfig {
             shard: Shard::ALL,
             seed_base: 0,
             episode: EpisodeConfig::default(),
+            retries: 0,
+            perturb_fraction: 0.0,
         }
     }
 }
@@ -160,6 +168,8 @@ impl CollectConfig {
             bad("--control-hz must be in (0.5, 60]")
         } else if !(0.0..=0.1).contains(&self.episode.target_noise_rad) {
             bad("--noise must be in [0, 0.1] radians")
+        } else if !(0.0..=1.0).contains(&self.perturb_fraction) {
+            bad("collect.perturb_fraction must be in [0, 1]")
         } else {
             Ok(())
         }
@@ -236,8 +246,9 @@ pub fn run_collect_with<'a>(
     let suffix = cfg.shard.suffix();
     let label = controller.map(|c| c.label.clone());
     identity::check_or_write(&cfg.out.join(format!("run{suffix}.json")), suite, judge.brain.label(), label, cfg)?;
-    let primitives = |_: u64, _: u64| -> Result<Box<dyn Controller + 'a>, EpisodeError> {
-        Ok(Box::new(Primitives::new(judge.brain, judge.rt)))
+    let retries = cfg.retries;
+    let primitives = move |_: u64, _: u64| -> Result<Box<dyn Controller + 'a>, EpisodeError> {
+        Ok(Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries)))
     };
     let make: &ControllerFactory<'a> = match controller {
         Some(c) => c.make,

@@ -74,6 +74,7 @@ impl Controller for Primitives<'_> {
                 }
             };
             acted.notes.push(format!("retry {k} ({why}): {}", plan_lines(&plan).join(" / ")));
+            acted.retry_steps.push(body.world.steps());
             self.plan = Some(plan);
             let again = self.act_from(body, now);
             acted.graphs.extend(again.graphs);

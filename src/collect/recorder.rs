@@ -63,6 +63,11 @@ impl Recorder {
         }
     }
 
+    /// The recorded step that world step `step` falls in (the last tick at or before it).
+    pub fn index_at(&self, step: u64) -> usize {
+        (step.saturating_sub(self.start_step) / self.every) as usize
+    }
+
     /// The scene track sensed so far (empty without tracking).
     pub fn scene_track(&self) -> &[TrackedScene] {
         &self.tracked

@@ -8,8 +8,10 @@ use std::time::Instant;
 
 use super::ledger::{Ledger, LedgerEntry};
 use super::{
-    CollectConfig, CollectError, ControllerFactory, Judge, Progress, episode_path, run_episode, write_episode,
+    CollectConfig, CollectError, ControllerFactory, EpisodeConfig, Judge, Progress, episode_path, run_episode,
+    write_episode,
 };
+use crate::sim::PerturbKind;
 use crate::tasks::Suite;
 
 /// One task's attempts: committed in seed order, pending (finished out of order or found on
@@ -232,7 +234,8 @@ fn one_attempt(
     let t0 = Instant::now();
     let failed = |source| CollectError::Attempt { task: task.task.clone(), attempt: a, source };
     let mut controller = make(seed, a).map_err(failed)?;
-    let r = run_episode(task, seed, a, controller.as_mut(), judge, &cfg.episode).map_err(failed)?;
+    let episode = EpisodeConfig { perturb: attempt_perturbation(cfg, seed), ..cfg.episode.clone() };
+    let r = run_episode(task, seed, a, controller.as_mut(), judge, &episode).map_err(failed)?;
     let n = r.steps.len();
     let entry = match &r.failure {
         None => {
@@ -244,4 +247,16 @@ fn one_attempt(
         Some(f) => LedgerEntry::new(index, &task.task, a, seed, Err(f), &r.meta, n, t0.elapsed().as_secs_f64()),
     };
     Ok(entry)
+}
+
+/// The perturbation of the attempt at `seed`, when the collection perturbs a share of them:
+/// two draws from the seed, whether and which.
+fn attempt_perturbation(cfg: &CollectConfig, seed: u64) -> Option<PerturbKind> {
+    use rand::{Rng, SeedableRng};
+    if cfg.perturb_fraction <= 0.0 {
+        return None;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x005E_ED0F_9E27_BB5E);
+    let (whether, which): (f64, f64) = (rng.random(), rng.random());
+    (whether < cfg.perturb_fraction).then_some(if which < 0.5 { PerturbKind::Displace } else { PerturbKind::Knock })
 }

@@ -80,7 +80,7 @@ pub struct CollectArgs {
 /// Runs `bbsea collect`.
 pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
     let recipe = crate::recipe::CollectSettings::of(a.recipe.as_deref())?;
-    let cfg = CollectConfig {
+    let mut cfg = CollectConfig {
         out: a.out.clone(),
         demos_per_task: a.demos_per_task.unwrap_or(recipe.demos_per_task),
         max_attempts: a.max_attempts.unwrap_or(recipe.max_attempts),
@@ -93,11 +93,11 @@ pub fn run(a: &CollectArgs) -> anyhow::Result<ExitCode> {
             record_cameras: Camera::recorded(a.image_size, a.wrist || recipe.wrist),
             control_hz: a.control_hz,
             target_noise_rad: a.noise.unwrap_or(recipe.noise_rad),
-            scene_every: recipe.scene_every,
             ..EpisodeConfig::default()
         },
+        ..CollectConfig::default()
     };
-    cfg.validate()?;
+    recipe.apply_to(&mut cfg)?;
     let suite = Suite::from_file(&a.tasks)?;
     let (brain, rt) = (a.llm.brain()?, super::llm_args::runtime()?);
     if let Some(dir) = &a.dagger {

@@ -46,6 +46,10 @@ pub struct EpisodeMeta {
     /// policy reads at each step.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub scene_track: Vec<TrackedScene>,
+    /// The recorded steps at which the data-collection policy began each retry (sensing and
+    /// planning again after a failure), in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub retries: Vec<usize>,
 }
 
 /// One sensing of the scene track.

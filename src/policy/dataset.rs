@@ -40,6 +40,9 @@ pub struct Demo {
     /// The scene track: the objects sensed at recorded steps while it acted, in step order
     /// (empty unless read for [`PolicyConfig::scene_refresh`]).
     pub track: Vec<(usize, Vec<SceneObject>)>,
+    /// The steps the body acted blind: from a perturbation to the retry that answered it, when
+    /// the actions still went where the object had been; no chunk is trained across them.
+    pub blind: Vec<Range<usize>>,
 }
 
 /// zstd level of the in-memory frames (fast; the frames are flat colours and smooth depth).
@@ -187,7 +190,13 @@ impl Demo {
             scene: Vec::new(),
             handled: [None; HANDLED],
             track: Vec::new(),
+            blind: Vec::new(),
         })
+    }
+
+    /// Whether a chunk of `chunk` actions predicted at step `t` stays clear of every blind span.
+    pub fn trains_at(&self, t: usize, chunk: usize) -> bool {
+        self.blind.iter().all(|b| t >= b.end || t + chunk <= b.start)
     }
 
     /// The objects as last sensed at or before step `t`: the scene track's latest entry, or
@@ -243,6 +252,20 @@ impl Demo {
     pub fn target(&self, t: usize, k: usize) -> [f32; 10] {
         self.actions[(t + k).min(self.actions.len() - 1)]
     }
+}
+
+/// The blind spans of a recorded episode: from each perturbation's recorded step to the first
+/// retry after it (none when no retry answered it).
+fn blind_spans(meta: &crate::data::EpisodeMeta, steps: usize) -> Vec<Range<usize>> {
+    let per_step = (1.0 / (meta.control_hz * crate::sim::PHYSICS_DT)).round().max(1.0) as u64;
+    meta.perturbations
+        .iter()
+        .filter_map(|e| {
+            let at = (e.step / per_step) as usize;
+            let retry = meta.retries.iter().copied().find(|&r| r > at)?;
+            Some(at.min(steps)..retry.min(steps))
+        })
+        .collect()
 }
 
 /// What to read.
@@ -377,7 +400,7 @@ impl Dataset {
             Vec<[f32; 10]>,
             Vec<[f32; 10]>,
             (Vec<SceneObject>, Vec<SceneObject>),
-            Vec<(usize, Vec<SceneObject>)>,
+            (Vec<(usize, Vec<SceneObject>)>, Vec<Range<usize>>),
         );
         let mut pending: Vec<Pending> = Vec::new();
         let mut store = FrameSink::new(sel.frames_dir.as_deref())?;
@@ -439,6 +462,7 @@ impl Dataset {
             } else {
                 Vec::new()
             };
+            let blind = blind_spans(&e.meta, e.steps.len());
             let tcp = e.steps.iter().map(|x| x.tcp.map(|v| v as f32)).collect();
             let actions = e.steps.iter().map(|x| x.action.map(|v| v as f32)).collect();
             let scene = if cfg.scene_slots > 0 {
@@ -459,14 +483,14 @@ impl Dataset {
             } else {
                 (Vec::new(), Vec::new())
             };
-            pending.push((ti, seed, spans, tcp, actions, scene, track));
+            pending.push((ti, seed, spans, tcp, actions, scene, (track, blind)));
             per_task[ti] += 1;
         }
         let store = Arc::new(store.finish()?);
         let frame_shape = [4 * cfg.cameras.len() as i64, s, s];
         let demos: Vec<Demo> = pending
             .into_iter()
-            .map(|(task, seed, spans, tcp, actions, (scene, after), track)| Demo {
+            .map(|(task, seed, spans, tcp, actions, (scene, after), (track, blind))| Demo {
                 handled: handled_objects(&actions, &scene, &after),
                 task,
                 seed,
@@ -477,6 +501,7 @@ impl Dataset {
                 actions,
                 scene,
                 track,
+                blind,
             })
             .collect();
         // Validation: every k-th episode of a task with enough of them.
@@ -647,7 +672,13 @@ pub fn sample_batch(
         };
         let demo = &d.demos[di];
         let n = demo.tcp.len();
-        let t = rng.random_range(0..n);
+        let mut t = rng.random_range(0..n);
+        for _ in 0..64 {
+            if demo.trains_at(t, cfg.chunk as usize) {
+                break;
+            }
+            t = rng.random_range(0..n);
+        }
         let (ox, oy) = if augment {
             (rng.random_range(0..=s - c), rng.random_range(0..=s - c))
         } else {
