@@ -299,11 +299,24 @@ fn graph_and_render_run_on_every_shipped_scene() {
 }
 
 #[test]
-fn a_noisy_sensing_adds_no_object_to_a_table_with_one_block() {
-    // A scene holds at least one object: the nearest to an empty table is a lone block, and
-    // the noise (dropped pixels, edge jitter, grazing angles on the table) must add nothing.
-    let mut w =
-        world(r#"{ "name": "lone", "objects": [ { "kind": "block", "color": "red", "position": [0.45, 0.1] } ] }"#);
+fn a_noisy_sensing_of_an_empty_table_yields_no_object_and_adds_none_to_a_lone_block() {
+    // A scene file needs an object; the empty table is that scene with its object taken out.
+    let lone = crate::util::scene(
+        r#"{ "name": "lone", "objects": [ { "kind": "block", "color": "red", "position": [0.45, 0.1] } ] }"#,
+    );
+    let mut empty = World::load(&bbsea::sim::SceneSpec { objects: Vec::new(), ..lone.clone() }, 0).unwrap();
+    empty.run_for(0.5);
+    for seed in 0..4 {
+        let noise = bbsea::sense::DepthNoise { seed, ..bbsea::sense::DepthNoise::realsense_d435() };
+        let cameras = Camera::with_depth_noise(&Camera::pair(320, 240), Some(&noise));
+        let (frames, obs) = observe(&empty.snapshot(), &cameras, empty.segments());
+        assert!(frames.iter().any(|f| f.depth.contains(&0.0)), "seed {seed}: the noise drops pixels");
+        let g = build_graph(&obs);
+        assert!(g.nodes.is_empty(), "seed {seed}: the empty table, {}", g.to_text(Detail::Full));
+    }
+    // And on a table with one block, the noise (dropped pixels, edge jitter, grazing angles on
+    // the table) adds nothing to it.
+    let mut w = World::load(&lone, 0).unwrap();
     w.run_for(0.5);
     for seed in 0..4 {
         let noise = bbsea::sense::DepthNoise { seed, ..bbsea::sense::DepthNoise::realsense_d435() };
