@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 use crate::brain::paraphrase::{REWORDINGS_PER_TASK, graph_object_names, reword_all};
 use crate::brain::{BrainError, Proposal};
+use crate::collect::screen::decline_reason;
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
 use crate::data::{REWORDINGS_FILE, RewordingsFile};
 use crate::eval::{
@@ -20,7 +21,7 @@ use crate::policy::{
 use crate::recipe::Recipe;
 use crate::sense::Camera;
 use crate::sim::{SceneSpec, SimError};
-use crate::tasks::{SceneRef, Suite, SuiteTask};
+use crate::tasks::{Predicate, SceneRef, Suite, SuiteTask};
 
 /// The settings of the main job.
 #[derive(Clone, Debug)]
@@ -139,6 +140,9 @@ pub enum PipelineError {
     /// The brain gave no proposal.
     #[error("task proposal")]
     Propose(#[source] BrainError),
+    /// The scene's arm has no kinematic model for the screen of the proposed tasks.
+    #[error("the arm model")]
+    Arm(#[source] crate::act::ActError),
     /// The brain gave no decomposition.
     #[error("task decomposition")]
     Decompose(#[source] BrainError),
@@ -168,15 +172,23 @@ pub fn run_pipeline(
     let world = reset_settled(&cfg.scene, cfg.seed, cfg.collect.episode.settle_s)?;
     let graph = sense_graph(&world, &cfg.collect.episode.sense_cameras);
     on(Event::Sensed { graph_text: graph.to_text(judge.brain.config().detail) });
-    let proposal = judge.rt.block_on(judge.brain.propose(&graph)).map_err(PipelineError::Propose)?;
+    let mut proposal = judge.rt.block_on(judge.brain.propose(&graph)).map_err(PipelineError::Propose)?;
+    let arm = crate::act::ArmModel::from_urdf(world.urdf()).map_err(PipelineError::Arm)?;
     let mut plans = Vec::new();
+    let mut declined = Vec::new();
     for task in &proposal.tasks.tasks {
         let d = judge.rt.block_on(judge.brain.decompose(task, &graph)).map_err(PipelineError::Decompose)?;
+        if let Some(why) = decline_reason(task, d.plan.as_ref().ok(), &graph, &arm, world.spec().robot.home) {
+            declined.push((task.clone(), format!("declined: {why}")));
+            continue;
+        }
         plans.push((
             task.clone(),
             d.plan.map(|p| p.calls().map(|c| c.to_string()).collect()).map_err(|e| e.to_string()),
         ));
     }
+    proposal.tasks.tasks.retain(|t| !declined.iter().any(|(d, _)| d == t));
+    proposal.tasks.rejected.extend(declined);
     on(Event::Proposed { proposal: &proposal, plans: &plans });
     let suite = proposed_suite(&cfg.scene, &proposal, &graph.to_text(crate::graph::Detail::Full));
     let truth = match &cfg.suite {
@@ -263,20 +275,19 @@ pub fn proposed_sample(proposed: &Suite, n: usize) -> Option<Suite> {
     Some(Suite { name: format!("{} (proposed tasks with a predicate)", proposed.name), tasks })
 }
 
-/// The proposed tasks as a suite on the scene, each with the predicate the scripted brain's task
-/// reader gives it on the sensed graph `graph_text` (none where it cannot tell), so collection
-/// checks the judge against ground truth.
+/// The proposed tasks as a suite on the scene, each with its ground-truth predicate
+/// ([`proposed_truths`]), so collection checks the judge against ground truth.
 fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> Suite {
-    let truth = crate::sim::World::load(scene, 0).ok().map(|w| w.ground_truth());
-    let checked = |p: crate::tasks::Predicate| truth.as_ref().is_some_and(|t| p.check_names(t).is_ok()).then_some(p);
+    let truths = proposed_truths(scene, &proposal.tasks.tasks, graph_text);
     let tasks = proposal
         .tasks
         .tasks
         .iter()
-        .map(|t| SuiteTask {
+        .zip(truths)
+        .map(|(t, success)| SuiteTask {
             task: t.clone(),
             scene: SceneRef::Inline(Box::new(scene.clone())),
-            success: crate::brain::scripted::truth::predicate_for(t, graph_text).ok().and_then(checked),
+            success,
             paper: Default::default(),
             paraphrase_of: None,
         })
@@ -284,10 +295,18 @@ fn proposed_suite(scene: &SceneSpec, proposal: &Proposal, graph_text: &str) -> S
     Suite { name: scene.name.clone(), tasks }
 }
 
+/// The ground-truth predicate of each proposed task: what the scripted brain's task reader
+/// gives it on the sensed graph `graph_text`, kept when the scene has the objects it names
+/// (none where the reader cannot tell).
+pub fn proposed_truths(scene: &SceneSpec, tasks: &[String], graph_text: &str) -> Vec<Option<Predicate>> {
+    let truth = crate::sim::World::load(scene, 0).ok().map(|w| w.ground_truth());
+    let checked = |p: Predicate| truth.as_ref().is_some_and(|t| p.check_names(t).is_ok()).then_some(p);
+    tasks.iter().map(|t| crate::brain::scripted::truth::predicate_for(t, graph_text).ok().and_then(checked)).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tasks::Predicate;
 
     #[test]
     fn the_proposed_sample_spreads_over_the_tasks_with_a_predicate() {

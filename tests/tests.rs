@@ -7,6 +7,7 @@ mod act;
 mod brain;
 mod collect;
 mod corpus;
+mod crowded;
 mod fuzz;
 mod grounding;
 mod layout;

@@ -62,4 +62,12 @@ pub enum ActError {
         /// Rotation error of the best attempt, radians.
         residual_rad: f64,
     },
+    /// A waypoint of a plan is out of the arm's reach (found before anything moved).
+    #[error("{what} is out of the arm's reach ({source})")]
+    OutOfReach {
+        /// The call and the waypoint.
+        what: String,
+        /// The IK's answer.
+        source: Box<ActError>,
+    },
 }

@@ -7,9 +7,11 @@
 
 pub mod collision;
 mod error;
+pub mod free_space;
 pub mod ik;
 pub mod kinematics;
 pub mod motion;
+mod preflight;
 pub mod primitives;
 pub mod rrt;
 pub mod trajectory;
@@ -17,3 +19,4 @@ pub mod trajectory;
 pub use error::ActError;
 pub use ik::{IkParams, solve_ik};
 pub use kinematics::ArmModel;
+pub use preflight::preflight;

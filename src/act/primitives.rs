@@ -35,7 +35,7 @@ use crate::graph::{Node, SceneGraph};
 use crate::sim::{GripperCommand, ObjectKind, PartKind, StepObserver, World};
 
 /// Transit height of the tool centre point, metres.
-const TRANSIT_Z: f64 = 0.28;
+pub(super) const TRANSIT_Z: f64 = 0.28;
 /// Speed of free moves and of contact moves, m/s.
 const FAST: f64 = 0.35;
 const SLOW: f64 = 0.12;
@@ -57,6 +57,9 @@ pub struct Held {
     pub height_m: f64,
     /// Half the sensed box of the object, metres (it rides on the gripper in transit planning).
     pub half_extents: [f64; 3],
+    /// Half its sensed widths along the tool's x and y axes at the grasp, metres: the footprint
+    /// it keeps while carried (the tool keeps its yaw), which PlaceOn fits into free space.
+    pub footprint_half: [f64; 2],
     /// From the grasp point to the centre of the object's box on the table plane, world frame
     /// at the grasp, metres (the tool keeps its yaw while it carries, so PlaceAt can put the
     /// box's centre, not the grasp point, at its target).
@@ -85,7 +88,7 @@ fn planning_scene(world: &World, arm: &ArmModel, g: &SceneGraph, held: Option<&H
     m
 }
 
-fn node<'a>(g: &'a SceneGraph, name: &str) -> Result<&'a Node, ActError> {
+pub(super) fn node<'a>(g: &'a SceneGraph, name: &str) -> Result<&'a Node, ActError> {
     let n = g.node(name).ok_or_else(|| ActError::UnknownObject(name.to_string()))?;
     if n.points.is_empty() {
         return Err(ActError::NoPoints(name.to_string()));
@@ -94,7 +97,7 @@ fn node<'a>(g: &'a SceneGraph, name: &str) -> Result<&'a Node, ActError> {
 }
 
 /// The centre (x, y) and top height of a node's upward surface: its points within 1 cm of the top.
-fn top_surface(n: &Node) -> ([f64; 2], f64) {
+pub(super) fn top_surface(n: &Node) -> ([f64; 2], f64) {
     let top = n.bbox.max[2];
     let pts: Vec<&[f32; 3]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).collect();
     let k = pts.len().max(1) as f64;
@@ -314,17 +317,68 @@ impl Motion<'_> {
     }
 }
 
-/// Grasps the node's upper part across its narrowest width and lifts it.
-fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
+/// Where a Pick grasps a node, from its sensed points alone: the top surface's centre and
+/// height, the yaw across the narrowest width, the fingertips' height, and what the gripper will
+/// then hold.
+pub(super) struct Grasp {
+    pub(super) centre: [f64; 2],
+    pub(super) top: f64,
+    pub(super) yaw: f64,
+    pub(super) z: f64,
+    pub(super) held: Held,
+}
+
+pub(super) fn grasp_of(n: &Node) -> Grasp {
     let (c, top) = top_surface(n);
     let height = n.bbox.max[2] - n.bbox.min[2];
     let yaw = grasp_yaw(n);
     // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
-    let grasp_z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
+    let z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
+    let e = n.bbox.extents();
+    let held = Held {
+        object: n.name.clone(),
+        tcp_above_bottom_m: z - n.bbox.min[2],
+        height_m: height,
+        half_extents: e.map(|v| 0.5 * v),
+        footprint_half: tool_frame_half_widths(n, yaw),
+        centre_offset: {
+            // Under a centimetre the offset is within the sensed centres' own noise (a block's
+            // top is its middle): only an off-centre grasp (a toy's body) is corrected.
+            let b = n.bbox.center();
+            let d = [b[0] - c[0], b[1] - c[1]];
+            if d[0].hypot(d[1]) < CENTRE_OFFSET_MIN_M { [0.0, 0.0] } else { d }
+        },
+    };
+    Grasp { centre: c, top, yaw, z, held }
+}
+
+/// Half the widths of a node's sensed points along the tool's x and y axes at `yaw`, about the
+/// points' own middle: the footprint it keeps in the gripper (squared with the fingers).
+fn tool_frame_half_widths(n: &Node, yaw: f64) -> [f64; 2] {
+    let (s, c) = yaw.sin_cos();
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in &n.points {
+        let (x, y) = (p[0] as f64, p[1] as f64);
+        let v = [x * c + y * s, -x * s + y * c];
+        for i in 0..2 {
+            lo[i] = lo[i].min(v[i]);
+            hi[i] = hi[i].max(v[i]);
+        }
+    }
+    if lo[0] > hi[0] {
+        return [0.0, 0.0];
+    }
+    [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1])]
+}
+
+/// Grasps the node's upper part across its narrowest width and lifts it.
+fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
+    let Grasp { centre: c, top, yaw, z, held } = grasp_of(n);
     m.world.set_gripper(GripperCommand::Open);
     m.transit(c, yaw, top + 0.10)?;
     m.go([c[0], c[1], top + 0.10], yaw, FAST)?;
-    m.go([c[0], c[1], grasp_z], yaw, SLOW)?;
+    m.go([c[0], c[1], z], yaw, SLOW)?;
     m.world.set_gripper(GripperCommand::Close);
     m.hold(0.4);
     let width = m.world.gripper_width();
@@ -333,42 +387,40 @@ fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
         return Err(ActError::GraspMissed { object: n.name.clone(), width_m: width });
     }
     m.go([c[0], c[1], top + 0.15], yaw, SLOW)?;
-    let e = n.bbox.extents();
-    Ok(Held {
-        object: n.name.clone(),
-        tcp_above_bottom_m: grasp_z - n.bbox.min[2],
-        height_m: height,
-        half_extents: e.map(|v| 0.5 * v),
-        centre_offset: {
-            // Under a centimetre the offset is within the sensed centres' own noise (a block's
-            // top is its middle): only an off-centre grasp (a toy's body) is corrected.
-            let b = n.bbox.center();
-            let d = [b[0] - c[0], b[1] - c[1]];
-            if d[0].hypot(d[1]) < CENTRE_OFFSET_MIN_M { [0.0, 0.0] } else { d }
-        },
-    })
+    Ok(held)
 }
 
 /// Releases the held object just above the target's upward surface (an open drawer: its tray;
 /// a catapult: its cup, turned so the object's faces are parallel to the cup's walls).
 fn place_on(m: &mut Motion<'_>, g: &SceneGraph, h: &Held, n: &Node) -> Result<(), ActError> {
+    let (c, z, yaw) = release_pose(g, h, n, yaw_now(m.world))?;
+    release_at(m.world, m.obs, m.arm, m.scene, h, [c[0], c[1], z], yaw)
+}
+
+/// Where PlaceOn releases the held object over a node, with the tool at `yaw` now: the point on
+/// the table plane, the tool's height and its yaw.
+pub(super) fn release_pose(g: &SceneGraph, h: &Held, n: &Node, yaw: f64) -> Result<([f64; 2], f64, f64), ActError> {
     let wrong = |why: &str| ActError::WrongTarget { primitive: "PlaceOn", object: format!("{} ({why})", n.name) };
-    let mut yaw = yaw_now(m.world);
-    let (c, top) = if n.kind == ObjectKind::Catapult && !n.is_part {
+    let (c, top, yaw) = if n.kind == ObjectKind::Catapult && !n.is_part {
         if n.state.as_deref() == Some("triggered") {
             return Err(wrong("it is triggered: its arm is up"));
         }
         let cup = catapult_cup(n).ok_or_else(|| wrong("its arm is not seen"))?;
-        yaw = nearest_yaw(yaw, cup.axis_yaw);
-        (cup.centre, cup.rim_z)
+        (cup.centre, cup.rim_z, nearest_yaw(yaw, cup.axis_yaw))
+    } else if let Some(inside) = drawer_opening(g, n) {
+        let (c, top) = inside.ok_or_else(|| wrong("it is closed"))?;
+        (c, top, yaw)
+    } else if let Some(spot) = matches!(n.kind, ObjectKind::Bowl | ObjectKind::Bin | ObjectKind::Plate)
+        .then(|| super::free_space::free_spot(g, n, &h.object, h.footprint_half, yaw))
+        .flatten()
+    {
+        // Where nothing fits (a full bowl, a stick longer than the bowl), the centre as before.
+        (spot.centre, top_surface(n).1, spot.yaw)
     } else {
-        match drawer_opening(g, n) {
-            Some(inside) => inside.ok_or_else(|| wrong("it is closed"))?,
-            None => top_surface(n),
-        }
+        let (c, top) = top_surface(n);
+        (c, top, yaw)
     };
-    let z = top + 0.01 + h.tcp_above_bottom_m;
-    release_at(m.world, m.obs, m.arm, m.scene, h, [c[0], c[1], z], yaw)
+    Ok((c, top + 0.01 + h.tcp_above_bottom_m, yaw))
 }
 
 /// A latched catapult's cup, from the sensed points of its arm.
@@ -406,6 +458,30 @@ fn nearest_yaw(now: f64, axis: f64) -> f64 {
 
 /// Pushes the node `distance` metres along `direction` with the closed fingers.
 fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Result<(), ActError> {
+    let PushLine { start, end, z, yaw, back_off } = push_line(n, direction, distance);
+    m.world.set_gripper(GripperCommand::Close);
+    m.transit(start, yaw, z + 0.08)?;
+    m.go([start[0], start[1], z + 0.08], yaw, FAST)?;
+    m.go([start[0], start[1], z], yaw, SLOW)?;
+    m.go([end[0], end[1], z], yaw, 0.08)?;
+    m.go([back_off[0], back_off[1], z], yaw, SLOW)?;
+    m.go([end[0], end[1], TRANSIT_Z], yaw, FAST)?;
+    m.world.set_gripper(GripperCommand::Open);
+    Ok(())
+}
+
+/// The low line a Push sweeps, from the sensed box alone: from behind the object (opposite to
+/// the direction) to the distance plus the approach gap past it, then back 2 cm off it (the
+/// rise to the transit height goes up from `end`).
+pub(super) struct PushLine {
+    pub(super) start: [f64; 2],
+    pub(super) end: [f64; 2],
+    pub(super) z: f64,
+    pub(super) yaw: f64,
+    pub(super) back_off: [f64; 2],
+}
+
+pub(super) fn push_line(n: &Node, direction: [f64; 2], distance: f64) -> PushLine {
     let norm = direction[0].hypot(direction[1]);
     let d = [direction[0] / norm, direction[1] / norm];
     let c = n.bbox.center();
@@ -414,26 +490,22 @@ fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Res
     let gap = 0.03;
     let back = reach + gap + 0.012;
     let start = [c[0] - d[0] * back, c[1] - d[1] * back];
-    let z = n.bbox.min[2] + 0.02;
-    // Fingers closed, the pad across the push direction.
-    let yaw = d[1].atan2(d[0]);
-    m.world.set_gripper(GripperCommand::Close);
-    m.transit(start, yaw, z + 0.08)?;
-    m.go([start[0], start[1], z + 0.08], yaw, FAST)?;
-    m.go([start[0], start[1], z], yaw, SLOW)?;
     let end = [start[0] + d[0] * (distance + gap + 0.012), start[1] + d[1] * (distance + gap + 0.012)];
-    m.go([end[0], end[1], z], yaw, 0.08)?;
-    m.go([end[0] - d[0] * 0.02, end[1] - d[1] * 0.02, z], yaw, SLOW)?;
-    m.go([end[0], end[1], TRANSIT_Z], yaw, FAST)?;
-    m.world.set_gripper(GripperCommand::Open);
-    Ok(())
+    // Fingers closed, the pad across the push direction.
+    PushLine {
+        start,
+        end,
+        z: n.bbox.min[2] + 0.02,
+        yaw: d[1].atan2(d[0]),
+        back_off: [end[0] - d[0] * 0.02, end[1] - d[1] * 0.02],
+    }
 }
 
 /// Presses the node (a button) 9 mm down from its top with the closed fingers.
 /// How far `Press` pushes a button down, metres: 1 mm short of the catapult button's 12 mm
 /// travel and 3.8 mm past its trigger point, so a policy that imitates it with a few
 /// millimetres of error still fires the catapult.
-const PRESS_M: f64 = 0.011;
+pub(super) const PRESS_M: f64 = 0.011;
 
 fn press(m: &mut Motion<'_>, n: &Node) -> Result<(), ActError> {
     let (c, top) = top_surface(n);

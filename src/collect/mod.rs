@@ -18,6 +18,7 @@ mod recorder;
 mod report;
 mod resume;
 mod scheduler;
+pub mod screen;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -1,5 +1,6 @@
-//! `bbsea propose`: sense a scene, build its graph, ask the brain for tasks; print them and
-//! write a task file (the tasks, the scene, the seed, the graph text, the backend and model).
+//! `bbsea propose`: sense a scene, build its graph, ask the brain for tasks, decline the ones the
+//! scene cannot give (`collect::screen`, from each task's plan); print them and write a task file
+//! (the tasks and their ground truth, the scene, the seed, the graph text, the backend and model).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -8,6 +9,7 @@ use anyhow::Context;
 use clap::Args;
 use serde::{Deserialize, Serialize};
 
+use crate::collect::screen::decline_reason;
 use crate::graph::build_graph;
 use crate::sim::SceneSpec;
 
@@ -41,7 +43,12 @@ pub struct TaskFile {
     pub model: String,
     /// The accepted tasks.
     pub tasks: Vec<String>,
-    /// Tasks dropped, with the reason.
+    /// Each accepted task's ground-truth predicate, in the order of `tasks` (null: the scripted
+    /// task reader cannot tell), so that `collect` checks its judge against ground truth.
+    #[serde(default)]
+    pub success: Vec<Option<crate::tasks::Predicate>>,
+    /// Tasks dropped, with the reason: against the proposal's rules, or declined by the screen
+    /// (`collect::screen`: already done, cannot move alone, out of reach, no free space).
     pub rejected: Vec<(String, String)>,
 }
 
@@ -50,8 +57,21 @@ pub fn run(a: &ProposeArgs) -> anyhow::Result<ExitCode> {
     let (world, _, obs) = super::sensing::sense(&a.sense)?;
     let graph = build_graph(&obs);
     let brain = a.llm.brain()?;
-    let proposal = super::llm_args::runtime()?.block_on(brain.propose(&graph)).context("task proposal")?;
+    let rt = super::llm_args::runtime()?;
+    let mut proposal = rt.block_on(brain.propose(&graph)).context("task proposal")?;
+    let arm = crate::act::ArmModel::from_urdf(world.urdf()).context("the arm model")?;
+    let mut kept = Vec::new();
+    for task in std::mem::take(&mut proposal.tasks.tasks) {
+        let plan = rt.block_on(brain.decompose(&task, &graph)).with_context(|| format!("decomposing '{task}'"))?.plan;
+        match decline_reason(&task, plan.as_ref().ok(), &graph, &arm, world.spec().robot.home) {
+            Some(why) => proposal.tasks.rejected.push((task, format!("declined: {why}"))),
+            None => kept.push(task),
+        }
+    }
+    proposal.tasks.tasks = kept;
+    let full_text = graph.to_text(crate::graph::Detail::Full);
     let file = TaskFile {
+        success: crate::pipeline::proposed_truths(world.spec(), &proposal.tasks.tasks, &full_text),
         scene_file: a.sense.scene.clone(),
         scene: world.spec().clone(),
         seed: a.sense.seed,

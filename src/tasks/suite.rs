@@ -60,6 +60,8 @@ pub struct Suite {
 struct ProposedTasks {
     scene: SceneSpec,
     tasks: Vec<String>,
+    #[serde(default)]
+    success: Vec<Option<Predicate>>,
 }
 
 impl Suite {
@@ -85,13 +87,28 @@ impl Suite {
             let p: ProposedTasks = serde_path_to_error::deserialize(&value)
                 .map_err(|e| err(format!("field `{}`: {}", e.path(), e.inner())))?;
             let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "tasks".into());
+            if !p.success.is_empty() && p.success.len() != p.tasks.len() {
+                return Err(err(format!(
+                    "field `success`: {} predicates for {} tasks",
+                    p.success.len(),
+                    p.tasks.len()
+                )));
+            }
+            let truth =
+                crate::sim::World::load(&p.scene, 0).map_err(|e| err(format!("field `scene`: {e}")))?.ground_truth();
+            for (i, pred) in p.success.iter().enumerate() {
+                if let Some(pred) = pred {
+                    pred.check_names(&truth).map_err(|e| err(format!("field `success[{i}]`: {e}")))?;
+                }
+            }
+            let mut success = p.success.into_iter();
             let tasks = p
                 .tasks
                 .into_iter()
                 .map(|task| SuiteTask {
                     task,
                     scene: SceneRef::Inline(Box::new(p.scene.clone())),
-                    success: None,
+                    success: success.next().flatten(),
                     paper: Default::default(),
                     paraphrase_of: None,
                 })
