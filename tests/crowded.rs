@@ -135,3 +135,22 @@ fn an_empty_support_gives_its_centre_at_the_tools_yaw_as_before() {
         assert_eq!(stick, None, "seed {seed}: a 20 cm stick does not fit in the bowl");
     }
 }
+
+#[test]
+fn a_block_against_the_bowls_wall_is_picked_out_with_the_fingers_ajar() {
+    let spec = SceneSpec::from_file(&repo().join("scenes/crowded_reach.json")).unwrap();
+    let task = SuiteTask {
+        task: "pick up the red block".into(),
+        scene: bbsea::tasks::SceneRef::Inline(Box::new(spec)),
+        success: Some(bbsea::tasks::Predicate::Lifted { object: "red block".into(), at_least_m: 0.05 }),
+        paper: Default::default(),
+        paraphrase_of: None,
+    };
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    // At seed 1 the block leans on the wall: fully open, a finger lands on the rim at any yaw.
+    let r = run_episode(&task, 1, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    assert_eq!(r.meta.truth_success, Some(true), "{:?} {:?}", r.meta.plan, r.failure);
+}

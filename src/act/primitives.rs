@@ -227,7 +227,7 @@ fn execute_with(
     let mut m = Motion { world, obs, arm, scene: &scene, direct };
     match call {
         PrimitiveCall::Pick(name) => {
-            *held = Some(pick(&mut m, node(g, name)?)?);
+            *held = Some(pick(&mut m, g, node(g, name)?)?);
             Ok(())
         }
         PrimitiveCall::PlaceOn(target) => {
@@ -318,22 +318,23 @@ impl Motion<'_> {
 }
 
 /// Where a Pick grasps a node, from its sensed points alone: the top surface's centre and
-/// height, the yaw across the narrowest width, the fingertips' height, and what the gripper will
-/// then hold.
+/// height, the yaw across the narrowest width, the fingertips' height, how far the fingers open,
+/// and what the gripper will then hold.
 pub(super) struct Grasp {
     pub(super) centre: [f64; 2],
     pub(super) top: f64,
     pub(super) yaw: f64,
     pub(super) z: f64,
+    pub(super) opening: GripperCommand,
     pub(super) held: Held,
 }
 
-pub(super) fn grasp_of(n: &Node) -> Grasp {
+pub(super) fn grasp_of(g: &SceneGraph, n: &Node) -> Grasp {
     let (c, top) = top_surface(n);
     let height = n.bbox.max[2] - n.bbox.min[2];
-    let yaw = grasp_yaw(n);
     // The fingertips sit 1 cm below the TCP: grasp the upper part, clear of the table.
     let z = (top - 0.5 * height.min(0.04)).max(n.bbox.min[2] + 0.012);
+    let (yaw, opening) = grasp_yaw_and_opening(g, n, c, z);
     let e = n.bbox.extents();
     let held = Held {
         object: n.name.clone(),
@@ -349,7 +350,7 @@ pub(super) fn grasp_of(n: &Node) -> Grasp {
             if d[0].hypot(d[1]) < CENTRE_OFFSET_MIN_M { [0.0, 0.0] } else { d }
         },
     };
-    Grasp { centre: c, top, yaw, z, held }
+    Grasp { centre: c, top, yaw, z, opening, held }
 }
 
 /// Half the widths of a node's sensed points along the tool's x and y axes at `yaw`, about the
@@ -372,10 +373,72 @@ fn tool_frame_half_widths(n: &Node, yaw: f64) -> [f64; 2] {
     [0.5 * (hi[0] - lo[0]), 0.5 * (hi[1] - lo[1])]
 }
 
+/// The grasp's yaw ([`grasp_yaw`]) and the fingers' opening. On the open table: fully open (a
+/// finger that grazes a neighbour pushes it aside as it comes down, and the grasp holds). Inside
+/// another object (a bowl, a bin: the sensed `inside` edge), whose walls stand round it: open
+/// only [`AJAR_CLEARANCE_M`] wider than the object on each side, at the yaw — every 15° round —
+/// whose fingers meet the fewest sensed points of other nodes on their way down, the narrowest
+/// of those.
+fn grasp_yaw_and_opening(g: &SceneGraph, n: &Node, c: [f64; 2], z: f64) -> (f64, GripperCommand) {
+    let yaw = grasp_yaw(n);
+    let me = g.nodes.iter().position(|o| o.name == n.name);
+    if !g.edges.iter().any(|e| Some(e.from) == me && e.relation == crate::graph::Relation::Inside) {
+        return (yaw, GripperCommand::Open);
+    }
+    // The fingers' tips are 1 cm below the TCP; what is higher than them there is in the way.
+    let tips = z - 0.01;
+    let near: Vec<[f64; 2]> = g
+        .nodes
+        .iter()
+        .filter(|o| o.object != n.object)
+        .flat_map(|o| o.points.iter())
+        .filter(|p| p[2] as f64 > tips && (p[0] as f64 - c[0]).hypot(p[1] as f64 - c[1]) < 0.08)
+        .map(|p| [p[0] as f64, p[1] as f64])
+        .collect();
+    let fingers_hit = |y: f64| {
+        let half = tool_frame_half_widths(n, y)[1];
+        let opening = (half + AJAR_CLEARANCE_M).min(crate::sim::FINGER_OPEN_M);
+        let (s, co) = y.sin_cos();
+        let hits = near
+            .iter()
+            .filter(|p| {
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                let (lx, ly) = (dx * co + dy * s, -dx * s + dy * co);
+                lx.abs() <= FINGER_HALF_WIDTH_M + 0.003 && ly.abs() >= half + 0.003 && ly.abs() <= opening + 0.015
+            })
+            .count();
+        (hits, half, opening)
+    };
+    // The narrowest yaw unless its fingers meet something and another's do not (a square
+    // block taken across its diagonal turns square in the fingers as they close).
+    let (hits, half, opening) = fingers_hit(yaw);
+    let mut best = (hits, half, yaw, opening);
+    for k in 1..12 {
+        let y = yaw + (k as f64 * 15.0).to_radians();
+        let (h, w, o) = fingers_hit(y);
+        if (h, w) < (best.0, best.1) && (h < best.0 || w <= half + 0.0025) {
+            best = (h, w, y, o);
+        }
+    }
+    let opening = best.3;
+    let best = (best.0, best.2);
+    let mut y = best.1;
+    while y > std::f64::consts::FRAC_PI_2 {
+        y -= std::f64::consts::PI;
+    }
+    tracing::debug!(object = %n.name, yaw = y, hits = best.0, opening, "grasp inside a container");
+    (y, GripperCommand::Ajar { mm: (opening * 1000.0).round() as u16 })
+}
+
+/// Half the open fingers' width across the closing line (the finger boxes are 24 mm), metres.
+const FINGER_HALF_WIDTH_M: f64 = 0.012;
+/// Between the object and each finger when the gripper opens ajar for a grasp among walls, metres.
+pub const AJAR_CLEARANCE_M: f64 = 0.008;
+
 /// Grasps the node's upper part across its narrowest width and lifts it.
-fn pick(m: &mut Motion<'_>, n: &Node) -> Result<Held, ActError> {
-    let Grasp { centre: c, top, yaw, z, held } = grasp_of(n);
-    m.world.set_gripper(GripperCommand::Open);
+fn pick(m: &mut Motion<'_>, g: &SceneGraph, n: &Node) -> Result<Held, ActError> {
+    let Grasp { centre: c, top, yaw, z, opening, held } = grasp_of(g, n);
+    m.world.set_gripper(opening);
     m.transit(c, yaw, top + 0.10)?;
     m.go([c[0], c[1], top + 0.10], yaw, FAST)?;
     m.go([c[0], c[1], z], yaw, SLOW)?;

@@ -29,7 +29,7 @@ pub use perturb::{
     Perturbation,
 };
 pub use raycast::{PinholeRays, Ray, RayHit, RayScene, SceneSnapshot};
-pub use robot::GripperCommand;
+pub use robot::{FINGER_OPEN_M, GripperCommand};
 pub use spec::{Color, DEFAULT_SCENE_JSON, ObjectKind, ObjectSpec, SceneSpec};
 pub use truth::{GroundTruth, NodeTruth, ObjectTruth};
 pub use world::{

@@ -46,6 +46,12 @@ pub enum GripperCommand {
     Open,
     /// Fingers towards each other with bounded force (they stop on whatever is between them).
     Close,
+    /// Each finger this many millimetres from the middle (at most the open stop): a narrower
+    /// opening for a grasp among walls. Recorded as open.
+    Ajar {
+        /// Millimetres from the middle to each finger's inner face.
+        mm: u16,
+    },
 }
 
 /// Handles of the arm inside the world; they never leave `sim/`.
@@ -184,6 +190,7 @@ pub(crate) fn apply_targets(world: &mut PhysicsWorld, arm: &ArmHandles, t: &ArmT
     }
     let target = match t.gripper {
         GripperCommand::Open => FINGER_OPEN_M as f32,
+        GripperCommand::Ajar { mm } => (f64::from(mm) / 1000.0).min(FINGER_OPEN_M) as f32,
         // Past the closed stop, so the motor keeps squeezing at its force bound.
         GripperCommand::Close => -0.02,
     };
