@@ -329,3 +329,30 @@ fn a_noisy_sensing_of_an_empty_table_yields_no_object_and_adds_none_to_a_lone_bl
         assert_eq!(names, ["red block"], "seed {seed}: {}", g.to_text(Detail::Full));
     }
 }
+
+/// A world keeps each camera's render of its leading fixed colliders (the table) and starts every
+/// later frame from the same camera there: after the arm and an object have moved, those frames
+/// are the ones a world that never rendered before gives, to the byte.
+#[test]
+fn frames_started_from_the_kept_fixed_render_are_the_fresh_frames() {
+    let spec = bbsea::sim::SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap();
+    let cameras = [Camera::pair(160, 120), Camera::pair(96, 64)].concat();
+    let act = |w: &mut World| {
+        let id = w.ground_truth().object("red block").unwrap().id;
+        w.nudge(id, [0.3, 0.1, 0.0]);
+        let mut q = w.arm_q();
+        q[0] += 0.4;
+        q[1] += 0.2;
+        w.set_arm_target(q, [0.0; 6]);
+        w.run_for(0.6);
+    };
+    let mut seen = World::load(&spec, 4).unwrap();
+    let before = observe(&seen.snapshot(), &cameras, seen.segments()).0;
+    act(&mut seen);
+    let again = observe(&seen.snapshot(), &cameras, seen.segments()).0;
+    let mut fresh = World::load(&spec, 4).unwrap();
+    act(&mut fresh);
+    let first = observe(&fresh.snapshot(), &cameras, fresh.segments()).0;
+    assert!(again != before, "the arm and the block moved in the frames");
+    assert!(again == first, "the same frames whether the fixed colliders were cast now or kept");
+}

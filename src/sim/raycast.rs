@@ -3,7 +3,11 @@
 //! [`RayScene`] answers rays with a distance, a normal and a segmentation id — never a pose.
 //! [`SceneSnapshot`] is the world's colliders frozen at one instant as world-space primitives;
 //! its pinhole cast culls each primitive to the pixels its box covers, so a frame costs about
-//! one ray-primitive test per pixel and primitive overlapping it.
+//! one ray-primitive test per pixel and primitive overlapping it. The leading primitives that
+//! belong to fixed bodies (the table first of all, which covers every pixel) are cast once per
+//! camera: the world keeps that partial frame ([`PrefixRenders`]), with their poses, and a later
+//! frame from the same camera starts from it when the poses are still the same — the same
+//! frame to the bit, since the primitives are cast in the same order either way.
 
 use parry3d::math::{Pose as PPose, Vector};
 use parry3d::query::Ray as PRay;
@@ -146,15 +150,52 @@ struct Prim {
 /// The scene's colliders at one instant, in world space, ready for ray casts.
 pub struct SceneSnapshot {
     prims: Vec<Prim>,
+    /// How many leading primitives belong to fixed bodies.
+    fixed_prefix: usize,
+    /// The world's partial frames of those, per camera.
+    prefix_renders: PrefixRenders,
+}
+
+/// A camera's frame after the leading fixed primitives alone, and their poses then.
+struct PrefixRender {
+    camera: Vec<u64>,
+    poses: Vec<PPose>,
+    depth: Vec<f32>,
+    who: Vec<(u32, Vector)>,
+}
+
+/// The partial frames a world keeps, a few cameras' (shared by its snapshots).
+#[derive(Clone, Default)]
+pub(crate) struct PrefixRenders(std::sync::Arc<std::sync::Mutex<Vec<PrefixRender>>>);
+
+/// At most this many cameras' partial frames are kept.
+const PREFIX_RENDERS_KEPT: usize = 6;
+
+impl PinholeRays {
+    /// The camera's every number, as bits: two frames share a partial frame only when equal.
+    fn key(&self) -> Vec<u64> {
+        let t = self.world_from_camera.translation.vector;
+        let q = self.world_from_camera.rotation.coords;
+        let mut k = vec![self.width as u64, self.height as u64];
+        k.extend(
+            [self.fx, self.fy, self.cx, self.cy, self.max_depth, t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(f64::to_bits),
+        );
+        k
+    }
 }
 
 impl World {
     /// Freezes the colliders' current poses for rendering.
     pub fn snapshot(&self) -> SceneSnapshot {
         let mut prims = Vec::with_capacity(self.physics.colliders.len());
+        let mut fixed_prefix = 0;
         for (_, c) in self.physics.colliders.iter() {
             if c.is_sensor() || c.user_data == 0 {
                 continue;
+            }
+            let fixed = c.parent().and_then(|b| self.physics.bodies.get(b)).is_some_and(|b| b.is_fixed());
+            if fixed && fixed_prefix == prims.len() {
+                fixed_prefix += 1;
             }
             let pose = *c.position();
             let b = c.compute_aabb();
@@ -170,11 +211,22 @@ impl World {
                 segment: SegmentId(c.user_data as u16),
             });
         }
-        SceneSnapshot { prims }
+        SceneSnapshot { prims, fixed_prefix, prefix_renders: self.prefix_renders.clone() }
     }
 }
 
 impl SceneSnapshot {
+    /// Keeps a camera's partial frame after the fixed prefix, the oldest one out when full.
+    fn keep_prefix(&self, camera: Vec<u64>, poses: Vec<PPose>, depth: &[f32], who: &[(u32, Vector)]) {
+        if let Ok(mut kept) = self.prefix_renders.0.lock() {
+            kept.retain(|r| r.camera != camera);
+            if kept.len() >= PREFIX_RENDERS_KEPT {
+                kept.remove(0);
+            }
+            kept.push(PrefixRender { camera, poses, depth: depth.to_vec(), who: who.to_vec() });
+        }
+    }
+
     fn cast_prim(p: &Prim, origin: Vector, dir: Vector, best: f32) -> Option<(f32, Vector)> {
         let local = PRay::new(p.inv.transform_point(origin), p.inv.rotation * dir);
         p.shape.cast(&local, best)
@@ -223,13 +275,31 @@ impl RayScene for SceneSnapshot {
 
     fn cast_pinhole(&self, cam: &PinholeRays, out: &mut [Option<RayHit>]) {
         let n = cam.width * cam.height;
-        let mut depth = vec![cam.max_depth as f32; n];
-        let mut who: Vec<(u32, Vector)> = vec![(u32::MAX, Vector::ZERO); n];
+        let key = cam.key();
+        let poses = || self.prims[..self.fixed_prefix].iter().map(|p| p.pose).collect::<Vec<_>>();
+        // The least recently used partial frame is the first to go (a wrist camera's, which
+        // moves with the arm, must not push out the fixed cameras').
+        let cached = self.prefix_renders.0.lock().ok().and_then(|mut kept| {
+            let i = kept
+                .iter()
+                .position(|r| r.camera == key && r.poses.len() == self.fixed_prefix && r.poses == poses())?;
+            let r = kept.remove(i);
+            let frame = (r.depth.clone(), r.who.clone());
+            kept.push(r);
+            Some(frame)
+        });
+        let (mut depth, mut who, start) = match cached {
+            Some((d, w)) if d.len() == n => (d, w, self.fixed_prefix),
+            _ => (vec![cam.max_depth as f32; n], vec![(u32::MAX, Vector::ZERO); n], 0),
+        };
         let cam_from_world = cam.world_from_camera.inverse();
         let r = cam.world_from_camera.rotation;
         let o = cam.world_from_camera.translation.vector;
         let origin = Vector::new(o.x as f32, o.y as f32, o.z as f32);
-        for (pi, p) in self.prims.iter().enumerate() {
+        for (pi, p) in self.prims.iter().enumerate().skip(start) {
+            if start == 0 && pi == self.fixed_prefix && pi > 0 {
+                self.keep_prefix(key.clone(), poses(), &depth, &who);
+            }
             let (u0, u1, v0, v1) = Self::pixel_rect(p, cam, &cam_from_world);
             if u0 >= u1 || v0 >= v1 {
                 continue;
@@ -262,6 +332,9 @@ impl RayScene for SceneSnapshot {
                     }
                 }
             }
+        }
+        if start == 0 && self.fixed_prefix == self.prims.len() && self.fixed_prefix > 0 {
+            self.keep_prefix(key, poses(), &depth, &who);
         }
         for i in 0..n {
             let (pi, nrm) = who[i];

@@ -118,6 +118,9 @@ pub struct World {
     noise: Option<NoiseState>,
     pub(crate) perturb: Option<super::perturb::Armed>,
     pub(crate) perturb_events: Vec<super::perturb::PerturbEvent>,
+    /// Renders of the leading fixed colliders, one per camera, that every later render from the
+    /// same camera starts from (`raycast::PrefixRenders`).
+    pub(crate) prefix_renders: super::raycast::PrefixRenders,
 }
 
 /// Noise injected into the arm's joint set-points (DART): the motors track the set-point plus
@@ -305,6 +308,7 @@ impl World {
             noise: None,
             perturb: None,
             perturb_events: Vec::new(),
+            prefix_renders: Default::default(),
         })
     }
 
