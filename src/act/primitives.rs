@@ -3,8 +3,10 @@
 //! IK, transits at a safe height above the table.
 //!
 //! Pick: a top-down grasp at the centre of the object's top surface, yawed across the short
-//! side of its footprint (principal axis of the top points), pre-grasp 10 cm above, lift 15 cm.
-//! PlaceOn: above the target's top surface, released 1 cm above it. PlaceAt: the held object's
+//! side of its footprint (principal axis of the top points), pre-grasp 10 cm above, lift 15 cm;
+//! an object inside a bowl or a bin is taken with the fingers ajar, at the yaw whose fingers
+//! meet the fewest sensed points. PlaceOn: above the target's top surface, released 1 cm above
+//! it (on a bowl, a bin or a plate, over its free spot: [`super::free_space`]). PlaceAt: the held object's
 //! centre (of its sensed box at the grasp) to the given point. Push: fingers closed, from behind
 //! the object opposite to the direction, low, sweeping the distance plus the approach gap.
 //! Prismatic joints: grasp the handle's outermost bar with the fingers closing along the pull
