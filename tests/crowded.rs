@@ -154,3 +154,22 @@ fn a_block_against_the_bowls_wall_is_picked_out_with_the_fingers_ajar() {
     let r = run_episode(&task, 1, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
     assert_eq!(r.meta.truth_success, Some(true), "{:?} {:?}", r.meta.plan, r.failure);
 }
+
+/// Under a RealSense-like depth camera the catapult button's sensed top carries the noise's
+/// highest outliers; Press goes by its top face (the densest layer of its points) instead, and
+/// the launch fires.
+#[test]
+fn the_catapult_launches_under_realsense_depth_noise() {
+    let suite = Suite::from_file(&repo().join("suites/table3.json")).unwrap();
+    let task = suite.tasks.into_iter().find(|t| t.task == "launch the green block using the catapult").unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let noisy = bbsea::sense::Camera::with_depth_noise(
+        &EpisodeConfig::default().sense_cameras,
+        Some(&bbsea::sense::DepthNoise::realsense_d435()),
+    );
+    let cfg = EpisodeConfig { record: false, sense_cameras: noisy, ..EpisodeConfig::default() };
+    let r = run_episode(&task, 1_000_003, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    assert_eq!(r.meta.truth_success, Some(true), "{:?} {:?}", r.meta.plan, r.failure);
+}

@@ -8,7 +8,7 @@
 
 use super::ik::{IkParams, solve_ik};
 use super::motion::top_down;
-use super::primitives::{Grasp, PRESS_M, PushLine, TRANSIT_Z, grasp_of, node, push_line, release_pose, top_surface};
+use super::primitives::{Grasp, PRESS_M, PushLine, TRANSIT_Z, grasp_of, node, press_point, push_line, release_pose};
 use super::{ActError, ArmModel};
 use crate::brain::PrimitiveCall;
 use crate::graph::SceneGraph;
@@ -49,7 +49,7 @@ pub fn preflight(arm: &ArmModel, home: [f64; 6], g: &SceneGraph, calls: &[Primit
                 ]
             }
             PrimitiveCall::Press(name) => {
-                let (c, top) = top_surface(node(g, name)?);
+                let (c, top) = press_point(node(g, name)?);
                 vec![([c[0], c[1], top + 0.06], 0.0), ([c[0], c[1], top + 0.01 - PRESS_M], 0.0)]
             }
             PrimitiveCall::PrismaticJointOpen(name)

@@ -566,6 +566,23 @@ pub(super) fn push_line(n: &Node, direction: [f64; 2], distance: f64) -> PushLin
     }
 }
 
+/// Where Press pushes a button: its top surface's centre, at the height of its top face — the
+/// highest point of the densest 2 mm layer of its points in the top centimetre (the face seen
+/// from above), so that a noisy depth camera's highest outliers do not stop the press short of
+/// the trigger. With exact depth the top face is that layer and its highest point the node's.
+pub(super) fn press_point(n: &Node) -> ([f64; 2], f64) {
+    let (c, top) = top_surface(n);
+    let band: Vec<f64> = n.points.iter().map(|p| p[2] as f64).filter(|z| *z > top - 0.01).collect();
+    let layer = |z: f64| (((top - z) / 0.002) as usize).min(5);
+    let mut counts = [0usize; 6];
+    for z in &band {
+        counts[layer(*z)] += 1;
+    }
+    let densest = (0..6).max_by_key(|&k| (counts[k], std::cmp::Reverse(k))).unwrap_or(0);
+    let face = band.iter().copied().filter(|z| layer(*z) == densest).fold(f64::NEG_INFINITY, f64::max);
+    (c, if face.is_finite() { face } else { top })
+}
+
 /// Presses the node (a button) 9 mm down from its top with the closed fingers.
 /// How far `Press` pushes a button down, metres: 1 mm short of the catapult button's 12 mm
 /// travel and 3.8 mm past its trigger point, so a policy that imitates it with a few
@@ -573,7 +590,7 @@ pub(super) fn push_line(n: &Node, direction: [f64; 2], distance: f64) -> PushLin
 pub(super) const PRESS_M: f64 = 0.011;
 
 fn press(m: &mut Motion<'_>, n: &Node) -> Result<(), ActError> {
-    let (c, top) = top_surface(n);
+    let (c, top) = press_point(n);
     m.world.set_gripper(GripperCommand::Close);
     m.transit(c, 0.0, top + 0.06)?;
     m.go([c[0], c[1], top + 0.06], 0.0, FAST)?;
