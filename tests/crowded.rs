@@ -16,6 +16,26 @@ fn crowded() -> SceneSpec {
     SceneSpec::from_file(&repo().join("scenes/crowded.json")).expect("the crowded scene")
 }
 
+/// A task on a scene with its ground truth.
+fn task_on(task: &str, spec: SceneSpec, success: bbsea::tasks::Predicate) -> SuiteTask {
+    SuiteTask {
+        task: task.into(),
+        scene: bbsea::tasks::SceneRef::Inline(Box::new(spec)),
+        success: Some(success),
+        paper: Default::default(),
+        paraphrase_of: None,
+    }
+}
+
+/// One episode of the data-collection policy (scripted brain), not recorded.
+fn primitives_episode(task: &SuiteTask, seed: u64, cfg: EpisodeConfig) -> bbsea::collect::EpisodeResult {
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { record: false, ..cfg };
+    run_episode(task, seed, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap()
+}
+
 #[test]
 fn proposals_that_cannot_succeed_are_declined_with_reasons_and_the_rest_are_kept() {
     let spec = crowded();
@@ -64,19 +84,10 @@ fn the_default_scene_declines_none_of_its_proposals() {
 
 #[test]
 fn a_block_placed_into_the_occupied_bowl_lands_beside_the_occupant() {
-    let task = SuiteTask {
-        task: "move the red block into the bowl".into(),
-        scene: bbsea::tasks::SceneRef::Inline(Box::new(crowded())),
-        success: Some(bbsea::tasks::Predicate::Inside { object: "red block".into(), container: "bowl".into() }),
-        paper: Default::default(),
-        paraphrase_of: None,
-    };
-    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
-    let rt = tokio::runtime::Runtime::new().unwrap();
-    let judge = Judge { brain: &brain, rt: rt.handle() };
-    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    let inside = bbsea::tasks::Predicate::Inside { object: "red block".into(), container: "bowl".into() };
+    let task = task_on("move the red block into the bowl", crowded(), inside);
     for seed in 0..2 {
-        let r = run_episode(&task, seed, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+        let r = primitives_episode(&task, seed, EpisodeConfig::default());
         assert_eq!(r.meta.truth_success, Some(true), "seed {seed}: {:?}", r.meta.plan);
         let truth = &r.truth_after;
         let red = truth.object("red block").unwrap().aabb;
@@ -139,19 +150,10 @@ fn an_empty_support_gives_its_centre_at_the_tools_yaw_as_before() {
 #[test]
 fn a_block_against_the_bowls_wall_is_picked_out_with_the_fingers_ajar() {
     let spec = SceneSpec::from_file(&repo().join("scenes/crowded_reach.json")).unwrap();
-    let task = SuiteTask {
-        task: "pick up the red block".into(),
-        scene: bbsea::tasks::SceneRef::Inline(Box::new(spec)),
-        success: Some(bbsea::tasks::Predicate::Lifted { object: "red block".into(), at_least_m: 0.05 }),
-        paper: Default::default(),
-        paraphrase_of: None,
-    };
-    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
-    let rt = tokio::runtime::Runtime::new().unwrap();
-    let judge = Judge { brain: &brain, rt: rt.handle() };
-    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    let lifted = bbsea::tasks::Predicate::Lifted { object: "red block".into(), at_least_m: 0.05 };
+    let task = task_on("pick up the red block", spec, lifted);
     // At seed 1 the block leans on the wall: fully open, a finger lands on the rim at any yaw.
-    let r = run_episode(&task, 1, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    let r = primitives_episode(&task, 1, EpisodeConfig::default());
     assert_eq!(r.meta.truth_success, Some(true), "{:?} {:?}", r.meta.plan, r.failure);
 }
 
@@ -162,14 +164,10 @@ fn a_block_against_the_bowls_wall_is_picked_out_with_the_fingers_ajar() {
 fn the_catapult_launches_under_realsense_depth_noise() {
     let suite = Suite::from_file(&repo().join("suites/table3.json")).unwrap();
     let task = suite.tasks.into_iter().find(|t| t.task == "launch the green block using the catapult").unwrap();
-    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
-    let rt = tokio::runtime::Runtime::new().unwrap();
-    let judge = Judge { brain: &brain, rt: rt.handle() };
     let noisy = bbsea::sense::Camera::with_depth_noise(
         &EpisodeConfig::default().sense_cameras,
         Some(&bbsea::sense::DepthNoise::realsense_d435()),
     );
-    let cfg = EpisodeConfig { record: false, sense_cameras: noisy, ..EpisodeConfig::default() };
-    let r = run_episode(&task, 1_000_003, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    let r = primitives_episode(&task, 1_000_003, EpisodeConfig { sense_cameras: noisy, ..EpisodeConfig::default() });
     assert_eq!(r.meta.truth_success, Some(true), "{:?} {:?}", r.meta.plan, r.failure);
 }
