@@ -59,7 +59,7 @@ pub fn free_spot(g: &SceneGraph, support: &Node, held: &str, half: [f64; 2], yaw
         obstacles
             .extend(n.points.iter().filter(|p| over(p) && p[2] as f64 > floor_z).map(|p| [p[0] as f64, p[1] as f64]));
     }
-    let centre = top_centre(support);
+    let centre = super::primitives::top_surface(support).0;
     let steps_x = ((hi[0] - lo[0]) / (2.0 * GRID_M)).ceil() as i64;
     let steps_y = ((hi[1] - lo[1]) / (2.0 * GRID_M)).ceil() as i64;
     // Points farther than this from a centre leave every footprint there at least ENOUGH_M clear.
@@ -95,15 +95,6 @@ pub fn free_spot(g: &SceneGraph, support: &Node, held: &str, half: [f64; 2], yaw
         }
     }
     best.map(|(_, _, _, s)| s)
-}
-
-/// The centre of a node's upward surface (its points within 1 cm of its top).
-fn top_centre(n: &Node) -> [f64; 2] {
-    let top = n.bbox.max[2];
-    let pts: Vec<&[f32; 3]> = n.points.iter().filter(|p| (p[2] as f64) > top - 0.01).collect();
-    let k = pts.len().max(1) as f64;
-    let (x, y) = pts.iter().fold((0.0, 0.0), |(x, y), p| (x + p[0] as f64 / k, y + p[1] as f64 / k));
-    [x, y]
 }
 
 /// The distance from `p` to the rectangle of half widths `half` centred at `c` and turned by
