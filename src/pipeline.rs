@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use crate::brain::paraphrase::{REWORDINGS_PER_TASK, graph_object_names, reword_all};
+use crate::brain::paraphrase::{Embed, REWORDINGS_PER_TASK, graph_object_names, reword_all};
 use crate::brain::{BrainError, Proposal};
 use crate::collect::screen::decline_reason;
 use crate::collect::{CollectConfig, CollectError, Judge, Progress, Report, reset_settled, run_collect, sense_graph};
@@ -15,8 +15,8 @@ use crate::eval::{
     EvalConfig, EvalController, EvalError, EvalProgress, EvalReport, VALIDATION_SEED_BASE, policy_success, run_suite,
 };
 use crate::policy::{
-    BEST_DIR, Dataset, EpochScorer, Policy, PolicyConfig, PolicyError, RolloutOptions, TrainConfig, TrainProgress,
-    train,
+    BEST_DIR, Dataset, EpochScorer, Policy, PolicyConfig, PolicyError, RolloutOptions, SentenceEncoder, TrainConfig,
+    TrainProgress, train,
 };
 use crate::recipe::Recipe;
 use crate::sense::Camera;
@@ -210,7 +210,12 @@ pub fn run_pipeline(
         let file = match RewordingsFile::read(&path) {
             Ok(f) if f.tasks.iter().map(|t| &t.task).eq(data.tasks.iter()) => f,
             _ => {
-                let f = judge.rt.block_on(reword_all(judge.brain, &asked, REWORDINGS_PER_TASK, &|_, _| {}));
+                let encoder = cfg.train.text_model.as_deref().map(SentenceEncoder::load).transpose()?;
+                let embed = |t: &[&str]| {
+                    encoder.as_ref().map_or(Ok(Vec::new()), |e| e.unit_vectors(t)).map_err(|e| e.to_string())
+                };
+                let embed: Option<&Embed<'_>> = encoder.is_some().then_some(&embed);
+                let f = judge.rt.block_on(reword_all(judge.brain, &asked, REWORDINGS_PER_TASK, embed, &|_, _| {}));
                 let f = f.map_err(PipelineError::Paraphrase)?;
                 f.write(&path)?;
                 f

@@ -594,8 +594,9 @@ async fn the_paraphrase_stage_asks_reads_checks_records_and_replays() {
     assert!(r.dropped[0].why.contains("colours"), "{:?}", r.dropped);
     let body: serde_json::Value = serde_json::from_str(&server.bodies.lock().unwrap()[0]).unwrap();
     let prompt = body["messages"][0]["content"].as_str().unwrap();
-    let tail = "task description: move the red block onto the plate\nobjects: red block, green block, bowl, plate\nnumber of rewordings: 3\nrewordings:";
+    let tail = "task description: move the red block onto the plate\nnumber of rewordings: 3\nrewordings:";
     assert!(prompt.ends_with(tail), "{prompt}");
+    assert!(!prompt.contains("green block"), "the scene's other objects are not in the prompt: {prompt}");
     drop(server);
     let rep = brain(Backend::Replay(Cassette::open(dir.path(), false).unwrap()));
     assert_eq!(rep.paraphrase(task, &objects, 3).await.unwrap(), r);
@@ -604,12 +605,12 @@ async fn the_paraphrase_stage_asks_reads_checks_records_and_replays() {
 }
 
 /// The offline brain's rewordings are a real model's, recorded for every task the main job
-/// proposes: the scripted backend answers each with the recorded answer, the check keeps what
-/// the file says it kept, and at least 24 wordings of the hand-written test suite are held out
-/// (not among the kept rewordings).
+/// proposes: the scripted backend answers each with the recorded answer, the check (with its
+/// file-wide rule over the sentence encoder) keeps what the file says it kept, and at least 24
+/// wordings of the hand-written test suite are held out (not among the kept rewordings).
 #[tokio::test]
 async fn the_scripted_brain_rewords_every_main_job_task_as_the_real_model_did() {
-    use bbsea::brain::paraphrase::graph_object_names;
+    use bbsea::brain::paraphrase::{Embed, graph_object_names, reword_all};
     let file = bbsea::data::RewordingsFile::read(&repo().join("rewordings/default.json")).unwrap();
     assert!(file.brain.starts_with("record qwen2.5-coder-1.5b") && file.command.is_some(), "{}", file.brain);
     let scripted = Brain::new(Backend::Scripted, BrainConfig::default());
@@ -622,13 +623,40 @@ async fn the_scripted_brain_rewords_every_main_job_task_as_the_real_model_did() 
     let kept: Vec<String> = file.tasks.iter().flat_map(|t| &t.kept).map(|k| k.to_lowercase()).collect();
     let held_out = test.tasks.iter().filter(|t| !kept.contains(&t.task.to_lowercase())).count();
     assert!(held_out >= 24, "{held_out} of {} test wordings held out", test.tasks.len());
+    let encoder = bbsea::policy::SentenceEncoder::load(&crate::text::text_model()).unwrap();
+    let embed = |t: &[&str]| encoder.unit_vectors(t).map_err(|e| e.to_string());
+    let asked: Vec<(String, Vec<String>)> = proposed.iter().map(|t| (t.clone(), objects.clone())).collect();
+    let again = reword_all(&scripted, &asked, file.k, Some(&embed as &Embed<'_>), &|_, _| {}).await.unwrap();
     for task in &proposed {
         let recorded = file.tasks.iter().find(|t| &t.task == task).expect("every proposed task is recorded");
-        let r = scripted.paraphrase(task, &objects, file.k).await.unwrap();
+        let r = again.tasks.iter().find(|t| &t.task == task).unwrap();
         assert_eq!((&r.kept, &r.dropped), (&recorded.kept, &recorded.dropped), "{task}");
     }
+    let nearer = file.tasks.iter().flat_map(|t| &t.dropped).filter(|d| d.why.starts_with("nearer the task")).count();
+    assert!(nearer > 0, "the file-wide rule dropped none");
     let none = file.tasks.iter().filter(|t| t.kept.is_empty()).count();
     assert!(none <= 8, "{none} of {} tasks without a kept rewording", file.tasks.len());
     let unknown = scripted.paraphrase("juggle the teapot", &objects, 8).await.unwrap();
     assert!(unknown.kept.is_empty() && unknown.raw.is_empty(), "no recording, no rewordings: {unknown:?}");
+}
+
+/// Table 3's recorded rewordings read back the same through the check with its file-wide rule:
+/// what `rewordings/table3.json` says it kept is what Table 3's training is given.
+#[tokio::test]
+async fn table_3s_recorded_rewordings_stand_under_the_file_wide_rule() {
+    use bbsea::brain::paraphrase::{Embed, graph_object_names, reword_all};
+    let file = bbsea::data::RewordingsFile::read(&repo().join("rewordings/table3.json")).unwrap();
+    let scripted = Brain::new(Backend::Scripted, BrainConfig::default());
+    let g = graph_of_spec(&SceneSpec::from_file(&repo().join("scenes/table3.json")).unwrap(), 0);
+    let objects = graph_object_names(&g.to_text(bbsea::graph::Detail::Full));
+    let suite = bbsea::tasks::Suite::from_file(&repo().join("suites/table3.json")).unwrap();
+    let asked: Vec<(String, Vec<String>)> = suite.tasks.iter().map(|t| (t.task.clone(), objects.clone())).collect();
+    let encoder = bbsea::policy::SentenceEncoder::load(&crate::text::text_model()).unwrap();
+    let embed = |t: &[&str]| encoder.unit_vectors(t).map_err(|e| e.to_string());
+    let again = reword_all(&scripted, &asked, file.k, Some(&embed as &Embed<'_>), &|_, _| {}).await.unwrap();
+    assert_eq!(again.tasks.len(), file.tasks.len());
+    for recorded in &file.tasks {
+        let r = again.tasks.iter().find(|t| t.task == recorded.task).expect("every Table 3 task is asked");
+        assert_eq!((&r.kept, &r.dropped), (&recorded.kept, &recorded.dropped), "{}", recorded.task);
+    }
 }

@@ -45,6 +45,9 @@ pub enum BrainError {
         /// What failed.
         message: String,
     },
+    /// The sentence encoder of the paraphrase stage's file-wide meaning check failed.
+    #[error("paraphrase meaning check, sentence encoder: {0}")]
+    Paraphrase(String),
 }
 
 /// Where answers come from.
@@ -334,11 +337,11 @@ impl Brain {
 }
 
 impl Brain {
-    /// Asks for `k` rewordings of a task that keep its meaning, the scene's objects given by
-    /// name, and checks each ([`paraphrase::meaning_check`]). The scripted backend answers from
+    /// Asks for `k` rewordings of a task that keep its meaning and checks each against the
+    /// scene's objects, given by name ([`paraphrase::meaning_check`]). The scripted backend answers from
     /// the rewordings a real model gave, recorded in `rewordings/` ([`scripted::recorded_rewordings`]).
     pub async fn paraphrase(&self, task: &str, objects: &[String], k: usize) -> Result<Rewordings, BrainError> {
-        let prompt = self.prompts.paraphrase_prompt(task, objects, k);
+        let prompt = self.prompts.paraphrase_prompt(task, k);
         let raw = self.ask(Stage::Paraphrase, prompt, schema::rewordings).await?;
         Ok(paraphrase::check_all(task, parse::parse_rewordings(&raw), objects, raw))
     }

@@ -32,11 +32,13 @@ pub fn graph_object_names(text: &str) -> Vec<String> {
 }
 
 /// Asks `brain` for `k` rewordings of each task, given with its scene's object names, in
-/// order; `on(done, of)` after each. The file names the brain that answered.
+/// order; `on(done, of)` after each. With `embed`, the file-wide rule of the meaning check
+/// follows ([`drop_nearer_other_tasks`]). The file names the brain that answered.
 pub async fn reword_all(
     brain: &Brain,
     tasks: &[(String, Vec<String>)],
     k: usize,
+    embed: Option<&Embed<'_>>,
     on: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<RewordingsFile, BrainError> {
     let label = match brain.backend_name() {
@@ -49,6 +51,9 @@ pub async fn reword_all(
         r.seconds = brain.timings().last().and_then(|t| t.seconds);
         file.tasks.push(r);
         on(i + 1, tasks.len());
+    }
+    if let Some(embed) = embed {
+        drop_nearer_other_tasks(&mut file, embed).map_err(BrainError::Paraphrase)?;
     }
     Ok(file)
 }
@@ -171,6 +176,41 @@ pub fn check_all(task: &str, candidates: Vec<String>, objects: &[String], raw: S
     out
 }
 
+/// Sentence vectors of texts (unit norm, one per text), for [`drop_nearer_other_tasks`].
+pub type Embed<'a> = dyn Fn(&[&str]) -> Result<Vec<Vec<f32>>, String> + 'a;
+
+/// The second, file-wide rule of the meaning check: a kept rewording that [`meaning_check`]
+/// would as well keep for another task of the file, and that the sentence encoder puts nearer
+/// that task than its own (cosine of `embed`'s vectors), is ambiguous and moves to the dropped,
+/// naming the task it is nearer. Returns how many it dropped.
+pub fn drop_nearer_other_tasks(file: &mut RewordingsFile, embed: &Embed<'_>) -> Result<usize, String> {
+    let tasks: Vec<&str> = file.tasks.iter().map(|t| t.task.as_str()).collect();
+    let task_vectors = embed(&tasks)?;
+    let cos = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f32>();
+    let mut moved = Vec::new();
+    for (i, t) in file.tasks.iter().enumerate() {
+        let texts: Vec<&str> = t.kept.iter().map(String::as_str).collect();
+        let vectors = if texts.is_empty() { Vec::new() } else { embed(&texts)? };
+        for (k, (text, v)) in texts.iter().zip(&vectors).enumerate() {
+            let own = cos(v, &task_vectors[i]);
+            let rival = (0..tasks.len())
+                .filter(|&j| j != i && meaning_check(tasks[j], text, &t.objects).is_none())
+                .map(|j| (j, cos(v, &task_vectors[j])))
+                .filter(|&(_, c)| c > own)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((j, c)) = rival {
+                let why = format!("nearer the task '{}' ({c:.2}) than its own ({own:.2})", tasks[j]);
+                moved.push((i, k, why));
+            }
+        }
+    }
+    for (i, k, why) in moved.iter().rev() {
+        let text = file.tasks[*i].kept.remove(*k);
+        file.tasks[*i].dropped.push(Dropped { text, why: why.clone() });
+    }
+    Ok(moved.len())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -199,5 +239,48 @@ mod tests {
         assert!(meaning_check(push, "slide the bowl to the left", &o).unwrap().contains("directions"));
         let all = check_all(push, vec!["shove the bowl back".into(), "Shove the bowl back!".into()], &o, String::new());
         assert_eq!((all.kept.len(), all.dropped[0].why.as_str()), (1, "a repeat"));
+    }
+
+    /// A set-of-words vector, unit norm: enough to tell which task a rewording is nearer.
+    fn word_set_vectors(texts: &[&str]) -> Result<Vec<Vec<f32>>, String> {
+        let vocab: Vec<String> = VOCAB.split(' ').map(String::from).collect();
+        Ok(texts
+            .iter()
+            .map(|t| {
+                let w = lower_words(t);
+                let x: Vec<f32> = vocab.iter().map(|v| if w.contains(v) { 1.0 } else { 0.0 }).collect();
+                let n = x.iter().map(|a| a * a).sum::<f32>().sqrt().max(1e-6);
+                x.into_iter().map(|a| a / n).collect()
+            })
+            .collect())
+    }
+    const VOCAB: &str =
+        "another block bowl from in into move one pick place put red the to transfer up left push towards";
+
+    #[test]
+    fn a_rewording_nearer_another_task_that_it_could_also_mean_is_dropped() {
+        let o = objects();
+        let tasks =
+            ["pick up the red block", "move the red block into the bowl", "push the red block towards the left"];
+        let kept = |t: &str| match t {
+            "move the red block into the bowl" => {
+                vec!["transfer the red block from one place to another", "put the red block in the bowl"]
+            }
+            "push the red block towards the left" => vec!["move the red block to the left"],
+            _ => vec![],
+        };
+        let mut file = RewordingsFile {
+            brain: "test".into(),
+            k: 2,
+            command: None,
+            tasks: tasks
+                .iter()
+                .map(|t| check_all(t, kept(t).into_iter().map(String::from).collect(), &o, String::new()))
+                .collect(),
+        };
+        assert_eq!(drop_nearer_other_tasks(&mut file, &word_set_vectors), Ok(1));
+        assert_eq!(file.tasks[1].kept, ["put the red block in the bowl"]);
+        assert!(file.tasks[1].dropped[0].why.contains("nearer the task 'pick up the red block'"));
+        assert_eq!(file.tasks[2].kept, ["move the red block to the left"], "no other task keeps a leftward move");
     }
 }

@@ -111,15 +111,11 @@ impl Prompts {
         format!("{}\n```\ntask description: {}\nscene graph list:\n{}{tail}", self.inference, task, list)
     }
 
-    /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'objects: ' + names + '\n' +
-    /// 'number of rewordings: ' + k + '\n' + 'rewordings:'`, the objects the graph's nodes, by
-    /// name, comma-separated.
-    pub fn paraphrase_prompt(&self, task: &str, objects: &[String], k: usize) -> String {
+    /// `base + '\n' + '```' + '\n' + 'task description: ' + task + '\n' + 'number of rewordings: ' +
+    /// k + '\n' + 'rewordings:'`. The scene's other objects are not listed: given them, the small
+    /// model rewrote a task about one object as tasks about the others ([`crate::brain::paraphrase`]).
+    pub fn paraphrase_prompt(&self, task: &str, k: usize) -> String {
         let tail = self.tail("rewordings:");
-        format!(
-            "{}\n```\ntask description: {task}\nobjects: {}\nnumber of rewordings: {k}\n{tail}",
-            self.paraphrase,
-            objects.join(", ")
-        )
+        format!("{}\n```\ntask description: {task}\nnumber of rewordings: {k}\n{tail}", self.paraphrase)
     }
 }

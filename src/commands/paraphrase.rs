@@ -8,8 +8,9 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Args;
 
-use crate::brain::paraphrase::{REWORDINGS_PER_TASK, graph_object_names, reword_all};
+use crate::brain::paraphrase::{Embed, REWORDINGS_PER_TASK, graph_object_names, reword_all};
 use crate::data::{REWORDINGS_FILE, summarize};
+use crate::policy::SentenceEncoder;
 
 /// Arguments of `bbsea paraphrase`.
 #[derive(Debug, Args)]
@@ -25,6 +26,10 @@ pub struct ParaphraseArgs {
     /// Where the rewordings go (default: DATA/rewordings.json).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// The sentence encoder of the meaning check's file-wide rule (a rewording nearer another
+    /// task than its own is dropped); without one that rule is skipped, with a warning.
+    #[arg(long, env = "BBSEA_TEXT_MODEL", value_name = "DIR")]
+    text_model: Option<PathBuf>,
 }
 
 /// Runs `bbsea paraphrase`.
@@ -46,7 +51,14 @@ pub fn run(a: &ParaphraseArgs) -> anyhow::Result<ExitCode> {
     let bar = super::progress::progress_bar("tasks");
     bar.set_length(tasks.len() as u64);
     let on = |done: usize, _: usize| bar.set_position(done as u64);
-    let mut file = super::llm_args::runtime()?.block_on(reword_all(&brain, &tasks, a.k, &on)).context("paraphrase")?;
+    let encoder = a.text_model.as_deref().map(SentenceEncoder::load).transpose().context("--text-model")?;
+    if encoder.is_none() {
+        tracing::warn!("no sentence encoder (--text-model or BBSEA_TEXT_MODEL): the file-wide meaning rule is skipped");
+    }
+    let embed = |t: &[&str]| encoder.as_ref().map_or(Ok(Vec::new()), |e| e.unit_vectors(t)).map_err(|e| e.to_string());
+    let embed: Option<&Embed<'_>> = encoder.is_some().then_some(&embed);
+    let run = reword_all(&brain, &tasks, a.k, embed, &on);
+    let mut file = super::llm_args::runtime()?.block_on(run).context("paraphrase")?;
     bar.finish_and_clear();
     if !matches!(brain.backend_name(), "scripted" | "replay") {
         file.command = Some(std::env::args().collect::<Vec<_>>().join(" "));

@@ -187,6 +187,14 @@ impl SentenceEncoder {
         Ok(Tensor::cat(&parts, 0))
     }
 
+    /// [`SentenceEncoder::embed`]'s unit vectors as rows of numbers, one per sentence.
+    pub fn unit_vectors(&self, sentences: &[&str]) -> Result<Vec<Vec<f32>>, PolicyError> {
+        let t = self.embed(sentences)?;
+        (0..sentences.len() as i64)
+            .map(|i| Vec::<f32>::try_from(t.get(i).contiguous()).map_err(PolicyError::Torch))
+            .collect()
+    }
+
     /// Each sentence's last hidden states over its word pieces, `[CLS]` and `[SEP]` left out,
     /// each row L2-normalised: one [pieces, dim] tensor per sentence (at least one row: an empty
     /// sentence gives `[CLS]`'s), on the CPU.

@@ -36,9 +36,8 @@ fn task_of(prompt: &str) -> String {
 const RECORDED: [&str; 2] =
     [include_str!("../../../rewordings/default.json"), include_str!("../../../rewordings/table3.json")];
 
-/// A real model's recorded answer to the paraphrase request for `task` among `objects`, if
-/// one is shipped (a recording of the same task among other objects, if not).
-pub fn recorded_rewordings(task: &str, objects: &[String]) -> Option<String> {
+/// A real model's recorded answer to the paraphrase request for `task`, if one is shipped.
+pub fn recorded_rewordings(task: &str) -> Option<String> {
     static FILES: std::sync::OnceLock<Vec<crate::data::RewordingsFile>> = std::sync::OnceLock::new();
     let files = FILES.get_or_init(|| {
         RECORDED
@@ -50,16 +49,7 @@ pub fn recorded_rewordings(task: &str, objects: &[String]) -> Option<String> {
             })
             .collect()
     });
-    let same = |t: &&crate::data::Rewordings| t.task == task;
-    let all = || files.iter().flat_map(|f| &f.tasks);
-    all().filter(same).find(|t| t.objects == objects).or_else(|| all().find(same)).map(|t| t.raw.clone())
-}
-
-/// The object names of a paraphrase prompt's `objects:` line.
-fn objects_of(prompt: &str) -> Vec<String> {
-    let Some(i) = prompt.rfind("\nobjects: ") else { return Vec::new() };
-    let line = prompt[i + "\nobjects: ".len()..].lines().next().unwrap_or("");
-    line.split(", ").map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect()
+    files.iter().flat_map(|f| &f.tasks).find(|t| t.task == task).map(|t| t.raw.clone())
 }
 
 /// Answers a request as the scripted baseline.
@@ -96,7 +86,7 @@ pub fn answer(req: &ChatRequest) -> String {
                 ),
             }
         }
-        Stage::Paraphrase => recorded_rewordings(&task_of(prompt), &objects_of(prompt)).unwrap_or_default(),
+        Stage::Paraphrase => recorded_rewordings(&task_of(prompt)).unwrap_or_default(),
         Stage::Judge => {
             let task = task_of(prompt);
             let list = between(prompt, "scene graph list:\n", "success metric: ").unwrap_or("");
