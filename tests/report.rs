@@ -172,11 +172,20 @@ fn the_run_report_opens_in_headless_chromium_with_every_image_loaded() {
     let (n, total) = loaded.split_once('/').unwrap_or(("", ""));
     assert!(!total.is_empty() && n == total && total.parse::<usize>().unwrap_or(0) >= 7, "images loaded: '{loaded}'");
     let shot = dir.path().join("shot.png");
-    let o = chromium(
-        &dir.path().join("profile2"),
-        &["--window-size=1200,2400", &format!("--screenshot={}", shot.display()), &url],
-    );
-    assert!(shot.is_file(), "no screenshot: {}", String::from_utf8_lossy(&o.stderr));
+    // Headless chromium now and then exits without a screenshot when both cores are loaded by
+    // the other tests: up to three tries, each with a fresh profile.
+    let mut errors = Vec::new();
+    for attempt in 0..3 {
+        let o = chromium(
+            &dir.path().join(format!("profile-shot-{attempt}")),
+            &["--window-size=1200,2400", &format!("--screenshot={}", shot.display()), &url],
+        );
+        if shot.is_file() {
+            break;
+        }
+        errors.push(String::from_utf8_lossy(&o.stderr).into_owned());
+    }
+    assert!(shot.is_file(), "no screenshot in three tries: {}", errors.join("\n---\n"));
     let img = image::open(&shot).expect("a PNG").to_rgb8();
     let ink = img.pixels().filter(|p| p.0.iter().any(|c| *c < 200)).count();
     let share = ink as f64 / (img.width() * img.height()) as f64;
