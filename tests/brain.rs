@@ -660,3 +660,37 @@ async fn table_3s_recorded_rewordings_stand_under_the_file_wide_rule() {
         assert_eq!((&r.kept, &r.dropped), (&recorded.kept, &recorded.dropped), "{}", recorded.task);
     }
 }
+
+/// Appendix D's recorded rewordings (`rewordings/train60.json`, for the zero-shot recipe) read
+/// back the same through the check with its file-wide rule, each task with its own scene's
+/// objects: what the file says it kept is what the 60-task policies are given.
+#[tokio::test]
+async fn appendix_ds_recorded_rewordings_stand_under_the_file_wide_rule() {
+    use bbsea::brain::paraphrase::{Embed, graph_object_names, reword_all};
+    let file = bbsea::data::RewordingsFile::read(&repo().join("rewordings/train60.json")).unwrap();
+    assert!(file.brain.starts_with("record qwen2.5-coder-1.5b") && file.command.is_some(), "{}", file.brain);
+    let suite = bbsea::tasks::Suite::from_file(&repo().join("suites/train60.json")).unwrap();
+    let mut graphs: Vec<(String, Vec<String>)> = Vec::new();
+    let mut asked: Vec<(String, Vec<String>)> = Vec::new();
+    for recorded in &file.tasks {
+        let t = suite.tasks.iter().find(|t| t.task == recorded.task).expect("every recorded task is appendix D's");
+        let spec = t.spec().expect("a loaded scene");
+        let key = serde_json::to_string(spec).unwrap();
+        if !graphs.iter().any(|(k, _)| *k == key) {
+            let g = graph_of_spec(spec, 0);
+            graphs.push((key.clone(), graph_object_names(&g.to_text(bbsea::graph::Detail::Full))));
+        }
+        let objects = graphs.iter().find(|(k, _)| *k == key).unwrap().1.clone();
+        asked.push((recorded.task.clone(), objects));
+    }
+    let scripted = Brain::new(Backend::Scripted, BrainConfig::default());
+    let encoder = bbsea::policy::SentenceEncoder::load(&crate::text::text_model()).unwrap();
+    let embed = |t: &[&str]| encoder.unit_vectors(t).map_err(|e| e.to_string());
+    let again = reword_all(&scripted, &asked, file.k, Some(&embed as &Embed<'_>), &|_, _| {}).await.unwrap();
+    for recorded in &file.tasks {
+        let r = again.tasks.iter().find(|t| t.task == recorded.task).unwrap();
+        assert_eq!((&r.kept, &r.dropped), (&recorded.kept, &recorded.dropped), "{}", recorded.task);
+    }
+    let none = file.tasks.iter().filter(|t| t.kept.is_empty()).count();
+    assert!(none <= 10, "{none} of {} tasks without a kept rewording", file.tasks.len());
+}

@@ -32,9 +32,13 @@ fn task_of(prompt: &str) -> String {
 }
 
 /// The recorded rewordings shipped in `rewordings/` (built into the binary): what a real model
-/// answered for the main job's proposed tasks and the shipped suites' tasks.
-const RECORDED: [&str; 2] =
-    [include_str!("../../../rewordings/default.json"), include_str!("../../../rewordings/table3.json")];
+/// answered for the main job's proposed tasks and the shipped suites' tasks (the first file that has a
+/// task answers for it).
+const RECORDED: [&str; 3] = [
+    include_str!("../../../rewordings/default.json"),
+    include_str!("../../../rewordings/table3.json"),
+    include_str!("../../../rewordings/train60.json"),
+];
 
 /// A real model's recorded answer to the paraphrase request for `task`, if one is shipped.
 pub fn recorded_rewordings(task: &str) -> Option<String> {
