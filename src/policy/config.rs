@@ -124,13 +124,6 @@ pub struct PolicyConfig {
     /// track (`collect.scene_every` of its recipe; needs `scene_slots`).
     #[serde(default)]
     pub scene_refresh: bool,
-    /// With `minilm_tokens` read as a bag: the head's task vector pools only the word pieces
-    /// the scene slots did not read as their objects' names (each piece weighted by one less
-    /// the most any slot that attends an object reads it, relative to that slot's most read
-    /// piece), so what the task asks to do reaches the head with less of which objects, as
-    /// `task_without_names` does by string matching, but learned (needs `scene_slots`).
-    #[serde(default)]
-    pub task_unread_words: bool,
 }
 
 /// How regressed action values are scaled before the network sees them as targets.
@@ -188,7 +181,6 @@ impl Default for PolicyConfig {
             scene_distances: false,
             scene_without_sizes: false,
             scene_refresh: false,
-            task_unread_words: false,
         }
     }
 }
@@ -208,7 +200,6 @@ impl PolicyConfig {
             ("scene_relative", self.scene_relative),
             ("scene_without_sizes", self.scene_without_sizes),
             ("scene_refresh", self.scene_refresh),
-            ("task_unread_words", self.task_unread_words),
         ];
         if !(16..=512).contains(&self.image_size) {
             return bad(format!("image_size must be in 16..=512, not {}", self.image_size));
@@ -269,15 +260,6 @@ impl PolicyConfig {
         }
         if self.scene_faces && !self.scene_anchor {
             return bad("scene_faces needs scene_anchor".into());
-        }
-        if self.task_unread_words
-            && (self.text_encoder != TextEncoderKind::MinilmTokens
-                || self.word_order != WordOrder::Bag
-                || self.task_without_names)
-        {
-            return bad(
-                "task_unread_words needs text_encoder minilm_tokens, word_order bag and no task_without_names".into()
-            );
         }
         if self.scene_distances && !self.scene_relative {
             return bad("scene_distances needs scene_relative".into());

@@ -64,15 +64,8 @@ impl TokenGrounding {
     /// Scores for tasks `task` [B, text_dim] with word pieces `pieces` [B, T, 384] (unit rows)
     /// and `mask` [B, T], over objects whose names' mean pieces are `names` [B, N, 384] (unit
     /// rows) and whose boxes are `geometry` [B, N, 6] (`None`: no object): [B, slots, 1 +
-    /// objects], "nothing" first; and how much each slot reads each piece, [B, slots, T]
-    /// (each slot's row sums to 1 over the task's pieces).
-    pub fn scores(
-        &self,
-        task: &Tensor,
-        pieces: &Tensor,
-        mask: &Tensor,
-        objects: Option<(&Tensor, &Tensor)>,
-    ) -> (Tensor, Tensor) {
+    /// objects], "nothing" first.
+    pub fn scores(&self, task: &Tensor, pieces: &Tensor, mask: &Tensor, objects: Option<(&Tensor, &Tensor)>) -> Tensor {
         let b = task.size()[0];
         let scale = (KEY as f64).sqrt();
         let q = task.apply(&self.piece_query).view([b, self.slots, KEY]);
@@ -82,7 +75,7 @@ impl TokenGrounding {
         let read = read_logits.softmax(-1, Kind::Float);
         let words = read.matmul(pieces);
         let nothing = task.apply(&self.nothing).unsqueeze(-1);
-        let scores = match objects {
+        match objects {
             None => nothing,
             Some((names, geometry)) => {
                 let norm = words.norm_scalaropt_dim(2.0, [2i64].as_slice(), true).clamp_min(1e-6);
@@ -93,7 +86,6 @@ impl TokenGrounding {
                 let boxes = bq.matmul(&self.box_key.forward(geometry).transpose(1, 2)) / scale;
                 Tensor::cat(&[nothing, similar + learned + boxes], 2)
             }
-        };
-        (scores, read)
+        }
     }
 }

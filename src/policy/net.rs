@@ -176,15 +176,14 @@ impl SceneAttention {
             }
         }
         let present = Tensor::cat(&present, 1).unsqueeze(1);
-        let (logits, read) = match (&self.grounding, pieces) {
+        let logits = match (&self.grounding, pieces) {
             (Some(g), Some((pieces, mask))) => {
                 let objects = (keys.len() > 1).then(|| (&keys[1], &geometry[1]));
-                let (logits, read) = g.scores(task, pieces, mask, objects);
-                (logits, Some(read))
+                g.scores(task, pieces, mask, objects)
             }
             _ => {
                 let keys = Tensor::cat(&keys, 1);
-                (q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt(), None)
+                q.matmul(&keys.transpose(1, 2)) / (SCENE_KEY as f64).sqrt()
             }
         };
         let logits = if named.len() > 1 { logits + Tensor::cat(&named, 2) } else { logits };
@@ -206,19 +205,8 @@ impl SceneAttention {
         } else {
             centres
         };
-        let unread = read.map(|read| unread_pieces(&read, &weights));
-        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights, unread }
+        Attended { features: weights.matmul(&Tensor::cat(&geometry, 1)).view([b, -1]), anchors, weights }
     }
-}
-
-/// How much of each word piece is left unread by the slots that attend an object, [B, T] in
-/// [0, 1] ([`PolicyConfig::task_unread_words`]): one less, over the slots, the most that a slot
-/// reads the piece relative to its most read one, times the slot's weight off "nothing".
-fn unread_pieces(read: &Tensor, weights: &Tensor) -> Tensor {
-    let top = read.amax([2i64].as_slice(), true).clamp_min(1e-6);
-    let on_object = (-weights.narrow(2, 0, 1) + 1.0).clamp(0.0, 1.0);
-    let taken = (read / top * on_object).amax([1i64].as_slice(), false);
-    (-taken + 1.0).clamp(0.0, 1.0)
 }
 
 /// The earlier slots whose objects slot `k` may not attend with [`PolicyConfig::scene_exclusion`],
@@ -332,9 +320,6 @@ struct Attended {
     weights: Tensor,
     /// The attended centres [B, slots, 3] in the action positions' scale.
     anchors: Tensor,
-    /// With a learned grounding: how much of each of the task's word pieces no slot read as
-    /// its object's name, [B, T].
-    unread: Option<Tensor>,
 }
 
 /// The policy network.
@@ -428,8 +413,7 @@ impl PolicyNet {
     }
 
     /// The task vectors of a batch [B, text_dim] — of the tasks as written, or, with
-    /// [`PolicyConfig::task_without_names`], of each without its sensed objects' names, or with
-    /// [`PolicyConfig::task_unread_words`] of the word pieces the slots left unread — and
+    /// [`PolicyConfig::task_without_names`], of each without its sensed objects' names — and
     /// the scene attention's output when the configuration has one. Each task is read against
     /// its scene's names once ([`TaskMentions`]) for both.
     fn read_tasks(&self, tasks: &[&str], scene: Option<&SceneBatch>) -> (Tensor, Option<Attended>) {
@@ -465,11 +449,6 @@ impl PolicyNet {
                 }
             }
         });
-        let unread = attended.as_ref().and_then(|a| a.unread.as_ref()).filter(|_| self.config.task_unread_words);
-        let task = match (&self.text, unread) {
-            (TaskText::Sentence(s), Some(keep)) => s.encode_keeping(tasks, keep),
-            _ => task,
-        };
         (task, attended)
     }
 

@@ -296,19 +296,6 @@ impl SentenceText {
         )
     }
 
-    /// The bag form's task vectors with each word piece's pooling weight scaled by `keep`
-    /// [B, T] in [0, 1] ([`PolicyConfig::task_unread_words`]); without the bag form, the
-    /// tasks' vectors as [`TextEncoder::encode`] gives them.
-    ///
-    /// [`PolicyConfig::task_unread_words`]: super::PolicyConfig::task_unread_words
-    pub fn encode_keeping(&self, tasks: &[&str], keep: &Tensor) -> Tensor {
-        let Some(pool) = self.pool.as_ref().filter(|_| self.gru.is_none()) else { return self.encode(tasks) };
-        let (x, m) = self.pieces(tasks);
-        let logits = x.apply(pool).squeeze_dim(-1) + (keep * &m + 1e-6).log();
-        let w = logits.masked_fill(&m.eq(0.0), -1e9).softmax(-1, Kind::Float).unsqueeze(-1);
-        self.proj.forward(&(x * w).sum_dim_intlist([1i64].as_slice(), false, Kind::Float))
-    }
-
     /// Each string's pieces pooled by their mean, unit length: [B, [`MINILM_DIM`]] (in the
     /// sentence form, its sentence vector).
     pub fn mean_pieces(&self, texts: &[&str]) -> Tensor {
