@@ -65,6 +65,7 @@ impl PipelineConfig {
         collect.episode.scene_every = recipe.collect.scene_every;
         collect.retries = recipe.collect.retries;
         collect.perturb_fraction = recipe.collect.perturb_fraction;
+        collect.watch_every = recipe.collect.watch_every;
         let mut cameras = policy.cameras.clone();
         if recipe.collect.wrist && !cameras.iter().any(|c| c == "wrist") {
             cameras.push("wrist".into());

@@ -72,6 +72,10 @@ pub struct CollectSettings {
     /// the demonstrations show recoveries; with `retries`.
     #[serde(default)]
     pub perturb_fraction: f64,
+    /// The data-collection policy senses what each Pick and Push comes for every this many
+    /// recorded steps, and plans again from what it sees when it moved (0: it does not watch).
+    #[serde(default)]
+    pub watch_every: usize,
 }
 
 impl CollectSettings {
@@ -81,6 +85,7 @@ impl CollectSettings {
         cfg.episode.scene_every = self.scene_every;
         cfg.retries = self.retries;
         cfg.perturb_fraction = self.perturb_fraction;
+        cfg.watch_every = self.watch_every;
         cfg.validate()
     }
 
@@ -97,6 +102,7 @@ impl CollectSettings {
                 scene_every: 0,
                 retries: 0,
                 perturb_fraction: 0.0,
+                watch_every: 0,
             }),
         }
     }

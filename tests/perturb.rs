@@ -1,10 +1,12 @@
 //! Perturbations as an evaluation axis: a displacement fires once, at the step it records, and
 //! moves the object where it says; an episode perturbed twice alike is the same to the byte and
 //! carries the event to its MCAP file; a knock takes the held block out of the fingers, and the
-//! data-collection policy's retry recovers from it.
+//! data-collection policy's retry recovers from it; watching what it comes for, the
+//! data-collection policy stops when the object is seen to move and plans again at once, and
+//! on a still table the watching changes nothing.
 
 use bbsea::brain::{Backend, Brain, BrainConfig};
-use bbsea::collect::{EpisodeConfig, FailureKind, Judge, Primitives, run_episode, write_episode};
+use bbsea::collect::{EpisodeConfig, FailureKind, Judge, Primitives, Watch, run_episode, write_episode};
 use bbsea::sim::{DISPLACE_RANGE_M, PerturbKind, Perturbation, StepObserver, World};
 use bbsea::tasks::{Suite, SuiteTask};
 
@@ -142,4 +144,51 @@ fn a_perturbed_collection_keeps_recoveries_and_trains_on_none_of_the_blind_steps
         assert!(!d.trains_at(b.start, 16) && !d.trains_at(b.start.saturating_sub(15), 16), "no chunk across {b:?}");
         assert!(d.trains_at(b.end, 16), "the retry is trained on");
     }
+}
+
+/// Watching, a displacement before the grasp is answered within a few recorded steps by a new
+/// plan from where the tool is, with no retry spent and no failed grasp first; without the
+/// watch (and without retries) the same episode closes on nothing.
+#[test]
+fn watching_the_block_plans_again_as_soon_as_it_is_seen_moved() {
+    let task = default_task("move the red block into the bowl");
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { perturb: Some(PerturbKind::Displace), ..EpisodeConfig::default() };
+    let watch = Watch::new(&cfg.sense_cameras, 1, cfg.control_hz);
+    let blind = run_episode(&task, 11, 0, &mut Primitives::new(&brain, rt.handle()), judge, &cfg).unwrap();
+    assert_eq!(blind.meta.truth_success, Some(false), "unwatched, the grasp misses: {:?}", blind.meta.plan);
+    let mut c = Primitives::new(&brain, rt.handle()).with_watch(Some(watch));
+    let r = run_episode(&task, 11, 0, &mut c, judge, &cfg).unwrap();
+    assert_eq!(r.meta.perturbations, blind.meta.perturbations, "the same displacement");
+    let again = "plan again 1 (Pick('red block'): stopped: 'red block' was seen";
+    assert!(r.meta.plan.iter().any(|l| l.starts_with(again)), "{:?}", r.meta.plan);
+    assert!(!r.meta.plan.iter().any(|l| l.starts_with("retry")), "no retry spent: {:?}", r.meta.plan);
+    assert_eq!(r.meta.truth_success, Some(true), "{:?}", r.meta.plan);
+    let per_step = (1.0 / (r.meta.control_hz * bbsea::sim::PHYSICS_DT)).round() as u64;
+    let fired = (r.meta.perturbations[0].step / per_step) as usize;
+    let answered = r.meta.retries[0];
+    assert!(answered > fired && answered <= fired + 3, "seen within 3 recorded steps: {fired} -> {answered}");
+}
+
+/// On a still table the watch only looks: the episode is the unwatched one to the byte.
+#[test]
+fn watching_a_still_table_changes_nothing() {
+    let task = default_task("push the bowl towards the rear");
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig::default();
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for watch in [None, Some(Watch::new(&cfg.sense_cameras, 1, cfg.control_hz))] {
+        let mut c = Primitives::new(&brain, rt.handle()).with_watch(watch);
+        let r = run_episode(&task, 5, 0, &mut c, judge, &cfg).unwrap();
+        assert_eq!(r.meta.truth_success, Some(true), "{:?}", r.meta.plan);
+        let path = dir.path().join(format!("{}.mcap", files.len()));
+        write_episode(&path, &cfg.record_cameras, &r.steps, &r.meta).unwrap();
+        files.push(std::fs::read(&path).unwrap());
+    }
+    assert!(files[0] == files[1], "watched and unwatched, byte for byte");
 }

@@ -62,6 +62,9 @@ pub enum ActError {
         /// Rotation error of the best attempt, radians.
         residual_rad: f64,
     },
+    /// The motion was stopped because what it came for was seen to move (a watching observer).
+    #[error("stopped: {0}")]
+    Interrupted(String),
     /// A waypoint of a plan is out of the arm's reach (found before anything moved).
     #[error("{what} is out of the arm's reach ({source})")]
     OutOfReach {

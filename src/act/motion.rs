@@ -43,6 +43,7 @@ pub fn move_tcp_line(
             let qi: [f64; 6] = std::array::from_fn(|i| q_prev[i] + f * (q[i] - q_prev[i]));
             world.set_arm_target(qi, qd);
             world.step_observed(obs);
+            stop_if_interrupted(world, obs)?;
         }
         q_prev = q;
     }
@@ -51,14 +52,28 @@ pub fn move_tcp_line(
 }
 
 /// Follows a joint-space path, time-parameterised under the default joint velocity and
-/// acceleration limits, with targets at the physics rate; ends holding its last configuration.
-pub fn follow_joint_path(world: &mut World, obs: &mut dyn StepObserver, path: &[[f64; 6]]) {
+/// acceleration limits, with targets at the physics rate; ends holding its last configuration
+/// (or where it stood when the observer interrupted it).
+pub fn follow_joint_path(world: &mut World, obs: &mut dyn StepObserver, path: &[[f64; 6]]) -> Result<(), ActError> {
     for (q, qd) in super::trajectory::time_parameterize(path, &super::trajectory::Limits::default(), PHYSICS_DT) {
         world.set_arm_target(q, qd);
         world.step_observed(obs);
+        stop_if_interrupted(world, obs)?;
     }
     if let Some(last) = path.last() {
         world.set_arm_target(*last, [0.0; 6]);
+    }
+    Ok(())
+}
+
+/// Holds the arm where it is and stops the motion when the observer says why it should.
+fn stop_if_interrupted(world: &mut World, obs: &dyn StepObserver) -> Result<(), ActError> {
+    match obs.interrupted() {
+        Some(why) => {
+            world.set_arm_target(world.arm_q(), [0.0; 6]);
+            Err(ActError::Interrupted(why))
+        }
+        None => Ok(()),
     }
 }
 

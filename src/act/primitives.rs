@@ -176,7 +176,7 @@ fn transit(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(world.seed() ^ world.steps());
     let path = rrt_connect(start, goal, lower, upper, &RrtParams::default(), &mut rng, |q| scene.is_free(q))
         .map_err(|source| ActError::NoPath { what, source })?;
-    follow_joint_path(world, obs, &path);
+    follow_joint_path(world, obs, &path)?;
     hold(world, obs, 0.1);
     Ok(())
 }
@@ -441,9 +441,11 @@ pub const AJAR_CLEARANCE_M: f64 = 0.008;
 fn pick(m: &mut Motion<'_>, g: &SceneGraph, n: &Node) -> Result<Held, ActError> {
     let Grasp { centre: c, top, yaw, z, opening, held } = grasp_of(g, n);
     m.world.set_gripper(opening);
+    m.obs.approaching(Some(&n.name));
     m.transit(c, yaw, top + 0.10)?;
     m.go([c[0], c[1], top + 0.10], yaw, FAST)?;
     m.go([c[0], c[1], z], yaw, SLOW)?;
+    m.obs.approaching(None);
     m.world.set_gripper(GripperCommand::Close);
     m.hold(0.4);
     let width = m.world.gripper_width();
@@ -525,9 +527,11 @@ fn nearest_yaw(now: f64, axis: f64) -> f64 {
 fn push(m: &mut Motion<'_>, n: &Node, direction: [f64; 2], distance: f64) -> Result<(), ActError> {
     let PushLine { start, end, z, yaw, back_off } = push_line(n, direction, distance);
     m.world.set_gripper(GripperCommand::Close);
+    m.obs.approaching(Some(&n.name));
     m.transit(start, yaw, z + 0.08)?;
     m.go([start[0], start[1], z + 0.08], yaw, FAST)?;
     m.go([start[0], start[1], z], yaw, SLOW)?;
+    m.obs.approaching(None);
     m.go([end[0], end[1], z], yaw, 0.08)?;
     m.go([back_off[0], back_off[1], z], yaw, SLOW)?;
     m.go([end[0], end[1], TRANSIT_Z], yaw, FAST)?;

@@ -202,6 +202,12 @@ impl Body<'_> {
     pub fn sense_cameras(&self) -> &[Camera] {
         self.sense_cameras
     }
+
+    /// The world, the observer, the arm and the sensing cameras, borrowed apart (a controller
+    /// that puts its own observer in front of the body's).
+    pub fn parts(&mut self) -> (&mut World, &mut dyn StepObserver, &ArmModel, &[Camera]) {
+        (self.world, self.observer, self.arm, self.sense_cameras)
+    }
 }
 
 /// What a controller did.

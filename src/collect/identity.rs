@@ -31,6 +31,9 @@ struct RunIdentity {
     /// The share of attempts perturbed.
     #[serde(default, skip_serializing_if = "is_zero_f")]
     perturb_fraction: f64,
+    /// Recorded steps between two sensings while a primitive approaches its object (0: none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    watch_every: usize,
     /// The controller when it is not the primitives alone.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     controller: Option<String>,
@@ -66,6 +69,7 @@ pub(super) fn check_or_write(
         scene_every: cfg.episode.scene_every,
         retries: cfg.retries,
         perturb_fraction: cfg.perturb_fraction,
+        watch_every: cfg.watch_every,
         controller,
     };
     match std::fs::read_to_string(id_path) {

@@ -19,6 +19,7 @@ mod report;
 mod resume;
 mod scheduler;
 pub mod screen;
+mod watch;
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -31,6 +32,7 @@ pub use ledger::LedgerEntry;
 pub use primitives::Primitives;
 pub use recorder::Recorder;
 pub use report::{Report, TaskReport};
+pub use watch::Watch;
 
 use crate::data::DataError;
 use crate::tasks::Suite;
@@ -134,6 +136,9 @@ pub struct CollectConfig {
     /// The share of attempts perturbed (0–1; which, and whether a displacement or a knock, drawn
     /// from the attempt's seed), so the kept demonstrations show recoveries.
     pub perturb_fraction: f64,
+    /// The data-collection policy watches what each Pick and Push comes for, sensing every this
+    /// many recorded steps, and plans again when it is seen to move (0: it does not watch).
+    pub watch_every: usize,
 }
 
 impl Default for CollectConfig {
@@ -150,11 +155,18 @@ impl Default for CollectConfig {
             episode: EpisodeConfig::default(),
             retries: 0,
             perturb_fraction: 0.0,
+            watch_every: 0,
         }
     }
 }
 
 impl CollectConfig {
+    /// How the data-collection policy watches, if it does.
+    pub fn watch(&self) -> Option<Watch> {
+        (self.watch_every > 0)
+            .then(|| Watch::new(&self.episode.sense_cameras, self.watch_every, self.episode.control_hz))
+    }
+
     /// Refuses settings that cannot run, naming the flag.
     pub fn validate(&self) -> Result<(), CollectError> {
         let bad = |message: &str| Err(CollectError::Config(message.to_string()));
@@ -248,8 +260,9 @@ pub fn run_collect_with<'a>(
     let label = controller.map(|c| c.label.clone());
     identity::check_or_write(&cfg.out.join(format!("run{suffix}.json")), suite, judge.brain.label(), label, cfg)?;
     let retries = cfg.retries;
+    let watch = cfg.watch();
     let primitives = move |_: u64, _: u64| -> Result<Box<dyn Controller + 'a>, EpisodeError> {
-        Ok(Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries)))
+        Ok(Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries).with_watch(watch.clone())))
     };
     let make: &ControllerFactory<'a> = match controller {
         Some(c) => c.make,

@@ -1,9 +1,13 @@
 //! The data-collection policy as a controller: the brain decomposes the task from the first
 //! graph, and the primitives execute the plan call by call, sensing after each. With retries,
 //! an attempt that a primitive failed or the judge turned down is planned again from the scene
-//! as the cameras see it then, and executed again.
+//! as the cameras see it then, and executed again. Watching ([`Watch`]), a primitive whose
+//! object is seen to move while the tool comes for it stops there, and the controller plans
+//! again from what it sees and goes on from where the tool is.
 
-use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind};
+use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind, sense_graph};
+use super::watch::{Watch, Watching};
+use crate::act::ActError;
 use crate::act::primitives::{execute, execute_continuing};
 use crate::brain::{Answer, Brain, Plan, PlanError};
 use crate::graph::SceneGraph;
@@ -14,12 +18,16 @@ pub struct Primitives<'a> {
     rt: &'a tokio::runtime::Handle,
     plan: Option<Plan>,
     retries: usize,
+    watch: Option<Watch>,
 }
+
+/// Plans made again after a watched object moved, at most, in one attempt (besides retries).
+const MAX_REPLANS: usize = 2;
 
 impl<'a> Primitives<'a> {
     /// A controller asking `brain` for its plans, on `rt`, without retries.
     pub fn new(brain: &'a Brain, rt: &'a tokio::runtime::Handle) -> Primitives<'a> {
-        Primitives { brain, rt, plan: None, retries: 0 }
+        Primitives { brain, rt, plan: None, retries: 0, watch: None }
     }
 
     /// The same controller trying again up to `retries` times: after a primitive fails, or
@@ -27,6 +35,12 @@ impl<'a> Primitives<'a> {
     /// plan from what it sees and executes that.
     pub fn with_retries(mut self, retries: usize) -> Primitives<'a> {
         self.retries = retries;
+        self
+    }
+
+    /// The same controller watching what each Pick and Push comes for (`None`: not watching).
+    pub fn with_watch(mut self, watch: Option<Watch>) -> Primitives<'a> {
+        self.watch = watch;
         self
     }
 }
@@ -52,31 +66,46 @@ impl Controller for Primitives<'_> {
 
     fn act(&mut self, task: &str, body: &mut Body<'_>) -> Result<Acted, EpisodeError> {
         let first = body.first.clone();
-        let mut acted = self.act_from(body, first.clone());
-        for k in 1..=self.retries {
+        let (mut acted, mut interrupted) = self.act_with(body, first.clone(), false);
+        let (mut retried, mut replanned) = (0, 0);
+        loop {
             let now = body.sense();
-            let why = match &acted.failure {
-                Some(f) => f.detail.clone(),
-                None => {
-                    let verdict = self.rt.block_on(self.brain.judge(task, &[first.clone(), now.clone()]))?;
-                    if verdict.answer == Answer::Yes {
-                        break;
+            let why = if interrupted {
+                if replanned == MAX_REPLANS {
+                    break;
+                }
+                replanned += 1;
+                acted.failure.as_ref().map(|f| f.detail.clone()).unwrap_or_default()
+            } else {
+                if retried == self.retries {
+                    break;
+                }
+                retried += 1;
+                match &acted.failure {
+                    Some(f) => f.detail.clone(),
+                    None => {
+                        let verdict = self.rt.block_on(self.brain.judge(task, &[first.clone(), now.clone()]))?;
+                        if verdict.answer == Answer::Yes {
+                            break;
+                        }
+                        format!("the judge said {}", verdict.answer.word())
                     }
-                    format!("the judge said {}", verdict.answer.word())
                 }
             };
+            let what = if interrupted { format!("plan again {replanned}") } else { format!("retry {retried}") };
             let decomposition = self.rt.block_on(self.brain.decompose(task, &now))?;
             let plan = match decomposition.plan {
                 Ok(p) => p,
                 Err(e) => {
-                    acted.notes.push(format!("retry {k}: no new plan ({e})"));
+                    acted.notes.push(format!("{what}: no new plan ({e})"));
                     break;
                 }
             };
-            acted.notes.push(format!("retry {k} ({why}): {}", plan_lines(&plan).join(" / ")));
+            acted.notes.push(format!("{what} ({why}): {}", plan_lines(&plan).join(" / ")));
             acted.retry_steps.push(body.world.steps());
             self.plan = Some(plan);
-            let again = self.act_from(body, now);
+            let (again, stopped) = self.act_with(body, now, interrupted);
+            interrupted = stopped;
             acted.graphs.extend(again.graphs);
             acted.failure = again.failure;
         }
@@ -98,31 +127,37 @@ impl Primitives<'_> {
     /// Executes the plan made by [`Controller::plan`] call by call, the first from `before` (the
     /// graph the plan was made from), sensing after each.
     pub fn act_from(&mut self, body: &mut Body<'_>, before: SceneGraph) -> Acted {
-        self.act_with(body, before, false)
+        self.act_with(body, before, false).0
     }
 
     /// [`Primitives::act_from`] continuing from the tool's pose: the first call's transit goes
     /// straight to its next waypoint when it can ([`execute_continuing`]), as DAgger's
     /// continuing expert does after another controller.
     pub fn continue_from(&mut self, body: &mut Body<'_>, before: SceneGraph) -> Acted {
-        self.act_with(body, before, true)
+        self.act_with(body, before, true).0
     }
 
-    fn act_with(&mut self, body: &mut Body<'_>, before: SceneGraph, continuing: bool) -> Acted {
+    /// Executes the plan; with it, whether a watched object's move stopped it.
+    fn act_with(&mut self, body: &mut Body<'_>, before: SceneGraph, continuing: bool) -> (Acted, bool) {
         let mut acted = Acted::default();
-        let Some(plan) = self.plan.take() else { return acted };
+        let Some(plan) = self.plan.take() else { return (acted, false) };
+        let (world, observer, arm, cameras) = body.parts();
+        let mut watching = Watching::new(observer, self.watch.as_ref(), before.clone());
         let mut before = before;
         let mut held = None;
+        let mut interrupted = false;
         for (k, call) in plan.calls().enumerate() {
             let step = if continuing && k == 0 { execute_continuing } else { execute };
-            if let Err(e) = step(body.world, body.observer, body.arm, &before, call, &mut held) {
+            if let Err(e) = step(world, &mut watching, arm, &before, call, &mut held) {
+                interrupted = matches!(e, ActError::Interrupted(_));
                 acted.failure =
                     Some(Failure::new(FailureKind::of_act(&e), format!("{call}: {}", crate::error_chain(&e))));
                 break;
             }
-            before = body.sense();
+            before = sense_graph(world, cameras);
             acted.graphs.push(before.clone());
+            watching.plan_from(before.clone());
         }
-        acted
+        (acted, interrupted)
     }
 }

@@ -40,13 +40,23 @@ pub struct DisturbArgs {
     /// failed primitive or the judge's no.
     #[arg(long, default_value_t = 0)]
     pub retries: usize,
+    /// The data-collection policy senses what each Pick and Push comes for every N control
+    /// steps and plans again from what it sees when it moved (0: it does not watch).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub watch: usize,
 }
 
 impl DisturbArgs {
     /// `cfg` with these settings, checked.
     pub fn apply(&self, cfg: EvalConfig) -> anyhow::Result<EvalConfig> {
         let depth_noise = self.depth_noise.as_deref().map(DepthNoise::load).transpose().context("--depth-noise")?;
-        let cfg = EvalConfig { depth_noise, perturb: self.perturb.map(Into::into), retries: self.retries, ..cfg };
+        let cfg = EvalConfig {
+            depth_noise,
+            perturb: self.perturb.map(Into::into),
+            retries: self.retries,
+            watch_every: self.watch,
+            ..cfg
+        };
         cfg.validate()?;
         Ok(cfg)
     }

@@ -9,7 +9,8 @@ use super::controllers::{Idle, PolicyController, RandomBaseline};
 use super::report::{CloseAt, ControllerResults, EpisodeOutcome, EvalReport, TaskResult};
 use crate::brain::Answer;
 use crate::collect::{
-    Controller, EpisodeConfig, EpisodeResult, FailureKind, Judge, Primitives, episode_path, run_episode, write_episode,
+    Controller, EpisodeConfig, EpisodeResult, FailureKind, Judge, Primitives, Watch, episode_path, run_episode,
+    write_episode,
 };
 use crate::policy::Policy;
 use crate::policy::RolloutOptions;
@@ -104,7 +105,13 @@ impl EvalController<'_> {
     }
 
     /// The controller of one episode.
-    fn controller<'a>(&'a self, judge: Judge<'a>, seed: u64, retries: usize) -> Box<dyn Controller + 'a> {
+    fn controller<'a>(
+        &'a self,
+        judge: Judge<'a>,
+        seed: u64,
+        retries: usize,
+        watch: Option<&Watch>,
+    ) -> Box<dyn Controller + 'a> {
         let control_hz = EpisodeConfig::default().control_hz;
         match self {
             EvalController::Policy { policies, max_steps, options } => Box::new(PolicyController {
@@ -113,7 +120,9 @@ impl EvalController<'_> {
                 options: options.clone(),
                 scene: Vec::new(),
             }),
-            EvalController::Primitives => Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries)),
+            EvalController::Primitives => {
+                Box::new(Primitives::new(judge.brain, judge.rt).with_retries(retries).with_watch(watch.cloned()))
+            }
             EvalController::Idle { max_steps } => Box::new(Idle { max_steps: *max_steps, control_hz }),
             EvalController::Random { max_steps } => {
                 Box::new(RandomBaseline { max_steps: *max_steps, control_hz, seed })
@@ -141,11 +150,22 @@ pub struct EvalConfig {
     /// How often the data-collection policy plans again and retries after a failed primitive
     /// or the judge's no (0: once, as collection runs it).
     pub retries: usize,
+    /// The data-collection policy watches what each Pick and Push comes for, sensing every this
+    /// many control steps, and plans again when it moved (0: it does not).
+    pub watch_every: usize,
 }
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { episodes: 10, seed_base: 1_000_000, record: None, depth_noise: None, perturb: None, retries: 0 }
+        EvalConfig {
+            episodes: 10,
+            seed_base: 1_000_000,
+            record: None,
+            depth_noise: None,
+            perturb: None,
+            retries: 0,
+            watch_every: 0,
+        }
     }
 }
 
@@ -280,6 +300,7 @@ pub fn run_suite(
         let mut ecfg = c.episode_config(cfg.record.is_some());
         ecfg.sense_cameras = Camera::with_depth_noise(&ecfg.sense_cameras, cfg.depth_noise.as_ref());
         ecfg.perturb = cfg.perturb;
+        let watch = (cfg.watch_every > 0).then(|| Watch::new(&ecfg.sense_cameras, cfg.watch_every, ecfg.control_hz));
         let mut tasks = Vec::new();
         for (index, task) in suite.tasks.iter().enumerate() {
             let done = results.len() * suite.tasks.len() + index;
@@ -293,7 +314,7 @@ pub fn run_suite(
             for k in 0..cfg.episodes {
                 let seed = cfg.seed_base + k as u64;
                 let t0 = Instant::now();
-                let mut controller = c.controller(judge, seed, cfg.retries);
+                let mut controller = c.controller(judge, seed, cfg.retries, watch.as_ref());
                 let r = run_episode(task, seed, k as u64, controller.as_mut(), judge, &ecfg).map_err(|source| {
                     EvalError::Episode {
                         controller: c.name().into(),

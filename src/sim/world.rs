@@ -168,6 +168,15 @@ pub trait StepObserver {
     /// What is observed starts again from the world as it is now: a recording drops what it
     /// holds and begins here (a controller that hands over mid-episode). By default nothing.
     fn restart(&mut self, _world: &World) {}
+    /// The body is about to come for `object` (its scene-graph name), which should stay where
+    /// it was sensed until the tool touches it; `None`: the tool is at it now, or comes for
+    /// nothing. By default nothing watches.
+    fn approaching(&mut self, _object: Option<&str>) {}
+    /// Why the motion under way should stop now (a watched object was seen to move), if it
+    /// should. By default never.
+    fn interrupted(&self) -> Option<String> {
+        None
+    }
 }
 
 impl StepObserver for () {
