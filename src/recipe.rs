@@ -15,11 +15,12 @@ use serde_json::Value;
 use crate::policy::{PolicyConfig, TrainConfig};
 
 /// The recipes that ship in `recipes/`, by name.
-pub const SHIPPED: [(&str, &str); 4] = [
+pub const SHIPPED: [(&str, &str); 5] = [
     ("main", include_str!("../recipes/main.json")),
     ("table3", include_str!("../recipes/table3.json")),
     ("table45", include_str!("../recipes/table45.json")),
     ("zero-shot", include_str!("../recipes/zero-shot.json")),
+    ("closed-loop", include_str!("../recipes/closed-loop.json")),
 ];
 
 /// A whole training recipe.

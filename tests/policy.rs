@@ -1004,3 +1004,33 @@ fn a_scene_track_is_recorded_trained_on_and_re_sensed_before_every_chunk() {
         );
     }
 }
+
+/// A state in a sensed name changes along the scene track ("drawer (open)" to "drawer
+/// (closed)"): training prepares the text of every name the track holds, not only the first
+/// scene's, so a closed-loop policy never reads a name it has no vector for.
+#[test]
+fn the_names_a_scene_track_holds_are_all_prepared_for_training() {
+    let tmp = tempfile::tempdir().unwrap();
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(repo().join("suites/table3.json")).unwrap()).unwrap();
+    let mut t = full["tasks"][1].clone();
+    assert_eq!(t["task"], "close the drawer");
+    t["scene"] = serde_json::Value::String(repo().join("scenes/table3_suite.json").to_string_lossy().into_owned());
+    let suite_path = tmp.path().join("one.json");
+    std::fs::write(&suite_path, serde_json::json!({ "name": "one", "tasks": [t] }).to_string()).unwrap();
+    let suite = Suite::from_file(&suite_path).unwrap();
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = bbsea::collect::Judge { brain: &brain, rt: rt.handle() };
+    let out = tmp.path().join("tracked");
+    let mut cfg = CollectConfig { out: out.clone(), demos_per_task: 1, max_attempts: 3, ..CollectConfig::default() };
+    cfg.episode.scene_every = 4;
+    run_collect(&suite, judge, &cfg, &|_| {}).unwrap();
+    let pc = PolicyConfig { scene_slots: 2, scene_anchor: true, scene_refresh: true, ..PolicyConfig::default() };
+    let data = Dataset::load(&out, &pc, &DataSelection::default(), 0.0).unwrap();
+    let first: Vec<&str> = data.demos[0].scene.iter().map(|o| o.name.as_str()).collect();
+    let last: Vec<&str> = data.demos[0].scene_at(data.demos[0].len() - 1).iter().map(|o| o.name.as_str()).collect();
+    assert!(first.contains(&"drawer (open)") && last.contains(&"drawer (closed)"), "{first:?} -> {last:?}");
+    let names = data.scene_names();
+    assert!(names.iter().any(|n| n == "drawer (closed)") && names.iter().any(|n| n == "drawer (open)"), "{names:?}");
+}

@@ -565,10 +565,14 @@ impl Dataset {
         self.demos.iter().map(Demo::frame_bytes).sum()
     }
 
-    /// The distinct names of the sensed objects of every episode, sorted (empty when the scenes
-    /// were not read).
+    /// The distinct names of the sensed objects of every episode and of its scene track (where
+    /// a state in a name changes: "drawer (open)"), sorted (empty when the scenes were not read).
     pub fn scene_names(&self) -> Vec<String> {
-        let mut names: Vec<String> = self.demos.iter().flat_map(|d| d.scene.iter().map(|o| o.name.clone())).collect();
+        let mut names: Vec<String> = self
+            .demos
+            .iter()
+            .flat_map(|d| d.scene.iter().chain(d.track.iter().flat_map(|(_, objects)| objects)).map(|o| o.name.clone()))
+            .collect();
         names.sort();
         names.dedup();
         names
