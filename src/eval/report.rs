@@ -169,6 +169,9 @@ pub struct EvalReport {
     pub perturb: Option<String>,
     /// The data-collection policy's retries.
     pub retries: usize,
+    /// Every how many control steps the data-collection policy sensed what it came for (0: it
+    /// did not watch).
+    pub watch_every: usize,
     /// One column per controller.
     pub results: Vec<ControllerResults>,
     /// The suite's published figures.
@@ -194,6 +197,7 @@ impl EvalReport {
             seed_base: cfg.seed_base,
             perturb: cfg.perturb.map(|k| k.name().to_string()),
             retries: cfg.retries,
+            watch_every: cfg.watch_every,
             results,
             paper,
         }
@@ -280,8 +284,9 @@ impl EvalReport {
     /// still succeeded (the recovery rate).
     fn perturbed_table(&self, kind: &str) -> String {
         let mut s = format!(
-            "\nPerturbation `{kind}` (data-collection retries: {}): the episodes it fired in, and the successes among them:\n\n| controller | perturbed episodes | succeeded when perturbed |\n|---|---:|---:|\n",
-            self.retries
+            "\nPerturbation `{kind}` (data-collection retries: {}; watching: {}): the episodes it fired in, and the successes among them:\n\n| controller | perturbed episodes | succeeded when perturbed |\n|---|---:|---:|\n",
+            self.retries,
+            if self.watch_every == 0 { "no".to_string() } else { format!("every {} control steps", self.watch_every) }
         );
         for c in &self.results {
             let all: Vec<&EpisodeOutcome> = c.tasks.iter().flat_map(|t| &t.episodes).collect();
