@@ -69,17 +69,14 @@ impl Controller for Primitives<'_> {
         let (mut acted, mut interrupted) = self.act_with(body, first.clone(), false);
         let (mut retried, mut replanned) = (0, 0);
         loop {
+            if (interrupted && replanned == MAX_REPLANS) || (!interrupted && retried == self.retries) {
+                break;
+            }
             let now = body.sense();
             let why = if interrupted {
-                if replanned == MAX_REPLANS {
-                    break;
-                }
                 replanned += 1;
                 acted.failure.as_ref().map(|f| f.detail.clone()).unwrap_or_default()
             } else {
-                if retried == self.retries {
-                    break;
-                }
                 retried += 1;
                 match &acted.failure {
                     Some(f) => f.detail.clone(),
