@@ -192,3 +192,33 @@ fn watching_a_still_table_changes_nothing() {
     }
     assert!(files[0] == files[1], "watched and unwatched, byte for byte");
 }
+
+/// A retry is tried only when its plan can be executed on the scene as sensed then: a block out
+/// of the arm's reach fails its pick, and the retry's new plan, failing the kinematic
+/// preflight, is noted and not executed (the catapult's launched block is not come for).
+#[test]
+fn a_retry_whose_plan_is_out_of_reach_is_not_tried() {
+    let mut spec = bbsea::sim::SceneSpec::builtin_default().unwrap();
+    let red = spec.objects.iter_mut().find(|o| o.color == bbsea::sim::Color::Red).expect("the red block");
+    red.position = vec![0.92, 0.3];
+    red.randomize = None;
+    let task = SuiteTask {
+        task: "pick up the red block".into(),
+        scene: bbsea::tasks::SceneRef::Inline(Box::new(spec)),
+        success: Some(bbsea::tasks::Predicate::Lifted { object: "red block".into(), at_least_m: 0.05 }),
+        paper: Default::default(),
+        paraphrase_of: None,
+    };
+    let brain = Brain::new(Backend::Scripted, BrainConfig::default());
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let judge = Judge { brain: &brain, rt: rt.handle() };
+    let cfg = EpisodeConfig { record: false, ..EpisodeConfig::default() };
+    let r = run_episode(&task, 0, 0, &mut Primitives::new(&brain, rt.handle()).with_retries(1), judge, &cfg).unwrap();
+    assert!(r.failure.is_some(), "out of reach: {:?}", r.meta.plan);
+    assert!(
+        r.meta.plan.iter().any(|l| l.starts_with("retry 1") && l.contains("not tried")),
+        "the retry is noted, not tried: {:?}",
+        r.meta.plan
+    );
+    assert!(r.meta.retries.is_empty(), "no retry executed: {:?}", r.meta.retries);
+}

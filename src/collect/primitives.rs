@@ -1,13 +1,15 @@
 //! The data-collection policy as a controller: the brain decomposes the task from the first
 //! graph, and the primitives execute the plan call by call, sensing after each. With retries,
 //! an attempt that a primitive failed or the judge turned down is planned again from the scene
-//! as the cameras see it then, and executed again. Watching ([`Watch`]), a primitive whose
+//! as the cameras see it then, and executed again when the new plan can be executed as sensed
+//! ([`preflight`]: an object thrown out of reach is not come for). Watching ([`Watch`]), a primitive whose
 //! object is seen to move while the tool comes for it stops there, and the controller plans
 //! again from what it sees and goes on from where the tool is.
 
 use super::episode::{Acted, Body, Controller, EpisodeError, Failure, FailureKind, sense_graph};
 use super::watch::{Watch, Watching};
 use crate::act::ActError;
+use crate::act::preflight;
 use crate::act::primitives::{execute, execute_continuing};
 use crate::brain::{Answer, Brain, Plan, PlanError};
 use crate::graph::SceneGraph;
@@ -32,7 +34,8 @@ impl<'a> Primitives<'a> {
 
     /// The same controller trying again up to `retries` times: after a primitive fails, or
     /// when the judge does not say yes to the scene so far, it senses, asks the brain for a new
-    /// plan from what it sees and executes that.
+    /// plan from what it sees and executes that, unless the plan fails the kinematic preflight
+    /// on that scene (the attempt then ends as it is).
     pub fn with_retries(mut self, retries: usize) -> Primitives<'a> {
         self.retries = retries;
         self
@@ -98,7 +101,13 @@ impl Controller for Primitives<'_> {
                     break;
                 }
             };
-            acted.notes.push(format!("{what} ({why}): {}", plan_lines(&plan).join(" / ")));
+            let lines = plan_lines(&plan).join(" / ");
+            let calls: Vec<_> = plan.calls().cloned().collect();
+            if !interrupted && let Err(e) = preflight(body.arm, body.world.spec().robot.home, &now, &calls) {
+                acted.notes.push(format!("{what} ({why}): not tried, it cannot be executed as sensed ({e}): {lines}"));
+                break;
+            }
+            acted.notes.push(format!("{what} ({why}): {lines}"));
             acted.retry_steps.push(body.world.steps());
             self.plan = Some(plan);
             let (again, stopped) = self.act_with(body, now, interrupted);
