@@ -15,12 +15,13 @@ use serde_json::Value;
 use crate::policy::{PolicyConfig, TrainConfig};
 
 /// The recipes that ship in `recipes/`, by name.
-pub const SHIPPED: [(&str, &str); 5] = [
+pub const SHIPPED: [(&str, &str); 6] = [
     ("main", include_str!("../recipes/main.json")),
     ("table3", include_str!("../recipes/table3.json")),
     ("table45", include_str!("../recipes/table45.json")),
     ("zero-shot", include_str!("../recipes/zero-shot.json")),
     ("closed-loop", include_str!("../recipes/closed-loop.json")),
+    ("table3-closed-loop", include_str!("../recipes/table3-closed-loop.json")),
 ];
 
 /// A whole training recipe.
