@@ -41,12 +41,19 @@ pub struct DisturbArgs {
     #[arg(long, default_value_t = 0)]
     pub retries: usize,
     /// The data-collection policy senses what each Pick and Push comes for every N control
-    /// steps and plans again from what it sees when it moved (0: it does not watch).
+    /// steps and plans again from what it sees when it moved; a distilled policy that re-reads
+    /// the scene senses it every N control steps and predicts again when an object is seen
+    /// moved by something other than the tool (0: they do not watch).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub watch: usize,
 }
 
 impl DisturbArgs {
+    /// The distilled policy's watch (`--watch`), as the rollout takes it.
+    pub fn policy_watch(&self) -> Option<usize> {
+        (self.watch > 0).then_some(self.watch)
+    }
+
     /// `cfg` with these settings, checked.
     pub fn apply(&self, cfg: EvalConfig) -> anyhow::Result<EvalConfig> {
         let depth_noise = self.depth_noise.as_deref().map(DepthNoise::load).transpose().context("--depth-noise")?;

@@ -102,7 +102,7 @@ pub fn run(a: &EvalArgs) -> anyhow::Result<ExitCode> {
     let max_steps = a.max_steps.unwrap_or(horizon).max(10);
     let mut controllers = Vec::new();
     if !policies.is_empty() {
-        let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble };
+        let options = RolloutOptions { execute: a.execute, ensemble: a.ensemble, watch: a.disturb.policy_watch() };
         controllers.push(EvalController::Policy { policies: &policies, max_steps, options });
     }
     controllers.extend(a.primitives.then_some(EvalController::Primitives));

@@ -51,6 +51,29 @@ pub struct RolloutOptions {
     /// chunk's action for this step, the weight of a prediction `exp(-ensemble · age)`, age in
     /// control steps (0: equal weights; larger: the newest prediction counts more).
     pub ensemble: Option<f64>,
+    /// Watching, for a policy that re-reads the scene: within a chunk the scene is sensed again
+    /// every this many control steps, and when an object is seen moved by something other than
+    /// the tool ([`moved_by_another`]) the rest of the chunk is dropped, and from then on the
+    /// policy predicts again every this many steps (`None`: before every chunk only).
+    #[serde(default)]
+    pub watch: Option<usize>,
+}
+
+/// How far an object's sensed centre moves in the table plane, beyond what the tool moved over
+/// the same steps, before it counts as moved by something else, metres.
+pub const MOVED_BY_ANOTHER_M: f64 = 0.025;
+
+/// Whether an object of `before` (matched by name in `now`) moved in the table plane by over
+/// [`MOVED_BY_ANOTHER_M`], and by that much more than the tool moved (`tool_moved`, x and y):
+/// a block carried or pushed moves with the tool, a block pushed by someone else does not.
+pub fn moved_by_another(before: &[SceneObject], now: &[SceneObject], tool_moved: [f64; 2]) -> bool {
+    before.iter().any(|b| {
+        now.iter().find(|o| o.name == b.name).is_some_and(|o| {
+            let d = [(o.centre[0] - b.centre[0]) as f64, (o.centre[1] - b.centre[1]) as f64];
+            d[0].hypot(d[1]) > MOVED_BY_ANOTHER_M
+                && (d[0] - tool_moved[0]).hypot(d[1] - tool_moved[1]) > MOVED_BY_ANOTHER_M
+        })
+    })
 }
 
 /// Senses the scene's objects again from the world as it is now.
@@ -149,6 +172,7 @@ pub fn rollout(
     let policy = &policies[0];
     let cfg = &policy.net.config;
     let rescan = rescan.filter(|_| cfg.scene_refresh);
+    let watch = options.watch.filter(|&n| n > 0 && options.ensemble.is_none());
     let cameras = Camera::policy_cameras(&cfg.cameras, cfg.image_size as usize)
         .map_err(|n| PolicyError::Checkpoint(format!("the policy's camera '{n}' is not known here")))?;
     let per_step = (1.0 / (cfg.control_hz * PHYSICS_DT)).round().max(1.0) as usize;
@@ -164,6 +188,8 @@ pub fn rollout(
     let mut chunks: Vec<(usize, Vec<[f64; 10]>)> = Vec::new();
     // The releases executed so far, and whether the last executed command closed the gripper.
     let (mut releases, mut closed) = (0usize, false);
+    // Whether an object has been seen moved by something other than the tool (watching).
+    let mut surprised = false;
     while out.steps < max_steps {
         if let Some(sense) = rescan.filter(|_| out.steps > 0) {
             scene = sense(world)?;
@@ -178,9 +204,26 @@ pub fn rollout(
             many => mean_chunk(&many.iter().map(|p| p.act(task, &o)).collect::<Vec<_>>()),
         };
         chunks.push((out.steps, chunk));
-        for _ in 0..execute {
+        let (seen, tool_then) = (scene.clone(), world.tcp_pose().translation.vector);
+        let execute = match watch {
+            Some(every) if surprised => execute.min(every),
+            _ => execute,
+        };
+        for k in 0..execute {
             if out.steps >= max_steps {
                 break;
+            }
+            if let (Some(every), Some(sense)) = (watch, rescan)
+                && k > 0
+                && k % every == 0
+            {
+                let now = sense(world)?;
+                let tool = world.tcp_pose().translation.vector - tool_then;
+                if moved_by_another(&seen, &now, [tool.x, tool.y]) {
+                    tracing::debug!(step = out.steps, "an object was seen moved: predicting again");
+                    surprised = true;
+                    break;
+                }
             }
             let a = match options.ensemble {
                 Some(k) => ensembled(&chunks, out.steps, k),
@@ -257,4 +300,25 @@ fn ensembled(chunks: &[(usize, Vec<[f64; 10]>)], t: usize, k: f64) -> [f64; 10] 
         }
     }
     if total > 0.0 { sum.map(|v| v / total) } else { [f64::NAN; 10] }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block(name: &str, x: f32, y: f32) -> SceneObject {
+        SceneObject { name: name.into(), centre: [x, y, 0.02], size: [0.04; 3] }
+    }
+
+    #[test]
+    fn an_object_counts_as_moved_by_another_only_when_it_moved_without_the_tool() {
+        let before = [block("red block", 0.5, 0.0), block("bowl", 0.4, 0.2)];
+        let displaced = [block("red block", 0.5, 0.06), block("bowl", 0.4, 0.2)];
+        assert!(moved_by_another(&before, &displaced, [0.0, 0.01]), "pushed 6 cm while the tool moved 1 cm");
+        assert!(!moved_by_another(&before, &displaced, [0.0, 0.055]), "carried or pushed along with the tool");
+        let still = [block("red block", 0.51, 0.01), block("bowl", 0.4, 0.2)];
+        assert!(!moved_by_another(&before, &still, [0.0, 0.0]), "a sensing jitter of 1.4 cm");
+        let renamed = [block("red block 1", 0.5, 0.06)];
+        assert!(!moved_by_another(&before, &renamed, [0.0, 0.0]), "an object not seen again is not a move");
+    }
 }
